@@ -12,7 +12,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -23,7 +23,8 @@ from study.recording import SessionWriter, copy_messages
 from study.sim.trial import TrialResult
 
 __all__ = ["SessionJob", "recording_path", "trial_row", "draw_participant", "run_planned_trial",
-           "run_session", "trial_columns"]
+           "run_planned_trials", "simulate_trials", "run_session", "trial_columns",
+           "BATCH_TRIALS"]
 
 
 def trial_columns(protocol: Protocol) -> list[str]:
@@ -171,6 +172,79 @@ def run_planned_trial(protocol: Protocol, participant: Any, questions: list,
     return task.run(protocol.trial_params(planned.condition), participant, questions, rng)
 
 
+BATCH_TRIALS = 32
+"""Planned trials a session simulates together (their virtual trials in lockstep batches, see
+:func:`run_planned_trials`): bounds the memory their samples take and how long the progress
+waits between rows."""
+
+
+def run_planned_trials(protocol: Protocol, participant: Any, questions: list,
+                       planned: list[PlannedTrial],
+                       reference: dict[str, float] | None) -> list[TrialResult]:
+    """Simulate planned trials of one participant, each with the result
+    :func:`run_planned_trial` gives it in session order.
+
+    Real reference trials are simulated first (they need no device), then the virtual trials,
+    each rated against the real trial just before it, through the task's ``run_batch`` when it
+    has one (the trials are physically independent: each has its own generator, device and
+    scene).
+
+    Parameters
+    ----------
+    protocol : Protocol
+        The study.
+    participant : object
+        The participant model (:func:`draw_participant`).
+    questions : list
+        The protocol's questions.
+    planned : list of PlannedTrial
+        Consecutive trials of the participant's session, in order.
+    reference : dict or None
+        Measures of the real trial just before ``planned[0]``, if that was one.
+
+    Returns
+    -------
+    list of TrialResult
+        In the order of ``planned``.
+    """
+    task = protocol.task
+    results: list[TrialResult | None] = [None] * len(planned)
+    virtual: list[tuple[int, PlannedTrial, dict[str, float] | None]] = []
+    for i, trial in enumerate(planned):
+        if trial.kind == "real":
+            results[i] = run_planned_trial(protocol, participant, questions, trial, None)
+            reference = dict(results[i].measures)
+        else:
+            virtual.append((i, trial, reference))
+            reference = None
+    if task.run_batch is not None and virtual:
+        done = task.run_batch([protocol.trial_params(t.condition) for _, t, _ in virtual],
+                              participant, questions,
+                              [np.random.default_rng(t.seed) for _, t, _ in virtual],
+                              [r if task.reference_trials else None for _, _, r in virtual])
+    else:
+        done = [run_planned_trial(protocol, participant, questions, t, r) for _, t, r in virtual]
+    for (i, _, _), result in zip(virtual, done):
+        results[i] = result
+    return results  # type: ignore[return-value]
+
+
+def simulate_trials(protocol: Protocol, participant: Any, trials: Sequence[PlannedTrial],
+                    reference: dict[str, float] | None = None
+                    ) -> Iterator[tuple[PlannedTrial, TrialResult]]:
+    """Each of a participant's consecutive planned trials with its result, in order,
+    simulated :data:`BATCH_TRIALS` at a time by :func:`run_planned_trials`.
+
+    ``reference`` is the measures of the real trial just before ``trials[0]``, if that was one.
+    """
+    questions = list(protocol.questions)
+    for start in range(0, len(trials), BATCH_TRIALS):
+        chunk = list(trials[start:start + BATCH_TRIALS])
+        results = run_planned_trials(protocol, participant, questions, chunk, reference)
+        yield from zip(chunk, results)
+        reference = dict(results[-1].measures) if chunk[-1].kind == "real" else None
+
+
 def run_session(job: SessionJob, report: Callable[[dict[str, str]], None]) -> None:
     """Run the unfinished trials of one session.
 
@@ -184,13 +258,10 @@ def run_session(job: SessionJob, report: Callable[[dict[str, str]], None]) -> No
     protocol = job.protocol
     task = protocol.task
     participant = draw_participant(protocol, job.trials[0].participant_index)
-    questions = list(protocol.questions)
     offset_ns = job.done_ns
-    reference = job.reference
+    trials = job.trials[job.done:]
     with _open_recording(job, participant) as writer:
-        for planned in job.trials[job.done:]:
-            result = run_planned_trial(protocol, participant, questions, planned, reference)
-            reference = dict(result.measures) if planned.kind == "real" else None
+        for planned, result in simulate_trials(protocol, participant, trials, job.reference):
             period = result.period_ns
             writer.write_event(offset_ns, _event(planned, "trial_start", protocol, None))
             writer.write_samples(task.state_topic, planned.trial, offset_ns, period, result.samples)

@@ -29,7 +29,7 @@ from study.errors import StudyError
 from study.protocol.load import Protocol
 from study.protocol.plan import make_plan
 from study.protocol.schedule import PlannedTrial, seed_sequence
-from study.session import draw_participant, run_planned_trial
+from study.session import draw_participant, simulate_trials
 from study.parallel import map_in_order
 from study.stats.anova import rm_anova_cells
 from study.stats.power import PowerRecord, PowerResult
@@ -89,16 +89,11 @@ def _simulate_participant(protocol: Protocol, trials: list[PlannedTrial]) -> _Si
     virtual trials are kept (a real reference trial is analysed through the virtual one after
     it: its measures are that trial's reference)."""
     participant = draw_participant(protocol, trials[0].participant_index)
-    questions = list(protocol.questions)
     measures: dict[str, list[float]] = {m: [] for m in protocol.measures}
     conditions, status = [], []
-    reference = None
-    for planned in trials:
-        result = run_planned_trial(protocol, participant, questions, planned, reference)
+    for planned, result in simulate_trials(protocol, participant, trials):
         if planned.kind == "real":
-            reference = dict(result.measures)
             continue
-        reference = None
         for name in protocol.measures:
             measures[name].append(result.measures[name])
         conditions.append(planned.condition.name)

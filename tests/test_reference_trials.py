@@ -88,9 +88,12 @@ def test_interrupted_after_a_real_trial_resumes_identically(seen, write_protocol
 
     with pytest.raises(KeyboardInterrupt):
         run_study(protocol, plan, tmp_path / "cut", progress=stop_after_five)
+    seen.clear()  # the interrupted session may have simulated more trials than it wrote
     run_study(protocol, plan, tmp_path / "cut", resume=True)
     assert (tmp_path / "cut" / "trials.csv").read_bytes() == (tmp_path / "whole" / "trials.csv").read_bytes()
-    assert seen == whole  # every virtual trial was rated against the same reference, trial 6 too
+    # every virtual trial after the cut (trials 6, 8, ... of participant 1, then participant 2)
+    # was rated against the same reference as in the whole run, trial 6 too
+    assert seen == whole[2:]
 
 
 def test_twin_pairs_each_virtual_trial_with_its_real_one(seen, write_protocol, tmp_path):

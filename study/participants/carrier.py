@@ -194,8 +194,37 @@ class ViaPointReach:
 
     def sample(self, t_s: ArrayLike) -> np.ndarray:
         """The path at many times: array of shape ``(len(t_s), 6)`` with the columns of
-        :meth:`at`."""
-        return np.array([self.at(float(t)) for t in np.asarray(t_s, dtype=float).ravel()])
+        :meth:`at`, computed with the same arithmetic on arrays (equal to :meth:`at`, bit for
+        bit)."""
+        t = np.asarray(t_s, dtype=float).ravel()
+        (x0, y0), (x1, y1) = self.start, self.end
+        d, tv = self.duration, self.via_time
+        out = np.empty((t.size, 6))
+        p, dp, ddp = _min_jerk_array(t / d)
+        amplitude = x1 - x0
+        out[:, 0] = x0 + amplitude * p
+        out[:, 2] = amplitude * dp / d
+        out[:, 4] = amplitude * ddp / (d * d)
+        rising = t < tv
+        rise = np.where(rising, self.apex - y0, y1 - self.apex)
+        seg = np.where(rising, tv, d - tv)
+        base = np.where(rising, y0, self.apex)
+        p, dp, ddp = _min_jerk_array(np.where(rising, t, t - tv) / seg)
+        out[:, 1] = base + rise * p
+        out[:, 3] = rise * dp / seg
+        out[:, 5] = rise * ddp / (seg * seg)
+        return out
+
+
+def _min_jerk_array(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_min_jerk` on an array of ``s``, element by element with the same arithmetic."""
+    s2 = s * s
+    before, after = s <= 0.0, s >= 1.0
+    rest = before | after
+    p = np.where(rest, np.where(after, 1.0, 0.0), s2 * s * (10.0 - 15.0 * s + 6.0 * s2))
+    dp = np.where(rest, 0.0, s2 * (30.0 - 60.0 * s + 30.0 * s2))
+    ddp = np.where(rest, 0.0, s * (60.0 - 180.0 * s + 120.0 * s2))
+    return p, dp, ddp
 
 
 def _crossing_time(start: float, end: float, via: float, duration: float) -> float:

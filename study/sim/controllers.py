@@ -76,18 +76,20 @@ virtual environment, which the light object carries and the device's port hardly
 held forces at both ends, the springs' stored energy known) and its damping inside the coupling.
 See the class for both variants.
 
-Per-tick cost. The loop runs at 1 kHz in Python, where a numpy call on a three-element vector
-costs about a microsecond and a float operation a tenth of that: the measured state is converted
-to floats once per tick, the stages do their arithmetic on floats and add into float
-accumulators, ``P`` is a closed-form inverse in floats, and the output arrays are written once at
-the end of the tick. No configuration object, dict or array is built per tick beyond the arrays
-Pinocchio returns (one Jacobian, one gravity or RNEA vector per stage that needs one).
+Batches. The loop runs at 1 kHz in Python, where a numpy call costs about a microsecond
+whether it works on three numbers or on fifty, as much as a Pinocchio call. A chain therefore
+runs a batch of trials in lockstep: every array has a leading trial axis, each step of the
+computation is one numpy operation for all trials, and the model terms are one batched
+Pinocchio call (``pin.rneaInParallel``), so a trial's share of the interpreter's cost falls with
+the batch's size. The trials of a batch may differ in every parameter (the conditions of a study)
+but not in the stages or their kinds (:func:`chain_structure`). One configuration is a batch of
+one whose arrays are seen without the trial axis. No configuration object or dict is built per
+tick; the arrays are allocated once per chain.
 """
 
 from __future__ import annotations
 
 import math
-import operator
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -115,6 +117,7 @@ __all__ = [
     "SpringDamperCoupling",
     "SpringDamperCouplingConfig",
     "StageConfig",
+    "chain_structure",
 ]
 
 _Finite = Annotated[float, Field(allow_inf_nan=False)]
@@ -277,6 +280,49 @@ class ControllerChainConfig(ControllerConfig):
         return self
 
 
+# -- batches ---------------------------------------------------------------------------------
+
+
+def _as_batch(configs: Any) -> tuple[list[Any], bool]:
+    """``(configs as a list, single?)``: one configuration is a batch of one whose arrays the
+    caller sees without the batch axis."""
+    if isinstance(configs, BaseModel):
+        return [configs], True
+    configs = list(configs)
+    if not configs:
+        raise ValueError("a batch needs at least one configuration")
+    return configs, False
+
+
+def _same(configs: list[Any], *fields: str) -> None:
+    """Require the fields that shape a stage's computation to agree across a batch."""
+    for name in fields:
+        values = {repr(getattr(c, name)) for c in configs}
+        if len(values) > 1:
+            raise ValueError(f"{configs[0].stage}: a batch of trials needs the same {name} in "
+                             f"every trial, found {sorted(values)}")
+
+
+def _column(values: Any) -> np.ndarray:
+    """Per-trial parameters as an (N, 1) column that broadcasts over a trial's axes."""
+    return np.asarray(values, dtype=float).reshape(-1, 1)
+
+
+def _rows(values: Any, n: int) -> np.ndarray:
+    """An (N, n) float array from one vector (N = 1) or a batch of them."""
+    return np.asarray(values, dtype=float).reshape(-1, n)
+
+
+class _Batched:
+    """Common shape handling: arrays are (N, ...) inside; a stage built from one configuration
+    (``single``) takes and returns them without the batch axis."""
+
+    _single: bool
+
+    def _view(self, values: np.ndarray) -> np.ndarray:
+        return values[0] if self._single else values
+
+
 # -- the per-tick workspace ------------------------------------------------------------------
 
 
@@ -284,7 +330,9 @@ class ChainOutput:
     """Command and decomposition of one tick; its arrays are overwritten by the next tick.
 
     Forces are at the handle, world axes, N; joint torques per device joint, N m. Copy what must
-    outlive the tick.
+    outlive the tick. A chain of one configuration gives one trial's arrays (3 values for a
+    force); a batch gives them with a leading trial axis (N x 3), and :attr:`saturated`,
+    :attr:`passivity_energy` and :attr:`passivity_alpha` as arrays of N values.
 
     Attributes
     ----------
@@ -292,12 +340,12 @@ class ChainOutput:
         Joint torque command after saturation: what to pass to the device's ``step``.
     tau_requested : numpy.ndarray
         Joint torque command of the stages, ``tau_model + J^T f_port``, before saturation.
-    saturated : bool
-        Whether saturation changed the command.
     handle_position, handle_velocity : numpy.ndarray
         Handle position (m) and velocity ``J qd`` (m/s) from the measured joint state.
     handle_jacobian : numpy.ndarray
         Linear handle Jacobian ``J`` at the measured joint state, world axes, 3 x joints, m/rad.
+    force_map : numpy.ndarray
+        ``P = (J J^T)^-1 J``, 3 x joints, rad/m: the handle force of a joint torque.
     tau_gravity, tau_damping, tau_inertia : numpy.ndarray
         Joint torques of gravity compensation, viscous-friction compensation and inertia
         (``M qdd_hat + C qd``) compensation, as the stages computed them (before any low-pass).
@@ -319,194 +367,166 @@ class ChainOutput:
     force_port : numpy.ndarray
         Port force delivered: couplings and passivity controller after any low-pass and
         saturation (what the passivity observer books).
-    passivity_energy : float
-        Energy the passivity observer holds after this tick, J (0 without the stage).
-    passivity_alpha : float
-        Damping the passivity controller added this tick, N s/m (largest axis in ``per_axis``).
     """
 
-    __slots__ = (
-        "_force_parts",
-        "_tau_parts",
-        "force_coupling",
-        "force_damping",
-        "force_gravity",
-        "force_inertia",
-        "force_object",
-        "force_passivity",
-        "force_port",
-        "force_total",
-        "handle_jacobian",
-        "handle_position",
-        "handle_velocity",
-        "passivity_alpha",
-        "passivity_energy",
-        "saturated",
-        "tau",
-        "tau_damping",
-        "tau_gravity",
-        "tau_inertia",
-        "tau_requested",
-    )
+    def __init__(self, w: _Tick, single: bool) -> None:
+        def view(values: np.ndarray) -> np.ndarray:
+            return values[0] if single else values
 
-    def __init__(self, n: int, handle_position: np.ndarray, handle_velocity: np.ndarray,
-                 force_port: np.ndarray) -> None:
-        # Columns: gravity, damping, inertia, saturated total; mapped to forces in one product.
-        self._tau_parts = np.zeros((n, 4))
-        self._force_parts = np.zeros((3, 4))
+        self._single = single
+        self._w = w
         self.tau_gravity, self.tau_damping, self.tau_inertia, self.tau = (
-            self._tau_parts[:, i] for i in range(4))
+            view(w.tau_parts[:, :, i]) for i in range(4))
         self.force_gravity, self.force_damping, self.force_inertia, self.force_total = (
-            self._force_parts[:, i] for i in range(4))
-        self.tau_requested = np.zeros(n)
-        self.saturated = False
-        self.handle_position = handle_position
-        self.handle_velocity = handle_velocity
-        self.handle_jacobian = np.zeros((3, n))
-        self.force_coupling = np.zeros(3)
-        self.force_object = np.zeros(3)
-        self.force_passivity = np.zeros(3)
-        self.force_port = force_port
-        self.passivity_energy = 0.0
-        self.passivity_alpha = 0.0
+            view(w.force_parts[:, :, i]) for i in range(4))
+        self.tau_requested = view(w.tau_requested)
+        self.handle_position = view(w.x_h)
+        self.handle_velocity = view(w.v_h)
+        self.handle_jacobian = view(w.jac)
+        self.force_map = view(w.p)
+        self.force_coupling = view(w.force_coupling)
+        self.force_object = view(w.force_object)
+        self.force_passivity = view(w.force_passivity)
+        self.force_port = view(w.f)
+
+    @property
+    def saturated(self) -> Any:
+        """Whether saturation changed the command (bool, or N bools)."""
+        s = self._w.saturated
+        return bool(s[0]) if self._single else s
+
+    @property
+    def passivity_energy(self) -> Any:
+        """Energy the passivity observer holds after this tick, J (0 without the stage)."""
+        e = self._w.passivity_energy
+        return float(e[0]) if self._single else e
+
+    @property
+    def passivity_alpha(self) -> Any:
+        """Damping the passivity controller added this tick, N s/m (largest axis in
+        ``per_axis``)."""
+        a = self._w.passivity_alpha
+        return float(a[0]) if self._single else a
 
 
 class _Tick:
-    """What the stages of one tick share (allocated once per chain).
+    """What the stages of one tick share: (N, ...) arrays allocated once per chain.
 
-    The measured state is held twice: as arrays for Pinocchio and the output (``q``, ``qd``,
-    ``x_h``, ``v_h``), and as lists of Python floats for the stages' arithmetic (``qd_l``,
-    ``x_h_l``, ``v_h_l``, the object's ``x_o_l`` and ``v_o_l``, the Jacobian's rows ``jac``): on
-    three-element vectors a float operation costs a tenth of a numpy call. The stages add into two
-    float accumulators, the joint torques ``tau`` of the model terms and the port force ``f`` on
-    the handle, and into the decomposition lists.
+    The stages add into two accumulators, the joint torques ``tau`` of the model terms and the
+    port force ``f`` on the handle, and into the decomposition (``tau_parts``: gravity, damping,
+    inertia and, at the end, the saturated command; ``force_coupling``, ``force_passivity``).
     """
 
-    __slots__ = (
-        "f",
-        "force_coupling",
-        "force_passivity",
-        "has_object",
-        "jac",
-        "n",
-        "out",
-        "q",
-        "qd",
-        "qd_l",
-        "tau",
-        "tau_damping",
-        "tau_gravity",
-        "tau_inertia",
-        "theta",
-        "theta_d",
-        "v_h",
-        "v_h_l",
-        "v_o_l",
-        "x_h",
-        "x_h_l",
-        "x_o_l",
-    )
-
-    def __init__(self, n: int, nv: int, identity: bool) -> None:
+    def __init__(self, trials: int, n: int, nv: int, identity: bool) -> None:
+        self.trials = trials
         self.n = n
-        self.q = np.zeros(n)
-        self.qd = np.zeros(n)
+        self.q = np.zeros((trials, n))
+        self.qd = np.zeros((trials, n))
         # Pinocchio configuration theta = S q (the same arrays for a serial arm).
-        self.theta = self.q if identity else np.zeros(nv)
-        self.theta_d = self.qd if identity else np.zeros(nv)
-        self.qd_l = [0.0] * n
-        self.jac: list[list[float]] = [[0.0] * n for _ in range(3)]
-        """Linear handle Jacobian, world axes, as three rows of floats, m/rad."""
-        self.x_h = np.zeros(3)
-        self.v_h = np.zeros(3)
-        self.x_h_l = [0.0] * 3
-        self.v_h_l = [0.0] * 3
-        self.x_o_l = [0.0] * 3
-        self.v_o_l = [0.0] * 3
+        self.theta = self.q if identity else np.zeros((trials, nv))
+        self.theta_d = self.qd if identity else np.zeros((trials, nv))
+        self.jac = np.zeros((trials, 3, n))
+        """Linear handle Jacobian, world axes, m/rad."""
+        self.p = np.zeros((trials, 3, n))
+        self.x_h = np.zeros((trials, 3))
+        self.v_h = np.zeros((trials, 3))
+        self.x_o = np.zeros((trials, 3))
+        self.v_o = np.zeros((trials, 3))
         self.has_object = False
-        self.tau = [0.0] * n
-        self.f = [0.0] * 3
-        self.tau_gravity = [0.0] * n
-        self.tau_damping = [0.0] * n
-        self.tau_inertia = [0.0] * n
-        self.force_coupling = [0.0] * 3
-        self.force_passivity = [0.0] * 3
-        self.out = ChainOutput(n, self.x_h, self.v_h, np.zeros(3))
+        self.tau = np.zeros((trials, n))
+        self.f = np.zeros((trials, 3))
+        self.tau_parts = np.zeros((trials, n, 4))
+        self.tau_gravity, self.tau_damping, self.tau_inertia, self.tau_sent = (
+            self.tau_parts[:, :, i] for i in range(4))
+        self.force_parts = np.zeros((trials, 3, 4))
+        self.tau_requested = np.zeros((trials, n))
+        self.tau_requested_cut = np.zeros((trials, n), dtype=bool)
+        self.force_coupling = np.zeros((trials, 3))
+        self.force_passivity = np.zeros((trials, 3))
+        self.force_object = np.zeros((trials, 3))
+        self.saturated = np.zeros(trials, dtype=bool)
+        self.passivity_energy = np.zeros(trials)
+        self.passivity_alpha = np.zeros(trials)
 
     def clear(self) -> None:
         """Empty the accumulators for a new tick."""
-        n = self.n
-        self.tau = [0.0] * n
-        self.f = [0.0, 0.0, 0.0]
-        self.tau_gravity = [0.0] * n
-        self.tau_damping = [0.0] * n
-        self.tau_inertia = [0.0] * n
-        self.force_coupling = [0.0, 0.0, 0.0]
-        self.force_passivity = [0.0, 0.0, 0.0]
-
-
-def _add(into: list[float], part: list[float], values: list[float]) -> None:
-    """Add ``values`` to the accumulator ``into`` and to the decomposition ``part``."""
-    for i, v in enumerate(values):
-        into[i] += v
-        part[i] += v
+        self.tau.fill(0.0)
+        self.f.fill(0.0)
+        self.tau_parts.fill(0.0)
+        self.force_coupling.fill(0.0)
+        self.force_passivity.fill(0.0)
 
 
 class _Model:
-    """The device's Pinocchio model seen in device coordinates ``q`` (``theta = S q``)."""
+    """The device's Pinocchio model seen in device coordinates ``q`` (``theta = S q``), with
+    pools for batched inverse dynamics (one thread: trials are parallel across processes)."""
 
-    def __init__(self, device: Any) -> None:
+    def __init__(self, device: Any, trials: int) -> None:
         self.model = device.model
         self.data = self.model.createData()
         # Kinetic terms of Eq. 4 only: a copy of the model without gravity (armature kept).
-        self.kinetic_model = pin.Model(self.model)
-        self.kinetic_model.gravity = pin.Motion.Zero()
-        self.kinetic_data = self.kinetic_model.createData()
+        kinetic = pin.Model(self.model)
+        kinetic.gravity = pin.Motion.Zero()
+        # a pool's size is the number of threads it serves, not of trials
+        self.pool = pin.ModelPool(self.model, 1)
+        self.kinetic_pool = pin.ModelPool(kinetic, 1)
         self.s = np.asarray(device.joint_map, dtype=float)
         self.n = self.s.shape[1]
         self.nv = self.s.shape[0]
         self.identity = self.nv == self.n and np.array_equal(self.s, np.eye(self.n))
+        self.zero = np.zeros((trials, self.nv))
+        self.out = np.zeros((trials, self.nv))
         frame = device.config.handle_frame
         body = pin.FrameType.BODY
         self.frame = (self.model.getFrameId(frame, body) if self.model.existFrame(frame, body)
                       else self.model.getFrameId(frame))
+        self.translation = self.data.oMf[self.frame].translation
+        """The handle frame's position in ``data``: a view that Pinocchio's kinematics update."""
+
+    def rnea(self, pool: pin.ModelPool, theta: np.ndarray, theta_d: np.ndarray,
+             theta_dd: np.ndarray) -> np.ndarray:
+        """Inverse dynamics of every trial, ``(N, nv)`` (Pinocchio's batches are columns)."""
+        pin.rneaInParallel(1, pool, theta.T, theta_d.T, theta_dd.T, self.out.T)
+        return self.out
 
 
 # -- stages ---------------------------------------------------------------------------------
 
 
-class GravityCompensation:
+class GravityCompensation(_Batched):
     """``tau = gain g(q)`` from the device model, at the measured angles.
 
     Parameters
     ----------
-    config : GravityCompensationConfig
-        Stage parameters.
+    configs : GravityCompensationConfig or sequence of them
+        Stage parameters, one per trial of the batch.
     model : object
         The chain's model workspace.
     """
 
-    def __init__(self, config: GravityCompensationConfig, model: _Model) -> None:
-        self.config = config
+    def __init__(self, configs: Any, model: _Model) -> None:
+        configs, self._single = _as_batch(configs)
+        self.config = configs[0]
         self._m = model
-        self._gain = float(config.gain)
+        self._gain = _column([c.gain for c in configs])
+        self._unit = bool(np.all(self._gain == 1.0))
 
     def reset(self) -> None:
         """No state."""
 
     def apply(self, w: _Tick) -> None:
-        """Add the gravity torques of this tick to the command."""
+        """Add the gravity torques of this tick to the command (``rnea(q, 0, 0) = g(q)``)."""
         m = self._m
-        g = pin.computeGeneralizedGravity(m.model, m.data, w.theta)
+        g = m.rnea(m.pool, w.theta, m.zero, m.zero)
         if not m.identity:
-            g = m.s.T @ g
-        values = g.tolist()
-        if self._gain != 1.0:
-            values = [self._gain * v for v in values]
-        _add(w.tau, w.tau_gravity, values)
+            g = g @ m.s
+        if not self._unit:
+            g = g * self._gain
+        w.tau += g
+        w.tau_gravity += g
 
 
-class ModelBasedCompensation:
+class ModelBasedCompensation(_Batched):
     """Compensation of the arm's inertia and viscous friction, 004 Eq. 4.
 
     ``tau = inertia_gain M(q) qdd_hat + C(q, qd) qd + friction term``, the friction term
@@ -520,114 +540,124 @@ class ModelBasedCompensation:
 
     Parameters
     ----------
-    config : ModelBasedCompensationConfig
-        Stage parameters.
+    configs : ModelBasedCompensationConfig or sequence of them
+        Stage parameters, one per trial of the batch (the same ``space``).
     model : object
         The chain's model workspace.
     period_s : float
         Controller period T, s.
     """
 
-    def __init__(self, config: ModelBasedCompensationConfig, model: _Model,
-                 period_s: float) -> None:
+    def __init__(self, configs: Any, model: _Model, period_s: float) -> None:
+        configs, self._single = _as_batch(configs)
+        _same(configs, "space")
+        config = self.config = configs[0]
         n = model.n
         size = 3 if config.space == "cartesian" else n
-        if len(config.mu) != size:
-            axes = "world axes x, y, z" if config.space == "cartesian" else "device joints"
-            raise ValueError(f"model_based_compensation: mu has {len(config.mu)} values for "
-                             f"{size} {axes} (space {config.space!r})")
-        self.config = config
+        for c in configs:
+            if len(c.mu) != size:
+                axes = "world axes x, y, z" if config.space == "cartesian" else "device joints"
+                raise ValueError(f"model_based_compensation: mu has {len(c.mu)} values for "
+                                 f"{size} {axes} (space {config.space!r})")
         self._m = model
-        self._mu = np.array(config.mu, dtype=float)
+        self._mu = np.array([c.mu for c in configs], dtype=float)
         self._damping = bool(self._mu.any())
         self._space = config.space
-        self._gain = float(config.inertia_gain)
-        self._coriolis = config.coriolis
-        self._inertial = self._gain > 0.0 or self._coriolis
-        alpha = -math.expm1(-2.0 * math.pi * config.acceleration_filter_hz * period_s)
+        self._gain = _column([c.inertia_gain for c in configs])
+        self._unit_gain = bool(np.all(self._gain == 1.0))
+        self._coriolis = _column([c.coriolis for c in configs])
+        self._all_coriolis = bool(np.all(self._coriolis == 1.0))
+        self._inertial = bool(np.any(self._gain > 0.0) or np.any(self._coriolis > 0.0))
+        alpha = -np.expm1(-2.0 * math.pi * _column([c.acceleration_filter_hz for c in configs])
+                          * period_s)
         self._keep = 1.0 - alpha
         self._scale = alpha / period_s
-        self.acceleration = np.zeros(n)
-        """Filtered acceleration estimate ``qdd_hat``, rad/s^2."""
-        self._acc = [0.0] * n
-        self._previous = [0.0] * n
-        self._mu_l = self._mu.tolist()
-        self._a = np.zeros(n)
-        self._zero = np.zeros(model.nv)
+        trials = len(configs)
+        self._acc = np.zeros((trials, n))
+        self._previous = np.zeros((trials, n))
         self._primed = False
+
+    @property
+    def acceleration(self) -> np.ndarray:
+        """Filtered acceleration estimate ``qdd_hat``, rad/s^2."""
+        return self._view(self._acc)
 
     def reset(self) -> None:
         """Forget the acceleration estimate."""
-        self.acceleration.fill(0.0)
-        self._acc = [0.0] * len(self._acc)
+        self._acc.fill(0.0)
         self._primed = False
 
     def apply(self, w: _Tick) -> None:
         """Add this tick's compensation torques to the command."""
-        qd = w.qd_l
-        acc = self._acc
+        qd, acc = w.qd, self._acc
         if self._primed:
-            keep, scale, previous = self._keep, self._scale, self._previous
-            for i, v in enumerate(qd):
-                acc[i] = acc[i] * keep + (v - previous[i]) * scale
+            acc *= self._keep
+            acc += (qd - self._previous) * self._scale
         self._primed = True
-        self._previous = qd
-        self.acceleration[:] = acc
+        self._previous[:] = qd
         if self._inertial:
             m = self._m
-            a = self.acceleration
-            if self._gain != 1.0:
-                a = self._a
-                np.multiply(self.acceleration, self._gain, out=a)
+            a = acc if self._unit_gain else acc * self._gain
+            v = w.theta_d if self._all_coriolis else w.theta_d * self._coriolis
             if m.identity:
-                t = pin.rnea(m.kinetic_model, m.kinetic_data, w.theta,
-                             w.qd if self._coriolis else self._zero, a)
+                t = m.rnea(m.kinetic_pool, w.theta, v, a)
             else:
-                t = m.s.T @ pin.rnea(m.kinetic_model, m.kinetic_data, w.theta,
-                                     w.theta_d if self._coriolis else self._zero, m.s @ a)
-            _add(w.tau, w.tau_inertia, t.tolist())
+                t = m.rnea(m.kinetic_pool, w.theta, v, a @ m.s.T) @ m.s
+            w.tau += t
+            w.tau_inertia += t
         if self._damping:
-            mu, (j0, j1, j2) = self._mu_l, w.jac
+            mu = self._mu
             if self._space == "cartesian":
-                vh = w.v_h_l
-                f0, f1, f2 = mu[0] * vh[0], mu[1] * vh[1], mu[2] * vh[2]
-                values = [j0[i] * f0 + j1[i] * f1 + j2[i] * f2 for i in range(len(qd))]
+                values = np.einsum("nij,ni->nj", w.jac, mu * w.v_h)
             elif self._space == "joint":
-                values = [m_i * v for m_i, v in zip(mu, qd)]
+                values = mu * qd
             else:  # joint_at_handle: mu_i |J_i|^2 qd_i
-                values = [(j0[i] * j0[i] + j1[i] * j1[i] + j2[i] * j2[i]) * mu[i] * qd[i]
-                          for i in range(len(qd))]
-            _add(w.tau, w.tau_damping, values)
+                jac = w.jac
+                values = (jac * jac).sum(axis=1) * mu * qd
+            w.tau += values
+            w.tau_damping += values
 
 
-class _Coupling:
+class _Coupling(_Batched):
     """Spring and damper between the handle and the object: ``f_h = K dx + B dv``."""
 
-    def __init__(self, stiffness: float, damping: float) -> None:
-        self.stiffness = float(stiffness)
-        """Coupling stiffness K, N/m."""
-        self.damping = float(damping)
-        """Coupling damping B, N s/m."""
+    def __init__(self, configs: list[Any], single: bool, stiffness: Any, damping: Any) -> None:
+        self._single = single
+        self.config = configs[0]
+        self._k = _column(stiffness)
+        self._b = _column(damping)
+
+    @property
+    def stiffness(self) -> Any:
+        """Coupling stiffness K, N/m (one per trial in a batch)."""
+        return float(self._k[0, 0]) if self._single else self._k[:, 0]
+
+    @property
+    def damping(self) -> Any:
+        """Coupling damping B, N s/m (one per trial in a batch)."""
+        return float(self._b[0, 0]) if self._single else self._b[:, 0]
 
     def reset(self) -> None:
         """No state."""
 
-    def _force(self, x_h: list[float], v_h: list[float], x_o: list[float],
-               v_o: list[float]) -> list[float]:
-        k, b = self.stiffness, self.damping
-        return [(v_o[i] - v_h[i]) * b + (x_o[i] - x_h[i]) * k for i in range(3)]
+    def _force(self, x_h: np.ndarray, v_h: np.ndarray, x_o: np.ndarray,
+               v_o: np.ndarray) -> np.ndarray:
+        return (v_o - v_h) * self._b + (x_o - x_h) * self._k
 
     def force(self, x_h: Any, v_h: Any, x_o: Any, v_o: Any) -> np.ndarray:
         """Force on the handle, ``K (x_o - x_h) + B (v_o - v_h)``, N; the object receives its
         opposite."""
-        return np.array(self._force(_floats(x_h), _floats(v_h), _floats(x_o), _floats(v_o)))
+        return self._view(self._force(_rows(x_h, 3), _rows(v_h, 3), _rows(x_o, 3),
+                                      _rows(v_o, 3)))
 
     def apply(self, w: _Tick) -> None:
         """Add the coupling force to the port."""
         if not w.has_object:
             raise ValueError(f"{type(self).__name__} needs the virtual object's position and "
                              "velocity")
-        _add(w.f, w.force_coupling, self._force(w.x_h_l, w.v_h_l, w.x_o_l, w.v_o_l))
+        fc = self._force(w.x_h, w.v_h, w.x_o, w.v_o)
+        w.f += fc
+        w.force_coupling += fc
 
 
 class PDCoupling(_Coupling):
@@ -635,22 +665,31 @@ class PDCoupling(_Coupling):
 
     Parameters
     ----------
-    config : PDCouplingConfig
-        Stage parameters.
-    object_mass_kg : float or None
-        Mass of the virtual object, kg, used when ``config.mass_kg`` is null.
+    configs : PDCouplingConfig or sequence of them
+        Stage parameters, one per trial of the batch.
+    object_mass_kg : float, sequence of float, or None
+        Mass of the virtual object (per trial, or one for all), kg, used when a configuration's
+        ``mass_kg`` is null.
     """
 
-    def __init__(self, config: PDCouplingConfig, object_mass_kg: float | None = None) -> None:
-        mass = config.mass_kg if config.mass_kg is not None else object_mass_kg
-        if mass is None or not mass > 0:
+    def __init__(self, configs: Any, object_mass_kg: Any = None) -> None:
+        configs, single = _as_batch(configs)
+        masses = np.broadcast_to(np.asarray(
+            np.nan if object_mass_kg is None else object_mass_kg, dtype=float), len(configs))
+        mass = np.array([c.mass_kg if c.mass_kg is not None else m
+                         for c, m in zip(configs, masses)], dtype=float)
+        if not np.all(mass > 0):
             raise ValueError("pd_coupling normalises its gains by the object mass: give mass_kg "
                              "or the environment's object mass")
-        w = 2.0 * math.pi * config.natural_frequency_hz
-        super().__init__(mass * w * w, 2.0 * config.damping_ratio * mass * w)
-        self.config = config
-        self.mass_kg = float(mass)
+        w = 2.0 * math.pi * np.array([c.natural_frequency_hz for c in configs])
+        zeta = np.array([c.damping_ratio for c in configs])
+        super().__init__(configs, single, mass * w * w, 2.0 * zeta * mass * w)
+        self._mass = mass
+
+    @property
+    def mass_kg(self) -> Any:
         """Mass the gains are normalised by, kg."""
+        return float(self._mass[0]) if self._single else self._mass
 
 
 class DamperCoupling(_Coupling):
@@ -658,13 +697,13 @@ class DamperCoupling(_Coupling):
 
     Parameters
     ----------
-    config : DamperCouplingConfig
-        Stage parameters.
+    configs : DamperCouplingConfig or sequence of them
+        Stage parameters, one per trial of the batch.
     """
 
-    def __init__(self, config: DamperCouplingConfig) -> None:
-        super().__init__(0.0, config.damping)
-        self.config = config
+    def __init__(self, configs: Any) -> None:
+        configs, single = _as_batch(configs)
+        super().__init__(configs, single, [0.0] * len(configs), [c.damping for c in configs])
 
 
 class SpringDamperCoupling(_Coupling):
@@ -672,16 +711,17 @@ class SpringDamperCoupling(_Coupling):
 
     Parameters
     ----------
-    config : SpringDamperCouplingConfig
-        Stage parameters.
+    configs : SpringDamperCouplingConfig or sequence of them
+        Stage parameters, one per trial of the batch.
     """
 
-    def __init__(self, config: SpringDamperCouplingConfig) -> None:
-        super().__init__(config.stiffness, config.damping)
-        self.config = config
+    def __init__(self, configs: Any) -> None:
+        configs, single = _as_batch(configs)
+        super().__init__(configs, single, [c.stiffness for c in configs],
+                         [c.damping for c in configs])
 
 
-class PassivityController:
+class PassivityController(_Batched):
     """Time-domain passivity observer and controller (Hannaford and Ryu 2002).
 
     Sign convention. ``f`` is the force the port applies to the handle and ``v`` the port
@@ -744,12 +784,13 @@ class PassivityController:
 
     Parameters
     ----------
-    config : PassivityControllerConfig
-        Stage parameters.
+    configs : PassivityControllerConfig or sequence of them
+        Stage parameters, one per trial of the batch (the same ``observe``, ``mode`` and
+        ``window_s``).
     period_s : float
         Controller period T, s.
-    coupling_stiffness : float
-        Total stiffness of the couplings the ``coupling`` observer watches, N/m (for the energy
+    coupling_stiffness : float or sequence of float
+        Total stiffness (per trial, or one for all) of the couplings the ``coupling`` observer watches, N/m (for the energy
         they hold at the start).
 
     Attributes
@@ -758,84 +799,78 @@ class PassivityController:
         Whether the observer is on the coupling's two-port (``observe: coupling``).
     """
 
-    def __init__(self, config: PassivityControllerConfig, period_s: float,
-                 coupling_stiffness: float = 0.0) -> None:
-        self.config = config
-        self._stiffness = float(coupling_stiffness)
+    def __init__(self, configs: Any, period_s: float, coupling_stiffness: Any = 0.0) -> None:
+        configs, self._single = _as_batch(configs)
+        _same(configs, "observe", "mode", "window_s")
+        config = self.config = configs[0]
+        trials = len(configs)
+        self._stiffness = _column(np.broadcast_to(np.asarray(coupling_stiffness, float), trials))
         self._period = float(period_s)
         self._per_axis = config.mode == "per_axis"
-        self._enabled = config.enabled
+        self._enabled = np.array([c.enabled for c in configs], dtype=bool)
+        self._any_enabled = bool(self._enabled.any())
         self.observes_coupling = config.observe == "coupling"
         self._k = k = 3 if self._per_axis else 1
-        self._floor2 = float(config.velocity_floor) ** 2
-        self._cap = float(config.max_damping)
-        self._forget = (math.exp(-period_s / config.forgetting_time_s)
-                        if config.forgetting_time_s is not None else None)
+        self._floor2 = _column([c.velocity_floor for c in configs]) ** 2
+        self._cap = _column([c.max_damping for c in configs])
+        tau = np.array([math.inf if c.forgetting_time_s is None else c.forgetting_time_s
+                        for c in configs])
+        self._forget = np.exp(-period_s / tau).reshape(-1, 1) if np.isfinite(tau).any() else None
         self._window = (max(1, round(config.window_s / period_s))
                         if config.window_s is not None else None)
-        self._ring = ([[0.0] * k for _ in range(self._window)]
-                      if self._window is not None else None)
-        self._e = [0.0] * k
-        self._alpha = [0.0] * k
-        self._d = [0.0, 0.0, 0.0]
-        self._storage = [0.0] * k  # coupling port: what its springs will hold after the tick
+        self._ring = (np.zeros((self._window, trials, k)) if self._window is not None else None)
+        self._e = np.zeros((trials, k))
+        self._alpha = np.zeros((trials, k))
+        self._d = np.zeros((trials, 3))
+        self._storage = np.zeros((trials, k))  # coupling port: the springs' energy after the tick
         self._head = 0
         # coupling port: forces held over the last tick and the positions at its start
-        self._held: tuple[list[float], ...] = ()
+        self._held = np.zeros((4, trials, 3))
+        self._holding = False
         self._started = False
 
     @property
     def energy(self) -> np.ndarray:
         """Observed energy E, J: one value for the port, or one per world axis."""
-        return np.array(self._e)
+        return self._view(self._e).copy()
 
     @property
     def alpha(self) -> np.ndarray:
         """Damping added by the last correction, N s/m (one value, or one per world axis)."""
-        return np.array(self._alpha)
+        return self._view(self._alpha).copy()
 
     def reset(self) -> None:
         """Empty the observer."""
-        k = self._k
-        self._e = [0.0] * k
-        self._alpha = [0.0] * k
-        self._storage = [0.0] * k
+        self._e.fill(0.0)
+        self._alpha.fill(0.0)
+        self._storage.fill(0.0)
         if self._ring is not None:
-            self._ring = [[0.0] * k for _ in range(self._window)]
+            self._ring.fill(0.0)
         self._head = 0
-        self._held = ()
+        self._holding = False
         self._started = False
 
-    def _correct(self, f: list[float], v: list[float]) -> bool:
-        """Set ``self._d = -alpha v`` for the port force ``f`` (not applied); False if no
-        correction."""
-        dt, e, storage, ring, d = self._period, self._e, self._storage, self._ring, self._d
-        leaving = ring[self._head] if ring is not None else None
+    def _correct(self, f: np.ndarray, v: np.ndarray) -> None:
+        """Set ``alpha`` and ``self._d = -alpha v`` for the port force ``f`` (not applied; zero
+        where the controller is disabled or the energy suffices)."""
+        dt = self._period
         if self._per_axis:
-            active = False
-            for i in range(3):
-                w = e[i] - storage[i] - dt * (f[i] * v[i])
-                if leaving is not None:
-                    w -= leaving[i]
-                alpha = 0.0
-                if w < 0.0:
-                    vi = v[i]
-                    alpha = min(-w / (dt * max(vi * vi, self._floor2)), self._cap)
-                    active = True
-                self._alpha[i] = alpha
-                d[i] = -alpha * v[i]
-            return active
-        w = e[0] - storage[0] - dt * (f[0] * v[0] + f[1] * v[1] + f[2] * v[2])
-        if leaving is not None:
-            w -= leaving[0]
-        if w >= 0.0:
-            self._alpha[0] = 0.0
-            return False
-        alpha = min(-w / (dt * max(v[0] * v[0] + v[1] * v[1] + v[2] * v[2], self._floor2)),
-                    self._cap)
-        self._alpha[0] = alpha
-        d[0], d[1], d[2] = -alpha * v[0], -alpha * v[1], -alpha * v[2]
-        return True
+            w = self._e - self._storage - dt * (f * v)
+            v2 = v * v
+        else:
+            w = self._e - self._storage - dt * (f * v).sum(axis=1, keepdims=True)
+            v2 = (v * v).sum(axis=1, keepdims=True)
+        if self._ring is not None:
+            w -= self._ring[self._head]
+        short = (w < 0.0) & self._enabled[:, None]
+        if not short.any():
+            self._alpha.fill(0.0)
+            self._d.fill(0.0)
+            return
+        alpha = np.minimum(-w / (dt * np.maximum(v2, self._floor2)), self._cap)
+        np.copyto(self._alpha, np.where(short, alpha, 0.0))
+        np.multiply(self._alpha, v, out=self._d)
+        np.negative(self._d, out=self._d)
 
     def control(self, force: Any, velocity: Any) -> np.ndarray:
         """Force to render at the port this tick (the observer is not updated: see
@@ -844,19 +879,21 @@ class PassivityController:
         Parameters
         ----------
         force : array_like
-            Force of the virtual environment on the handle, N (3 values).
+            Force of the virtual environment on the handle, N (3 values, or N x 3).
         velocity : array_like
-            Port velocity, m/s (3 values): ``v_h``, or ``v_h - v_o`` on the coupling's port.
+            Port velocity, m/s (3 values, or N x 3): ``v_h``, or ``v_h - v_o`` on the coupling's
+            port.
 
         Returns
         -------
         numpy.ndarray
             ``force - alpha v``, N.
         """
-        f = _floats(force)
-        if self._enabled and self._correct(f, _floats(velocity)):
-            f = [f[i] + self._d[i] for i in range(3)]
-        return np.array(f)
+        f = _rows(force, 3)
+        if self._any_enabled:
+            self._correct(f, _rows(velocity, 3))
+            f = f + self._d
+        return self._view(f)
 
     def commit(self, force: Any, velocity: Any) -> None:
         """Book the energy ``-T f . v`` of the force actually delivered this tick (device port).
@@ -868,14 +905,12 @@ class PassivityController:
         velocity : array_like
             Handle velocity of the tick, m/s.
         """
-        self._commit(_floats(force), _floats(velocity))
+        self._commit(_rows(force, 3), _rows(velocity, 3))
 
-    def _commit(self, f: list[float], v: list[float]) -> None:
-        dt = self._period
-        if self._per_axis:
-            self._book([(f[i] * v[i]) * -dt for i in range(3)])
-        else:
-            self._book([-dt * (f[0] * v[0] + f[1] * v[1] + f[2] * v[2])])
+    def _commit(self, f: np.ndarray, v: np.ndarray) -> None:
+        p = f * v
+        self._book(p * -self._period if self._per_axis
+                   else -self._period * p.sum(axis=1, keepdims=True))
 
     def hold(self, force_handle: Any, force_object: Any, handle_position: Any,
              object_position: Any) -> None:
@@ -890,54 +925,48 @@ class PassivityController:
         handle_position, object_position : array_like
             Measured positions of the handle and of the object's grasp point, m.
         """
-        self._held = (_floats(force_handle), _floats(force_object), _floats(handle_position),
-                      _floats(object_position))
+        for held, values in zip(self._held, (force_handle, force_object, handle_position,
+                                             object_position)):
+            held[:] = _rows(values, 3)
+        self._holding = True
 
     def observe(self, handle_position: Any, object_position: Any) -> None:
         """Book the work the forces of the last :meth:`hold` did over the displacements since
         (coupling port): ``-(f_h . (x_h - x_h0) + f_o . (x_o - x_o0))``, J. The first call
         after a reset books the energy the couplings' springs hold."""
-        self._observe(_floats(handle_position), _floats(object_position))
+        self._observe(_rows(handle_position, 3), _rows(object_position, 3))
 
-    def _observe(self, x_h: list[float], x_o: list[float]) -> None:
+    def _sum(self, values: np.ndarray) -> np.ndarray:
+        """Per-axis values as the observer's samples: as they are, or summed over the axes."""
+        return values if self._per_axis else values.sum(axis=1, keepdims=True)
+
+    def _observe(self, x_h: np.ndarray, x_o: np.ndarray) -> None:
         if not self._started:
             self._started = True
-            half_k = 0.5 * self._stiffness
-            stored = [half_k * (x_o[i] - x_h[i]) ** 2 for i in range(3)]
-            self._book(stored if self._per_axis else [sum(stored)])
-        if not self._held:
+            r = x_o - x_h
+            self._book(self._sum(0.5 * self._stiffness * (r * r)))
+        if not self._holding:
             return
         f_h, f_o, x_h0, x_o0 = self._held
-        work = [f_h[i] * (x_h[i] - x_h0[i]) + f_o[i] * (x_o[i] - x_o0[i]) for i in range(3)]
-        self._book([-w for w in work] if self._per_axis else [-sum(work)])
-        self._held = ()
+        self._book(-self._sum(f_h * (x_h - x_h0) + f_o * (x_o - x_o0)))
+        self._holding = False
 
-    def _predict_storage(self, x_h: list[float], x_o: list[float], v: list[float]) -> None:
+    def _predict_storage(self, x_h: np.ndarray, x_o: np.ndarray, v: np.ndarray) -> None:
         """Energy the couplings' springs will hold after the coming tick, ``1/2 K |r - T v|^2``
         with ``r = x_o - x_h`` (``r`` changes at ``-v``), J."""
-        half_k, dt = 0.5 * self._stiffness, self._period
-        r = [x_o[i] - x_h[i] - dt * v[i] for i in range(3)]
-        if self._per_axis:
-            for i in range(3):
-                self._storage[i] = half_k * r[i] * r[i]
-        else:
-            self._storage[0] = half_k * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+        r = x_o - x_h - self._period * v
+        np.copyto(self._storage, self._sum(r * r) * (0.5 * self._stiffness))
 
-    def _book(self, sample: list[float]) -> None:
+    def _book(self, sample: np.ndarray) -> None:
         """Add one tick's energy to the observer, through the window or the forgetting."""
         e = self._e
         if self._ring is not None:
-            leaving = self._ring[self._head]
-            for i, s in enumerate(sample):
-                e[i] -= leaving[i]
+            e -= self._ring[self._head]
             self._ring[self._head] = sample
             self._head = (self._head + 1) % self._window
-        for i, s in enumerate(sample):
-            e[i] += s
+        e += sample
         if self._forget is not None:
-            for i in range(len(e)):
-                if e[i] > 0.0:
-                    e[i] *= self._forget
+            np.copyto(e, np.where(e > 0.0, e * self._forget, e))
 
     def apply(self, w: _Tick) -> None:
         """Book the last tick's work (coupling port) and add the controller's damping force to
@@ -946,31 +975,27 @@ class PassivityController:
             if not w.has_object:
                 raise ValueError("passivity_controller with observe: coupling needs the virtual "
                                  "object's state")
-            self._observe(w.x_h_l, w.x_o_l)
-            v_h, v_o = w.v_h_l, w.v_o_l
-            v = [v_h[0] - v_o[0], v_h[1] - v_o[1], v_h[2] - v_o[2]]
-            self._predict_storage(w.x_h_l, w.x_o_l, v)
+            self._observe(w.x_h, w.x_o)
+            v = w.v_h - w.v_o
+            self._predict_storage(w.x_h, w.x_o, v)
         else:
-            v = w.v_h_l
-        if self._enabled and self._correct(w.f, v):
-            _add(w.f, w.force_passivity, self._d)
+            v = w.v_h
+        if self._any_enabled:
+            self._correct(w.f, v)
+            w.f += self._d
+            w.force_passivity += self._d
 
-    def deliver(self, w: _Tick, force_object: list[float]) -> None:
+    def deliver(self, w: _Tick) -> None:
         """Book (device port) or hold (coupling port) the forces delivered this tick."""
         if self.observes_coupling:
-            self._held = (w.f, force_object, w.x_h_l, w.x_o_l)
+            self.hold(w.f, w.force_object, w.x_h, w.x_o)
         else:
-            self._commit(w.f, w.v_h_l)
+            self._commit(w.f, w.v_h)
+        w.passivity_energy[:] = self._e.sum(axis=1)
+        w.passivity_alpha[:] = self._alpha.max(axis=1)
 
 
-def _floats(values: Any) -> list[float]:
-    """Three-or-more values as a list of Python floats."""
-    if isinstance(values, np.ndarray):
-        return values.astype(float, copy=False).ravel().tolist()
-    return [float(v) for v in values]
-
-
-class LowPass:
+class LowPass(_Batched):
     """First-order low-pass with exact discretisation, ``a = exp(-2 pi f_c T)``.
 
     ``y(n) = a y(n-1) + (1 - a) u(n)``: the continuous filter ``1 / (1 + s / (2 pi f_c))``
@@ -982,64 +1007,89 @@ class LowPass:
 
     Parameters
     ----------
-    config : LowPassConfig
-        Stage parameters.
+    configs : LowPassConfig or sequence of them
+        Stage parameters, one per trial of the batch.
     period_s : float
         Controller period T, s.
     size : int
         Number of filtered channels.
     """
 
-    def __init__(self, config: LowPassConfig, period_s: float, size: int) -> None:
-        self.config = config
-        self.a = math.exp(-2.0 * math.pi * config.cutoff_hz * period_s)
-        """Pole of the discrete filter."""
-        self._y = [0.0] * size
+    def __init__(self, configs: Any, period_s: float, size: int) -> None:
+        configs, self._single = _as_batch(configs)
+        self.config = configs[0]
+        self._a = np.exp(-2.0 * math.pi * _column([c.cutoff_hz for c in configs]) * period_s)
+        self._y = np.zeros((len(configs), size))
+
+    @property
+    def a(self) -> Any:
+        """Pole of the discrete filter (one per trial in a batch)."""
+        return float(self._a[0, 0]) if self._single else self._a[:, 0]
 
     @property
     def state(self) -> np.ndarray:
         """Filter output of the last tick."""
-        return np.array(self._y)
+        return self._view(self._y).copy()
 
     def reset(self) -> None:
         """Set the filter state to zero."""
-        self._y = [0.0] * len(self._y)
+        self._y.fill(0.0)
 
-    def _filter(self, u: list[float], offset: int) -> None:
-        """Advance channels ``offset ...`` with input ``u`` and write the output into ``u``."""
-        y, a = self._y, self.a
-        for i, u_i in enumerate(u):
-            # y = a y + (1 - a) u = a (y - u) + u
-            y_i = (y[offset + i] - u_i) * a + u_i
-            y[offset + i] = y_i
-            u[i] = y_i
+    def _filter(self, u: np.ndarray, y: np.ndarray) -> None:
+        """Advance the channels ``y`` with input ``u`` and write the output into ``u``:
+        ``y = a y + (1 - a) u = a (y - u) + u``."""
+        y -= u
+        y *= self._a
+        y += u
+        u[:] = y
 
     def filter(self, u: Any) -> np.ndarray:
         """Advance one tick with input ``u`` (all channels) and return the output."""
-        values = _floats(u)
-        self._filter(values, 0)
-        return np.array(values)
+        values = _rows(u, self._y.shape[1]).copy()
+        self._filter(values, self._y)
+        return self._view(values)
 
     def apply(self, w: _Tick) -> None:
         """Filter the joint torques and the port force accumulated so far, in place."""
-        self._filter(w.tau, 0)
-        self._filter(w.f, w.n)
+        self._filter(w.tau, self._y[:, :w.n])
+        self._filter(w.f, self._y[:, w.n:])
 
 
 # -- the chain ------------------------------------------------------------------------------
 
+_SHAPING_FIELDS = {"model_based_compensation": ("space",),
+                   "passivity_controller": ("observe", "mode", "window_s")}
+
+
+def chain_structure(config: ControllerChainConfig) -> tuple:
+    """What a batch of trials must share to run in one :class:`ControllerChain`: the rate, the
+    velocity filter, the stages in order and the fields that shape a stage's computation (every
+    other parameter may differ from trial to trial)."""
+    return (config.rate_hz, config.velocity_filter_hz,
+            *((s.stage, *(repr(getattr(s, f)) for f in _SHAPING_FIELDS.get(s.stage, ())))
+              for s in config.chain))
+
 
 class ControllerChain:
-    """The stages of a :class:`ControllerChainConfig`, run each tick on one arm device.
+    """The stages of a :class:`ControllerChainConfig`, run each tick on one arm device or on a
+    batch of trials on copies of it.
+
+    A batch runs many trials (the trials of one participant, say) in lockstep: one tick of all of
+    them is one numpy operation per step of the computation and one batched Pinocchio call
+    (``pin.rneaInParallel``) per model term, so the interpreter's cost per operation is shared.
+    The trials' configurations must have the same :func:`chain_structure`; their parameters may
+    differ.
 
     Parameters
     ----------
-    config : ControllerChainConfig
-        Rate and stages.
+    config : ControllerChainConfig or sequence of them
+        Rate and stages: one configuration (arrays of one trial in and out) or one per trial of
+        a batch (arrays with a leading trial axis).
     device : study.sim.arm.ArmDevice
         The arm: its Pinocchio model, joint map, handle frame and torque limits are used.
-    object_mass_kg : float, optional
-        Mass of the virtual object, kg, for couplings normalised by it.
+    object_mass_kg : float or sequence of float, optional
+        Mass of the virtual object (per trial, or one for all), kg, for couplings normalised by
+        it.
 
     Attributes
     ----------
@@ -1049,45 +1099,57 @@ class ControllerChain:
         The arrays :meth:`compute` fills (the same object every tick).
     needs_object : bool
         Whether a coupling stage reads the virtual object's state.
+    trials : int
+        Number of trials in the batch (1 for one configuration).
     """
 
-    def __init__(self, config: ControllerChainConfig, device: Any,
-                 object_mass_kg: float | None = None) -> None:
-        self.config = config
-        self.period_s = config.period_s
-        model = _Model(device)
+    def __init__(self, config: Any, device: Any, object_mass_kg: Any = None) -> None:
+        configs, single = _as_batch(config)
+        structure = chain_structure(configs[0])
+        if any(chain_structure(c) != structure for c in configs[1:]):
+            raise ValueError("a batch of trials needs the same controller rate, velocity filter, "
+                             "stages and stage kinds (space, observe, mode, window_s) in every "
+                             "trial")
+        self.config = configs[0]
+        self.period_s = self.config.period_s
+        self.trials = trials = len(configs)
+        self._single = single
+        model = _Model(device, trials)
         self._m = model
         n = model.n
-        self._w = _Tick(n, model.nv, model.identity)
-        self.output = self._w.out
+        self._w = _Tick(trials, n, model.nv, model.identity)
+        self.output = ChainOutput(self._w, single)
         self._limit = np.asarray(device.config.torque_limit, dtype=float).copy()
         if self._limit.shape != (n,):
             raise ValueError(f"torque_limit has {self._limit.size} values for {n} joints")
-        self._limits = self._limit.tolist()
-        self._p = np.zeros((3, n))
         self.stages: list[Any] = []
         self._passivity: PassivityController | None = None
         self.needs_object = False
-        for cfg in config.chain:
+        coupling_stiffness = np.zeros(trials)
+        for i, first in enumerate(self.config.chain):
+            cfgs = [c.chain[i] for c in configs]
+            cfg: Any = cfgs[0] if single else cfgs
             stage: Any
-            if isinstance(cfg, GravityCompensationConfig):
+            if isinstance(first, GravityCompensationConfig):
                 stage = GravityCompensation(cfg, model)
-            elif isinstance(cfg, ModelBasedCompensationConfig):
+            elif isinstance(first, ModelBasedCompensationConfig):
                 stage = ModelBasedCompensation(cfg, model, self.period_s)
-            elif isinstance(cfg, PDCouplingConfig):
+            elif isinstance(first, PDCouplingConfig):
                 stage = PDCoupling(cfg, object_mass_kg)
-            elif isinstance(cfg, DamperCouplingConfig):
+            elif isinstance(first, DamperCouplingConfig):
                 stage = DamperCoupling(cfg)
-            elif isinstance(cfg, SpringDamperCouplingConfig):
+            elif isinstance(first, SpringDamperCouplingConfig):
                 stage = SpringDamperCoupling(cfg)
-            elif isinstance(cfg, PassivityControllerConfig):
-                stiffness = sum(s.stiffness for s in self.stages if isinstance(s, _Coupling))
-                stage = self._passivity = PassivityController(cfg, self.period_s, stiffness)
-            elif isinstance(cfg, LowPassConfig):
+            elif isinstance(first, PassivityControllerConfig):
+                stage = self._passivity = PassivityController(cfg, self.period_s,
+                                                              coupling_stiffness.copy())
+            elif isinstance(first, LowPassConfig):
                 stage = LowPass(cfg, self.period_s, n + 3)
             else:  # pragma: no cover - the union admits nothing else
-                raise TypeError(f"unknown stage {cfg!r}")
-            self.needs_object |= isinstance(stage, _Coupling)
+                raise TypeError(f"unknown stage {first!r}")
+            if isinstance(stage, _Coupling):
+                self.needs_object = True
+                coupling_stiffness += stage._k[:, 0]
             self.stages.append(stage)
         self._apply = [stage.apply for stage in self.stages]
 
@@ -1095,8 +1157,8 @@ class ControllerChain:
         """Reset every stage's state (filters, acceleration estimate, passivity observer)."""
         for stage in self.stages:
             stage.reset()
-        self.output.passivity_energy = 0.0
-        self.output.passivity_alpha = 0.0
+        self._w.passivity_energy.fill(0.0)
+        self._w.passivity_alpha.fill(0.0)
 
     def compute(self, q: Any, qd: Any, object_position: Any = None,
                 object_velocity: Any = None) -> ChainOutput:
@@ -1105,10 +1167,11 @@ class ControllerChain:
         Parameters
         ----------
         q, qd : array_like
-            Measured joint angles (rad) and estimated joint velocities (rad/s).
+            Measured joint angles (rad) and estimated joint velocities (rad/s): one trial's, or
+            N x joints for a batch.
         object_position, object_velocity : array_like, optional
-            Position (m) and velocity (m/s) of the virtual object's grasp point, world axes;
-            required when the chain has a coupling stage.
+            Position (m) and velocity (m/s) of the virtual object's grasp point, world axes (3
+            values, or N x 3); required when the chain has a coupling stage.
 
         Returns
         -------
@@ -1117,30 +1180,21 @@ class ControllerChain:
         """
         w = self._w
         m = self._m
-        out = w.out
-        w.q[:] = q
-        w.qd[:] = qd
+        w.q[:] = _rows(q, w.n) if self._single else q
+        w.qd[:] = _rows(qd, w.n) if self._single else qd
         if not m.identity:
-            np.dot(m.s, w.q, out=w.theta)
-            np.dot(m.s, w.qd, out=w.theta_d)
-        jac6 = pin.computeFrameJacobian(m.model, m.data, w.theta, m.frame,
-                                        pin.LOCAL_WORLD_ALIGNED)
-        jac_array = jac6[:3] if m.identity else jac6[:3] @ m.s
-        out.handle_jacobian[:] = jac_array
-        jac = jac_array.tolist()
-        w.jac = jac
-        x_h = m.data.oMf[m.frame].translation
-        w.x_h[:] = x_h
-        w.x_h_l = x_h.tolist()
-        qd_l = w.qd.tolist()
-        w.qd_l = qd_l
-        n = w.n
-        v_h = [sum(map(operator.mul, row, qd_l)) for row in jac]
-        w.v_h[:] = v_h
-        w.v_h_l = v_h
+            np.matmul(w.q, m.s.T, out=w.theta)
+            np.matmul(w.qd, m.s.T, out=w.theta_d)
+        model, data, frame, jac, x_h = m.model, m.data, m.frame, w.jac, w.x_h
+        translation = m.translation
+        for i, theta in enumerate(w.theta):
+            jac6 = pin.computeFrameJacobian(model, data, theta, frame, pin.LOCAL_WORLD_ALIGNED)
+            jac[i] = jac6[:3] if m.identity else jac6[:3] @ m.s
+            x_h[i] = translation
+        np.matmul(jac, w.qd[:, :, None], out=w.v_h[:, :, None])
         if object_position is not None and object_velocity is not None:
-            w.x_o_l = _floats(object_position)
-            w.v_o_l = _floats(object_velocity)
+            w.x_o[:] = object_position
+            w.v_o[:] = object_velocity
             w.has_object = True
         else:
             w.has_object = False
@@ -1150,84 +1204,59 @@ class ControllerChain:
             apply(w)
 
         # Command tau + J^T f_port, saturated joint by joint.
-        tau, f = w.tau, w.f
-        j0, j1, j2 = jac
-        f0, f1, f2 = f
-        tau_req = [tau[i] + (j0[i] * f0 + j1[i] * f1 + j2[i] * f2) for i in range(n)]
-        p = self._force_map(jac)
-        limits = self._limits
-        saturated = False
-        for t, lim in zip(tau_req, limits):
-            if not -lim <= t <= lim:
-                saturated = True
-                break
-        out.saturated = saturated
-        tau_sent = tau_req
-        if saturated:
-            tau_sent = [min(max(t, -lim), lim) for t, lim in zip(tau_req, limits)]
+        f = w.f
+        tau_req = w.tau_requested
+        np.matmul(w.f[:, None, :], jac, out=tau_req[:, None, :])
+        tau_req += w.tau
+        p = self._force_map()
+        tau_sent = w.tau_sent
+        np.clip(tau_req, -self._limit, self._limit, out=tau_sent)
+        np.not_equal(tau_sent, tau_req, out=w.tau_requested_cut)
+        np.any(w.tau_requested_cut, axis=1, out=w.saturated)
+        if w.saturated.any():
             # What saturation cut is taken off the port force: the observer books what is sent.
-            delta = [s - r for s, r in zip(tau_sent, tau_req)]
-            for r in range(3):
-                f[r] += sum(map(operator.mul, p[r], delta))
-        out.tau_requested[:] = tau_req
-        out._tau_parts[:] = list(zip(w.tau_gravity, w.tau_damping, w.tau_inertia, tau_sent))
-        self._p[:] = p
-        np.matmul(self._p, out._tau_parts, out=out._force_parts)
+            f += (p @ (tau_sent - tau_req)[:, :, None])[:, :, 0]
+        np.matmul(p, w.tau_parts, out=w.force_parts)
         fc, fp = w.force_coupling, w.force_passivity
-        out.force_coupling[:] = fc
-        out.force_passivity[:] = fp
-        out.force_port[:] = f
         pc = self._passivity
         if pc is not None and pc.observes_coupling:
             # the controller's damping is inside the coupling: the object feels it too
-            force_object = [-(fc[i] + fp[i]) for i in range(3)]
+            np.add(fc, fp, out=w.force_object)
+            np.negative(w.force_object, out=w.force_object)
         else:
-            force_object = [-fc[0], -fc[1], -fc[2]]
-        out.force_object[:] = force_object
+            np.negative(fc, out=w.force_object)
         if pc is not None:
-            pc.deliver(w, force_object)
-            out.passivity_energy = sum(pc._e)
-            out.passivity_alpha = max(pc._alpha)
-        return out
+            pc.deliver(w)
+        return self.output
 
-    def _force_map(self, jac: list[list[float]]) -> list[list[float]]:
-        """``P = (J J^T)^-1 J``, the handle force of a joint torque, as three rows of floats:
-        ``J^-T`` by cofactors for three joints, the closed-form 3 x 3 inverse of ``J J^T``
-        otherwise; least squares at a singular posture."""
-        j0, j1, j2 = jac
-        if len(j0) == 3:
-            a, b, c = j0
-            d, e, f = j1
-            g, h, i = j2
-            c00, c01, c02 = e * i - f * h, f * g - d * i, d * h - e * g
-            c10, c11, c12 = c * h - b * i, a * i - c * g, b * g - a * h
-            c20, c21, c22 = b * f - c * e, c * d - a * f, a * e - b * d
-            det = a * c00 + b * c01 + c * c02
-            scale = (_dot(j0, j0) + _dot(j1, j1) + _dot(j2, j2)) / 3.0
-            if det * det > 1e-12 * scale * scale * scale:  # det(J J^T) = det(J)^2
-                inv = 1.0 / det
-                return [[c00 * inv, c01 * inv, c02 * inv], [c10 * inv, c11 * inv, c12 * inv],
-                        [c20 * inv, c21 * inv, c22 * inv]]
-            return np.linalg.pinv(np.array(jac).T).tolist()
-        a00, a01, a02 = _dot(j0, j0), _dot(j0, j1), _dot(j0, j2)
-        a11, a12, a22 = _dot(j1, j1), _dot(j1, j2), _dot(j2, j2)
-        c00 = a11 * a22 - a12 * a12
-        c01 = a02 * a12 - a01 * a22
-        c02 = a01 * a12 - a02 * a11
-        det = a00 * c00 + a01 * c01 + a02 * c02
-        scale = (a00 + a11 + a22) / 3.0
-        if not det > 1e-12 * scale * scale * scale:  # singular posture: least squares
-            return np.linalg.pinv(np.array(jac).T).tolist()
-        inv = 1.0 / det
-        c11 = a00 * a22 - a02 * a02
-        c12 = a01 * a02 - a00 * a12
-        c22 = a00 * a11 - a01 * a01
-        b = ((c00 * inv, c01 * inv, c02 * inv), (c01 * inv, c11 * inv, c12 * inv),
-             (c02 * inv, c12 * inv, c22 * inv))
-        return [[r0 * x0 + r1 * x1 + r2 * x2 for x0, x1, x2 in zip(j0, j1, j2)]
-                for r0, r1, r2 in b]
+    def _force_map(self) -> np.ndarray:
+        """``P = (J J^T)^-1 J``, the handle force of a joint torque: ``J^-T`` by cofactors for
+        three joints, the cofactor inverse of ``J J^T`` otherwise; least squares at a singular
+        posture."""
+        w = self._w
+        jac, p = w.jac, w.p
+        if w.n == 3:
+            cof = _cofactors(jac)  # rows j1 x j2, j2 x j0, j0 x j1: det(J) J^-T
+            det = (jac[:, 0] * cof[:, 0]).sum(axis=1)
+            scale = (jac * jac).sum(axis=(1, 2)) / 3.0
+            regular = det * det > 1e-12 * scale * scale * scale  # det(J J^T) = det(J)^2
+            np.divide(cof, det[:, None, None], out=p)
+        else:
+            a = jac @ jac.transpose(0, 2, 1)
+            cof = _cofactors(a)  # symmetric: det(A) A^-1
+            det = (a[:, 0] * cof[:, 0]).sum(axis=1)
+            scale = np.trace(a, axis1=1, axis2=2) / 3.0
+            regular = det > 1e-12 * scale * scale * scale
+            np.matmul(cof / det[:, None, None], jac, out=p)
+        if not regular.all():  # a singular posture (rare): least squares
+            for i in np.flatnonzero(~regular):
+                p[i] = np.linalg.pinv(jac[i].T)
+        return p
 
 
-def _dot(a: list[float], b: list[float]) -> float:
-    """Dot product of two lists of floats."""
-    return sum(map(operator.mul, a, b))
+def _cofactors(a: np.ndarray) -> np.ndarray:
+    """Cofactor matrices of a batch of 3 x 3 matrices (N x 3 x 3): row ``r`` is the cross
+    product of rows ``r + 1`` and ``r + 2`` (cyclic), so ``a @ cof.T = det(a) I``."""
+    d = np.concatenate((a, a), axis=1)
+    d = np.concatenate((d, d), axis=2)  # cyclic shifts of rows and columns are now slices
+    return d[:, 1:4, 1:4] * d[:, 2:5, 2:5] - d[:, 1:4, 2:5] * d[:, 2:5, 1:4]

@@ -90,7 +90,6 @@ calls it cannot avoid.
 
 from __future__ import annotations
 
-import itertools
 import math
 from typing import Literal
 
@@ -112,8 +111,8 @@ from study.participants.carrier import (
     reference_features,
 )
 from study.participants.synthetic import Question
-from study.sim.arm import DEVICE_MODEL_DIR, ArmDevice, ArmDeviceConfig, load_arm_config
-from study.sim.controllers import ControllerChain, ControllerChainConfig
+from study.sim.arm import DEVICE_MODEL_DIR, ArmBatch, ArmDevice, ArmDeviceConfig, load_arm_config
+from study.sim.controllers import ControllerChain, ControllerChainConfig, chain_structure
 from study.sim.pick_place import (
     PLANE_NORMAL,
     SCENE_X_AXIS,
@@ -133,6 +132,7 @@ __all__ = [
     "default_params",
     "handle_start",
     "run_pick_place",
+    "run_pick_place_batch",
 ]
 
 _SPEED_LIMIT_M_S = 5.0  # far beyond a hand-held transfer (peak speed well under 1 m/s)
@@ -272,6 +272,8 @@ _HX, _HV, _OX = _FIELD["handle_x_m"], _FIELD["handle_vx_m_s"], _FIELD["object_x_
 _TX, _FH = _FIELD["hand_target_x_m"], _FIELD["hand_force_x_n"]
 _FT, _FD, _FI, _FO = (_FIELD["force_hi_x_n"], _FIELD["force_damping_x_n"],
                       _FIELD["force_inertia_x_n"], _FIELD["force_coupling_x_n"])
+_FP, _FG, _FGD, _FC = (_FIELD["force_passivity_x_n"], _FIELD["force_gravity_x_n"],
+                       _FIELD["force_guide_x_n"], _FIELD["force_command_x_n"])
 _ALPHA = _FIELD["passivity_alpha_n_s_m"]
 
 FRICTION_MEASURES: tuple[str, ...] = (
@@ -324,10 +326,14 @@ def _scene_path(env: PickPlaceConfig, task: PickPlaceTask) -> tuple[tuple[float,
     return (env.start, rest), (env.cylinder_position, apex), (env.end, rest)
 
 
-def _coupling_sag(chain: ControllerChain, env: PickPlaceConfig) -> float:
-    """Static stretch of the coupling holding the object's weight, m (0 without a spring)."""
-    stiffness = sum(float(getattr(stage, "stiffness", 0.0)) for stage in chain.stages)
-    return env.object_mass * env.gravity / stiffness if stiffness > 0.0 else 0.0
+def _coupling_sags(chain: ControllerChain, env: PickPlaceConfig) -> np.ndarray:
+    """Static stretch of the couplings holding the object's weight, m, per trial of the chain's
+    batch (0 without a spring)."""
+    stiffness = np.zeros(chain.trials)
+    for stage in chain.stages:
+        stiffness += getattr(stage, "stiffness", 0.0)
+    weight = env.object_mass * env.gravity
+    return np.divide(weight, stiffness, out=np.zeros(chain.trials), where=stiffness > 0.0)
 
 
 def handle_start(device: ArmDevice, target: np.ndarray) -> np.ndarray:
@@ -350,62 +356,48 @@ def handle_start(device: ArmDevice, target: np.ndarray) -> np.ndarray:
                      f"{device.handle_position(q).tolist()})")
 
 
-class _Hand:
-    """The participant's hand on the arm's handle: its mass is added to the simulated arm at the
-    handle (a point mass moving with it), its muscles push with impedance and feedforward.
+class _Hands:
+    """The participant's hand on the arm's handle, one per trial of a batch: its mass is added
+    to the simulated arm at the handle (a point mass moving with it), its muscles push with
+    impedance and feedforward.
 
-    All vectors are world, m, N, as lists of three Python floats (cheaper than numpy calls on
-    3-vectors).
+    Vectors are world axes, m, N, one row per trial.
     """
 
     def __init__(self, device: ArmDevice, traits: dict, object_mass: float, gravity: float,
-                 origin: np.ndarray, scene_origin: tuple[float, float]) -> None:
+                 origins: np.ndarray, scene_origin: tuple[float, float]) -> None:
         self.m = float(traits["hand_mass"])
         self.b = float(traits["hand_damping"])
         self.k = float(traits["hand_stiffness"])
         device.add_handle_mass(self.m)
-        self.device = device
-        up = SCENE_Y_AXIS
+        up = np.asarray(SCENE_Y_AXIS, dtype=float)
         self.m_ff = self.m + object_mass  # feedforward: the hand and the real object,
         # and the real object's weight and the hand's own, up
-        self.support = [(object_mass + self.m) * gravity * up[i] for i in range(3)]
-        self.hand_weight = [-self.m * gravity * up[i] for i in range(3)]
-        self.origin = [float(c) for c in origin]
-        self.scene_origin = scene_origin
-        self.force = [0.0, 0.0, 0.0]
-        """Muscle force of the last :meth:`update`, N (held over a sub-step)."""
-        self.position = [0.0, 0.0, 0.0]
-        """Handle position at the last :meth:`measure`, m."""
-        self.velocity = [0.0, 0.0, 0.0]
-        """Handle velocity at the last :meth:`measure`, m/s."""
-        self.target = [0.0, 0.0, 0.0]
-        """Equilibrium point at the last :meth:`update`, m."""
+        self.support = (object_mass + self.m) * gravity * up
+        self.hand_weight = -self.m * gravity * up
+        self.origins = np.asarray(origins, dtype=float)
+        self.scene_origin = np.asarray(scene_origin, dtype=float)
+        self.axes = np.array([SCENE_X_AXIS, SCENE_Y_AXIS], dtype=float)
+        """Scene x and y axes in world coordinates, 2 x 3."""
+        trials = len(self.origins)
+        self.target = np.zeros((trials, 3))
+        """Equilibrium points at the last :meth:`update`, m."""
+        self.force = np.zeros((trials, 3))
+        """Muscle forces of the last :meth:`update`, N (held over a sub-step)."""
 
-    def measure(self) -> None:
-        """Read the handle's true position and velocity into :attr:`position`, :attr:`velocity`
-        (the arm keeps the Jacobian for its next step, which starts at this state)."""
-        self.position, self.velocity = self.device.handle_motion()
-
-    def update(self, state: tuple[float, ...]) -> list[float]:
-        """Muscle force for the arm's true state and the path ``state``
-        (:meth:`~study.participants.carrier.ViaPointReach.at`): :attr:`force`, a new list."""
-        self.measure()
-        x, y, vx, vy, ax, ay = state
-        sx, sy = self.scene_origin
-        dx, dy = x - sx, y - sy
-        k, b, m_ff = self.k, self.b, self.m_ff
-        (ex0, ex1, ex2), (ey0, ey1, ey2) = SCENE_X_AXIS, SCENE_Y_AXIS
-        o0, o1, o2 = self.origin
-        x0, x1, x2 = self.position
-        v0, v1, v2 = self.velocity
-        s0, s1, s2 = self.support
-        self.target = t0, t1, t2 = [o0 + ex0 * dx + ey0 * dy, o1 + ex1 * dx + ey1 * dy,
-                                    o2 + ex2 * dx + ey2 * dy]
-        self.force = [
-            k * (t0 - x0) + b * (ex0 * vx + ey0 * vy - v0) + m_ff * (ex0 * ax + ey0 * ay) + s0,
-            k * (t1 - x1) + b * (ex1 * vx + ey1 * vy - v1) + m_ff * (ex1 * ax + ey1 * ay) + s1,
-            k * (t2 - x2) + b * (ex2 * vx + ey2 * vy - v2) + m_ff * (ex2 * ax + ey2 * ay) + s2]
-        return self.force
+    def update(self, path: np.ndarray, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """Muscle forces for the planned paths' state ``path`` (trials x 6: x, y, vx, vy, ax, ay,
+        scene; :meth:`~study.participants.carrier.ViaPointReach.at`) and the handles' true
+        states: :attr:`target` and :attr:`force`, N."""
+        axes = self.axes
+        np.matmul(path[:, 0:2] - self.scene_origin, axes, out=self.target)
+        self.target += self.origins
+        f = self.force
+        np.multiply(self.target - position, self.k, out=f)
+        f += (path[:, 2:4] @ axes - velocity) * self.b
+        f += (path[:, 4:6] @ axes) * self.m_ff
+        f += self.support
+        return f
 
 
 def _settle_ticks(ctrl: ControllerChainConfig) -> int:
@@ -417,145 +409,176 @@ def _settle_ticks(ctrl: ControllerChainConfig) -> int:
     return max(1, math.ceil(10.0 / (2.0 * math.pi * min(cutoffs)) * ctrl.rate_hz))
 
 
-def _run_virtual(params: FrictionTrialParams, participant: CarrierParticipant, reach, n: int,
-                 status: str) -> tuple[str, np.ndarray, bool, int]:
-    """The closed loop of a virtual trial; returns status, the sample table (fields x ticks),
+def _batch_key(params: FrictionTrialParams) -> tuple:
+    """Trials with equal keys run in one lockstep batch: the same arm, scene and task, and
+    controller chains of the same structure (their parameters may differ)."""
+    return (params.device.model_dump_json(), params.environment.model_dump_json(),
+            params.task.model_dump_json(), chain_structure(params.controller))
+
+
+def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipant,
+                 reaches: list, ticks: list[int]) -> list[tuple[str, np.ndarray, bool, int]]:
+    """The closed loops of a batch of virtual trials (one :func:`_batch_key`), in lockstep;
+    returns per trial its status (``ok`` or ``unstable``), the sample table (fields x ticks),
     'placed' and the number of ticks with a saturated command.
 
-    World 3-vectors are Python floats, component by component; joint vectors lists of floats.
+    Each trial has its own controller chain parameters, planned path, number of ticks and
+    scene; the arm's and the chain's arithmetic is done for all trials at once, the scene and
+    the handle Jacobians trial by trial. A trial that ends (its ticks done, or unstable) is
+    frozen and leaves the batch's per-trial work.
     """
-    ctrl, env, task = params.controller, params.environment, params.task
+    first = batch[0]
+    ctrl, env, task = first.controller, first.environment, first.task
     period = ctrl.period_s
-    substeps = params.device.substeps
+    substeps = first.device.substeps
     h = period / substeps
+    trials = len(batch)
     # The controller's model of the arm, and the simulated arm that the hand's mass joins.
-    arm_model = ArmDevice(params.device, ctrl.velocity_filter_hz)
-    device = ArmDevice(params.device.model_copy(update={"substeps": 1}), ctrl.velocity_filter_hz)
-    chain = ControllerChain(ctrl, arm_model, object_mass_kg=env.object_mass)
-    scene = PickPlaceScene(env)
-    ex, ey, en = SCENE_X_AXIS, SCENE_Y_AXIS, PLANE_NORMAL
-    plane = (float(arm_model.handle_position(arm_model.config.home) @ np.asarray(en))
+    arm_model = ArmDevice(first.device, ctrl.velocity_filter_hz)
+    device = ArmDevice(first.device.model_copy(update={"substeps": 1}), ctrl.velocity_filter_hz)
+    chain = ControllerChain([p.controller for p in batch], arm_model,
+                            object_mass_kg=env.object_mass)
+    scenes = [PickPlaceScene(env) for _ in batch]
+    ex, ey, en = (np.asarray(a, dtype=float) for a in (SCENE_X_AXIS, SCENE_Y_AXIS, PLANE_NORMAL))
+    plane = (float(arm_model.handle_position(arm_model.config.home) @ en)
              if task.plane_offset is None else float(task.plane_offset))
     sx, sy = env.start, env.rest_height
-    offset = task.grasp_height + _coupling_sag(chain, env)
-    origin = np.array([en[i] * plane + ex[i] * sx + ey[i] * (sy + offset) for i in range(3)])
-    device.reset(handle_start(arm_model, origin))
+    offsets = task.grasp_height + _coupling_sags(chain, env)
+    origins = en * plane + ex * sx + np.outer(sy + offsets, ey)
+    hands = _Hands(device, participant.traits, env.object_mass, env.gravity, origins, (sx, sy))
+    arms = ArmBatch(device, trials)
+    arms.reset(np.array([handle_start(arm_model, o) for o in origins]))
     chain.reset()
-    scene.reset()
-    hand = _Hand(device, participant.traits, env.object_mass, env.gravity, origin, (sx, sy))
+    for scene in scenes:
+        scene.reset()
 
-    limit = np.asarray(params.device.torque_limit, dtype=float)
-    limits = limit.tolist()
-    smallest_limit = min(limits)
+    limit = np.asarray(first.device.torque_limit, dtype=float)
     kg, bg = task.guide_stiffness, task.guide_damping
     guided = kg > 0.0 or bg > 0.0
-    grasp = task.grasp_height
-    sample = scene.sample  # the scene's state array, updated in place by every step
-    (x0, x1, x2), (y0, y1, y2), (n0, n1, n2) = ex, ey, en
-    p0, p1, p2 = n0 * plane, n1 * plane, n2 * plane
-    s0, s1, s2 = origin.tolist()
+    scene_axes = np.array([ex, ey])  # 2 x 3: world -> scene rows
+    grasp_offset = en * plane + ey * task.grasp_height
     travel2, speed2 = _TRAVEL_LIMIT_M ** 2, _SPEED_LIMIT_M_S ** 2
-    m_h = hand.m
+    m_h = hands.m
     per_tick = 1.0 / period
-    per_substep = 1.0 / substeps
-    at = reach.at
-    nan = math.nan
+    n_max = max(ticks)
+    # the planned paths at every sub-step of every tick, t = k T + j h: (ticks x substeps) x
+    # trials x 6
+    times = np.add.outer(np.arange(n_max) * period, np.arange(substeps) * h).ravel()
+    paths = np.stack([reach.sample(times) for reach in reaches], axis=1)
+    objects = np.zeros((trials, 5))  # x, y, angle, vx, vy of each object (scene)
 
-    def grasp_point() -> tuple[float, float, float, float, list[float], list[float]]:
-        """Object centre and velocity (scene) and the grasp point's position (m) and velocity
-        (m/s, world) after the last scene step."""
-        ox, oy, _, ovx, ovy = sample[:5].tolist()
-        og = oy + grasp
-        return (ox, oy, ovx, ovy, [p0 + x0 * ox + y0 * og, p1 + x1 * ox + y1 * og,
-                                   p2 + x2 * ox + y2 * og],
-                [x0 * ovx + y0 * ovy, x1 * ovx + y1 * ovy, x2 * ovx + y2 * ovy])
+    def grasp_points() -> tuple[np.ndarray, np.ndarray]:
+        """Grasp points' positions (m) and velocities (m/s), world, after the last scene
+        step."""
+        for i in live:
+            objects[i] = scenes[i].sample[:5]
+        return (objects[:, 0:2] @ scene_axes + grasp_offset,
+                objects[:, 3:5] @ scene_axes)
 
     # The participant grasps the handle before the movement: the controller runs on the arm at
     # rest until its low-pass has settled (the arm does not move; the observer books nothing).
-    q_rest, qd_rest = device.sample_floats()
-    *_, x_o, v_o = grasp_point()
+    live = list(range(trials))
+    q_rest, qd_rest = arms.sample()
+    x_o, v_o = grasp_points()
     for _ in range(_settle_ticks(ctrl)):
         chain.compute(q_rest, qd_rest, x_o, v_o)
 
-    rows: list[list[float]] = []
-    saturated_ticks = 0
-    g0 = g1 = g2 = 0.0  # the guide's force
-    previous = None  # (velocity, mean muscle force) of the last tick: its hand force needs v(k+1)
-    for k in range(n):
-        t = k * period
-        qm, qde = device.sample_floats()
-        ox, oy, ovx, ovy, x_o, v_o = grasp_point()
-        out = chain.compute(qm, qde, x_o, v_o)
-        tau_cmd = out.tau.tolist()
-        if guided:  # virtual guide on the measured handle state, along the plane normal
-            hx0, hx1, hx2 = out.handle_position.tolist()
-            hv0, hv1, hv2 = out.handle_velocity.tolist()
-            fg = -(kg * ((hx0 * n0 + hx1 * n1 + hx2 * n2) - plane)
-                   + bg * (hv0 * n0 + hv1 * n1 + hv2 * n2))
-            g0, g1, g2 = n0 * fg, n1 * fg, n2 * fg
-            tau_cmd = [t_i + (a * g0 + b * g1 + c * g2) for t_i, a, b, c in
-                       zip(tau_cmd, *out.handle_jacobian.tolist())]
-        # saturated? (the first test is cheap and almost always settles it)
-        if (max(map(abs, tau_cmd)) > smallest_limit
-                and any(abs(t_i) > lim for t_i, lim in zip(tau_cmd, limits))):
-            tau_sent = np.clip(tau_cmd, -limit, limit)
-            # F_HI of the clipped command (rare: least squares, allocating)
-            c0, c1, c2 = np.linalg.lstsq(arm_model.handle_jacobian(qm).T, tau_sent,
-                                         rcond=None)[0].tolist()
-            tau_cmd = tau_sent.tolist()
-            saturated_ticks += 1
-        else:
-            c0, c1, c2 = out.force_total.tolist()
-            c0, c1, c2 = c0 + g0, c1 + g1, c2 + g2
-            saturated_ticks += out.saturated
-        fo0, fo1, fo2 = out.force_object.tolist()
-        scene.step((fo0 * x0 + fo1 * x1 + fo2 * x2, fo0 * y0 + fo1 * y1 + fo2 * y2), period)
-        alive = True
-        f_sum = [0.0, 0.0, 0.0]
-        for j in range(substeps):
-            f_hand = hand.update(at(t + j * h))
-            f_sum = f_hand if j == 0 else [a + b for a, b in zip(f_sum, f_hand)]  # 0 + f = f
-            if j == 0:
-                xh, vh, target = hand.position, hand.velocity, hand.target
-            if not device.step_unchecked(tau_cmd, f_hand, h):
-                alive = False
-                break
-        if previous is not None:
-            _finish_hand_force(rows[-1], previous, vh, m_h, hand.hand_weight, per_tick)
-        previous = (vh, f_sum if substeps == 1 else [f * per_substep for f in f_sum])
-        r0, r1, r2 = out.force_gravity.tolist()
-        rows.append([*xh, *vh, ox, oy, *target, nan, nan, nan,
-                     c0 - r0 - g0, c1 - r1 - g1, c2 - r2 - g2,
-                     *out.force_damping.tolist(), *out.force_inertia.tolist(),
-                     *out.force_coupling.tolist(), *out.force_passivity.tolist(), r0, r1, r2,
-                     g0, g1, g2, c0, c1, c2, out.passivity_alpha])
-        d0, d1, d2 = xh[0] - s0, xh[1] - s1, xh[2] - s2
-        if not (alive and d0 * d0 + d1 * d1 + d2 * d2 < travel2
-                and vh[0] * vh[0] + vh[1] * vh[1] + vh[2] * vh[2] < speed2
-                and ovx * ovx + ovy * ovy < speed2 and math.isfinite(ox + oy)
-                and math.isfinite(c0 + c1 + c2)):
-            status = "unstable"
-            break
-    if previous is not None:
-        hand.measure()
-        _finish_hand_force(rows[-1], previous, hand.velocity, m_h, hand.hand_weight, per_tick)
     fields = len(FRICTION_STATE_FIELDS)
-    table = np.fromiter(itertools.chain.from_iterable(rows), float, len(rows) * fields)
-    table = np.ascontiguousarray(table.reshape(len(rows), fields).T)
-    placed = status != "unstable" and _placed(scene, env)
-    return status, table, placed, saturated_ticks
+    table = np.full((n_max, trials, fields), np.nan)
+    length = np.array(ticks)  # rows each trial ends with
+    unstable = np.zeros(trials, dtype=bool)
+    active = np.ones(trials, dtype=bool)
+    saturated_ticks = np.zeros(trials, dtype=np.int64)
+    guide = np.zeros((trials, 3))
+    f_sum = np.zeros((trials, 3))
+    previous_v = np.zeros((trials, 3))  # v(k) of the last tick: its hand force needs v(k+1)
+    previous_f = np.zeros((trials, 3))  # mean muscle force over the last tick
+    ended = active.copy()  # the trials whose last row awaits its hand force
+    out = chain.output
+    for k in range(n_max):
+        qm, qde = arms.sample()
+        x_o, v_o = grasp_points()
+        chain.compute(qm, qde, x_o, v_o)
+        tau_cmd = out.tau
+        force_command = out.force_total
+        if guided:  # virtual guide on the measured handle state, along the plane normal
+            fg = -((out.handle_position @ en - plane) * kg + (out.handle_velocity @ en) * bg)
+            np.multiply(fg[:, None], en, out=guide)
+            tau_cmd = tau_cmd + (guide[:, None, :] @ out.handle_jacobian)[:, 0]
+            force_command = force_command + guide
+        sent = np.clip(tau_cmd, -limit, limit)
+        cut = (sent != tau_cmd).any(axis=1)
+        if cut.any():  # F_HI of the clipped command
+            force_command = np.where(cut[:, None],
+                                     (out.force_map @ sent[:, :, None])[:, :, 0], force_command)
+            tau_cmd = sent
+        saturated_ticks += (cut | out.saturated) & active
+        fo = out.force_object @ scene_axes.T  # on the objects, scene x, y
+        for i in live:
+            scenes[i].step(fo[i], period)
+        f_sum.fill(0.0)
+        alive = active.copy()
+        for j in range(substeps):
+            xh, vh = arms.handle_motion()
+            f_hand = hands.update(paths[k * substeps + j], xh, vh)
+            f_sum += f_hand
+            if j == 0:
+                xh, vh = xh.copy(), vh.copy()
+                target = hands.target.copy()
+                if k > 0:  # the last tick's mean hand force, from v(k+1)
+                    _finish_hand_force(table[k - 1], previous_v, previous_f, vh, m_h,
+                                       hands.hand_weight, per_tick, ended)
+            alive &= arms.step(tau_cmd, f_hand, h, alive)
+        previous_v, previous_f = vh, f_sum * (1.0 / substeps)
+        row = table[k]
+        row[:, _HX:_HX + 3] = xh
+        row[:, _HV:_HV + 3] = vh
+        row[:, _OX:_OX + 2] = objects[:, 0:2]
+        row[:, _TX:_TX + 3] = target
+        row[:, _FT:_FT + 3] = force_command - out.force_gravity - guide
+        row[:, _FD:_FD + 3] = out.force_damping
+        row[:, _FI:_FI + 3] = out.force_inertia
+        row[:, _FO:_FO + 3] = out.force_coupling
+        row[:, _FP:_FP + 3] = out.force_passivity
+        row[:, _FG:_FG + 3] = out.force_gravity
+        row[:, _FGD:_FGD + 3] = guide
+        row[:, _FC:_FC + 3] = force_command
+        row[:, _ALPHA] = out.passivity_alpha
+        d = xh - origins
+        stable = (alive & ((d * d).sum(axis=1) < travel2) & ((vh * vh).sum(axis=1) < speed2)
+                  & ((objects[:, 3:5] ** 2).sum(axis=1) < speed2)
+                  & np.isfinite(objects[:, 0] + objects[:, 1]) & np.isfinite(force_command.sum(1)))
+        blown = active & ~stable
+        if blown.any():
+            unstable |= blown
+            length[blown] = k + 1
+        ended = active.copy()  # the rows finished at the next tick: every trial active now
+        active &= stable & (k + 1 < length)
+        live = np.flatnonzero(active).tolist()
+        if not live:
+            break
+    _, vh = arms.handle_motion()
+    rows_last = np.maximum(length - 1, 0)
+    last = table[rows_last, np.arange(trials)]  # a copy: written back below
+    _finish_hand_force(last, previous_v, previous_f, vh, m_h, hands.hand_weight, per_tick, ended)
+    table[rows_last, np.arange(trials)] = last
+    results = []
+    for i in range(trials):
+        status = "unstable" if unstable[i] else "ok"
+        rows = np.ascontiguousarray(table[:length[i], i].T)
+        placed = status != "unstable" and _placed(scenes[i], env)
+        results.append((status, rows, placed, int(saturated_ticks[i])))
+    return results
 
 
-def _finish_hand_force(row: list[float], previous: tuple[list[float], list[float]],
-                       velocity: list[float], m_h: float, hand_weight: list[float],
-                       per_tick: float) -> None:
+def _finish_hand_force(rows: np.ndarray, velocity: np.ndarray, muscle: np.ndarray,
+                       velocity_next: np.ndarray, m_h: float, hand_weight: np.ndarray,
+                       per_tick: float, which: np.ndarray) -> None:
     """Mean force of the hand on the handle over a tick, from the hand's momentum balance:
-    ``mean muscle force + hand weight - m_h (v(k+1) - v(k)) / T``, into ``row``."""
-    (a0, a1, a2), (m0, m1, m2) = previous
-    b0, b1, b2 = velocity
-    w0, w1, w2 = hand_weight
-    row[_FH:_FH + 3] = (m0 + w0 - m_h * (b0 - a0) * per_tick, m1 + w1 - m_h * (b1 - a1) * per_tick,
-                        m2 + w2 - m_h * (b2 - a2) * per_tick)
+    ``mean muscle force + hand weight - m_h (v(k+1) - v(k)) / T``, into ``rows`` (trials x
+    fields) for the trials in ``which``."""
+    force = muscle + hand_weight - (velocity_next - velocity) * (m_h * per_tick)
+    rows[which, _FH:_FH + 3] = force[which]
 
 
 def _placed(scene: PickPlaceScene, env: PickPlaceConfig) -> bool:
@@ -711,21 +734,80 @@ def run_pick_place(params: FrictionTrialParams, participant: CarrierParticipant,
     """
     if kind not in ("virtual", "real"):
         raise ValueError(f"kind must be 'virtual' or 'real', found {kind!r}")
-    ctrl, env, task = params.controller, params.environment, params.task
-    period = ctrl.period_s
+    if kind == "real":
+        reach, n, status = _plan(params, participant, rng)
+        table, placed = _run_real(params, participant, reach, n)
+        return _result(params, participant, questions, rng, "real", None, reach,
+                       (status, table, placed, 0))
+    return run_pick_place_batch([params], participant, questions, [rng], [reference])[0]
+
+
+def run_pick_place_batch(params: list[FrictionTrialParams], participant: CarrierParticipant,
+                         questions: list[Question], rngs: list[np.random.Generator],
+                         references: list[dict[str, float] | None]) -> list[TrialResult]:
+    """Simulate virtual trials of one participant in lockstep batches and collect the answers.
+
+    The trials are physically independent (each its own arm, scene and planned path); those
+    with the same arm, scene, task and controller structure (:func:`_batch_key`) run as one
+    batch, each with its own chain parameters. Every trial's result is what
+    :func:`run_pick_place` gives for it alone, to rounding (the batch reorders no arithmetic
+    within a trial but evaluates some of it through other numpy and Pinocchio routines).
+
+    Parameters
+    ----------
+    params : list of FrictionTrialParams
+        The trials' parameters.
+    participant : CarrierParticipant
+        Who performs them.
+    questions : list of Question
+        The questionnaire answered after each trial.
+    rngs : list of numpy.random.Generator
+        Each trial's own generator (as for :func:`run_pick_place`).
+    references : list of dict or None
+        Measures of the real trial before each one.
+
+    Returns
+    -------
+    list of TrialResult
+        In the order of ``params``.
+    """
+    plans = [_plan(p, participant, rng) for p, rng in zip(params, rngs)]
+    groups: dict[tuple, list[int]] = {}
+    for i, p in enumerate(params):
+        groups.setdefault(_batch_key(p), []).append(i)
+    runs: list = [None] * len(params)
+    for members in groups.values():
+        loops = _run_virtual([params[i] for i in members], participant,
+                             [plans[i][0] for i in members], [plans[i][1] for i in members])
+        for i, (status, table, placed, saturated) in zip(members, loops):
+            runs[i] = (status if status == "unstable" else plans[i][2], table, placed, saturated)
+    return [_result(p, participant, questions, rng, "virtual", reference, plan[0], run)
+            for p, rng, reference, plan, run in zip(params, rngs, references, plans, runs)]
+
+
+def _plan(params: FrictionTrialParams, participant: CarrierParticipant,
+          rng: np.random.Generator) -> tuple[object, int, str]:
+    """The trial's planned path (drawn from its generator), its number of ticks and its status
+    so far (``time_limit`` when the movement and hold outlast the limit)."""
+    env, task = params.environment, params.task
+    period = params.controller.period_s
     start, via, end = _scene_path(env, task)
     reach = participant.reach(start, via, end, rng, task.movement_time_range_s)
     n = round((reach.duration + task.hold_s) / period)
     t_max = round(task.time_limit_s / period)
-    status = "ok"
     if n > t_max:
-        n, status = t_max, "time_limit"
-    saturated_ticks = 0
-    if kind == "real":
-        table, placed = _run_real(params, participant, reach, n)
-    else:
-        status, table, placed, saturated_ticks = _run_virtual(params, participant, reach, n,
-                                                              status)
+        return reach, t_max, "time_limit"
+    return reach, n, "ok"
+
+
+def _result(params: FrictionTrialParams, participant: CarrierParticipant,
+            questions: list[Question], rng: np.random.Generator, kind: str,
+            reference: dict[str, float] | None, reach,
+            run: tuple[str, np.ndarray, bool, int]) -> TrialResult:
+    """Measures and answers of a simulated trial."""
+    status, table, placed, saturated_ticks = run
+    ctrl, env = params.controller, params.environment
+    period = ctrl.period_s
     movement_ticks = round(reach.duration / period)
     direction = 1.0 if env.end > env.start else -1.0
     measures = _measures(table, period, movement_ticks, reach.duration, placed, kind == "real",

@@ -255,6 +255,9 @@ class TaskState(NamedTuple):
     """The object has touched the cylinder since the reset (a collision with the obstacle)."""
 
 
+_SET_FORCE = pymunk.Body.force.fset
+
+
 class PickPlaceScene:
     """The pick-and-place scene stepped at the controller rate.
 
@@ -398,8 +401,9 @@ class PickPlaceScene:
         h = dt / n
         body, space = self.body, self.space
         self._impulses[:] = _NO_CONTACT
+        set_force = _SET_FORCE  # the property's setter, without pymunk's attribute guard
         for _ in range(n):
-            body.force = force_xy  # pymunk clears forces after every step: set them again
+            set_force(body, force_xy)  # pymunk clears forces after every step: set them again
             if torque:
                 body.torque = torque
             space.step(h)
@@ -413,8 +417,11 @@ class PickPlaceScene:
         body, j = self.body, self._impulses
         x, y = body.position
         vx, vy = body.velocity
-        angle = body.angle
-        self.sample[:] = (x, y, angle, vx, vy, body.angular_velocity,  # SAMPLE_FIELDS order
+        if self.config.object_rotates:
+            angle, omega = body.angle, body.angular_velocity
+        else:  # an infinite moment of inertia: the object never turns
+            angle = omega = 0.0
+        self.sample[:] = (x, y, angle, vx, vy, omega,  # SAMPLE_FIELDS order
                           j[0] * per_s, j[1] * per_s, j[2] * per_s, j[3] * per_s)
         if not (self._picked_up and self._over_cylinder):  # once both are set, nothing to do
             half_w, half_h = self._extents(angle)

@@ -55,6 +55,10 @@ class TaskSpec:
     rate_many: Callable[..., Any]
     """``rate_many(question, measures, traits, bias, rng)``: answers for many trials at once
     from their measures (the digital twin redraws answers with it)."""
+    run_batch: Callable[..., Any] | None = None
+    """``run_batch(params_list, participant, questions, rngs, references) -> [TrialResult]``:
+    many virtual trials of one participant at once, each with the result ``run`` gives it (the
+    task steps them in lockstep, sharing the interpreter's cost); None: trials run one by one."""
     reference_trials: bool = False
     """Whether the task has reference trials with the real object (``trial.reference: real``):
     ``run(..., kind="real")`` simulates one, and ``run(..., reference=measures)`` rates a
@@ -89,6 +93,7 @@ TASKS: dict[str, TaskSpec] = {
         participant=carrier.CarrierParticipant,
         run=friction_task.run_pick_place,
         rate_many=carrier.rate_many,
+        run_batch=friction_task.run_pick_place_batch,
         reference_trials=True,
     ),
 }
