@@ -1,21 +1,27 @@
 """Cost of the friction study's trial loop against the library calls it cannot avoid.
 
-For one virtual trial of condition C8 of protocols/friction_compensation.yaml this prints:
+A session simulates a participant's virtual trials in lockstep batches (one batch for the 16
+virtual trials of a participant of protocols/friction_compensation.yaml, their real trials
+first). For that batch, and for one trial of condition C8 alone (a batch of one), this prints:
 
-- the bare library calls a simulated controller step needs, each with its count per step and its
-  cost per call measured in this process: the arm's RK4 (``pin.aba`` at each of the four stages
-  of each sub-step, and the handle Jacobian at each stage for the hand force's joint torque
-  ``J(q)^T f``; the first of them also gives the hand the handle's position and velocity), the
-  controller's own Pinocchio calls for the protocol's chain (the handle Jacobian at the measured
-  state, ``pin.computeGeneralizedGravity`` for a gravity compensation, ``pin.rnea`` on the
-  gravity-free model for an inertia compensation), and the scene's pymunk calls (the coupling
-  force set on the object and ``Space.step``, timed by replaying the trial's coupling forces on a
-  fresh scene, so with the trial's contacts but without the scene's Python contact callbacks);
-- the Pinocchio and pymunk calls the loop really makes per step, counted in one trial (setup
-  included), so that calls left out of the bare list are visible;
-- the cost per controller step, the bare calls' cost, their ratio, the cost of one tick of the
-  controller chain alone, the cost of recording the trial as a session does, and the real-time
-  factor with and without recording.
+- the bare library calls a simulated controller step of one trial needs, each with its count
+  per step and its cost per single call measured in this process: the arm's RK4 (``pin.aba`` at
+  each of the four stages of each sub-step, and the handle Jacobian at each stage for the hand
+  force's joint torque ``J(q)^T f``; the first of them also gives the hand the handle's position
+  and velocity), the controller's own Pinocchio calls for the protocol's chain (the handle
+  Jacobian at the measured state, ``pin.computeGeneralizedGravity`` for a gravity compensation,
+  ``pin.rnea`` on the gravity-free model for an inertia compensation), and the scene's pymunk
+  calls (the coupling force set on the object and ``Space.step``, timed by replaying the C8
+  trial's coupling forces on a fresh scene, so with the trial's contacts but without the scene's
+  Python contact callbacks). The batch makes the same calls, the dynamics batched
+  (``pin.abaInParallel``, ``pin.rneaInParallel``, cheaper per arm than single calls): the single
+  calls' cost is the conservative floor;
+- the Pinocchio and pymunk calls the loop really makes per trial step, counted in one run
+  (setup included; a batched call counts once per arm), so that calls left out of the bare list
+  are visible;
+- the cost per trial step, the bare calls' cost, their ratio, the cost of one tick of the
+  controller chain alone (one trial, and per trial in the batch), the cost of recording a trial
+  as a session does, and the real-time factor with and without recording.
 
 Run: .venv/bin/python benchmarks/trial_loop.py
 """
@@ -30,8 +36,8 @@ import numpy as np
 import pinocchio as pin
 import pymunk
 
-from study.protocol import load_protocol
-from study.session import draw_participant
+from study.protocol import load_protocol, make_plan
+from study.session import draw_participant, run_planned_trial
 from study.sim.arm import ArmDevice
 from study.sim.controllers import (
     ControllerChain,
@@ -42,8 +48,9 @@ from study.sim.pick_place import SCENE_X_AXIS, SCENE_Y_AXIS, PickPlaceScene
 from timing import best_of, per_call, recording_cost
 
 PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "friction_compensation.yaml"
-_COUNTED = ("aba", "computeFrameJacobian", "computeGeneralizedGravity", "rnea",
-            "forwardDynamics", "framesForwardKinematics", "crba", "nonLinearEffects")
+_COUNTED = ("aba", "abaInParallel", "computeFrameJacobian", "computeGeneralizedGravity", "rnea",
+            "rneaInParallel", "forwardDynamics", "framesForwardKinematics", "crba",
+            "nonLinearEffects")
 
 
 def _handle_frame(model: pin.Model, name: str) -> int:
@@ -59,9 +66,11 @@ def _count_calls(trial: Callable[[], Any]) -> dict[str, int]:
     space_step = pymunk.Space.step
 
     def counted(name: str, fn: Callable) -> Callable:
+        batched = name.endswith("InParallel")  # (threads, pool, q, ...): one column per arm
+
         @functools.wraps(fn)
         def wrapper(*args: Any, **kwargs: Any) -> Any:
-            counts[name] += 1
+            counts[name] += args[2].shape[1] if batched else 1
             return fn(*args, **kwargs)
         return wrapper
 
@@ -80,22 +89,40 @@ def _count_calls(trial: Callable[[], Any]) -> dict[str, int]:
 def main() -> None:
     protocol = load_protocol(PROTOCOL)
     task = protocol.task
+    questions = list(protocol.questions)
+    participant = draw_participant(protocol, 0)
+    planned = make_plan(protocol).for_participant(0)
+    # The session's real trials give each virtual trial its reference.
+    references, reference = [], None
+    for trial in planned:
+        if trial.kind == "real":
+            reference = dict(run_planned_trial(protocol, participant, questions, trial,
+                                               None).measures)
+        else:
+            references.append(reference)
+    virtual = [t for t in planned if t.kind == "virtual"]
+    batch_params = [protocol.trial_params(t.condition) for t in virtual]
+
+    def batch():
+        return task.run_batch(batch_params, participant, questions,
+                              [np.random.default_rng(t.seed) for t in virtual], references)
+
+    batch_results = batch()
+    batch_steps = sum(r.n_samples for r in batch_results)
+    batch_loop = best_of(batch, 3)
+    made = _count_calls(batch)
+
     condition = protocol.conditions[-1]
     params = protocol.trial_params(condition)
     ctrl, env = params.controller, params.environment
-    participant = draw_participant(protocol, 0)
-    questions = list(protocol.questions)
-    real = task.run(protocol.reference_params(), participant, questions,
-                    np.random.default_rng(1), kind="real")
 
     def trial():
         return task.run(params, participant, questions, np.random.default_rng(2),
-                        reference=real.measures)
+                        reference=references[0])
 
     result = trial()
     n = result.n_samples
-    loop = best_of(trial, 5)
-    made = _count_calls(trial)
+    loop = best_of(trial, 3)
 
     # The simulated arm (the hand's mass at the handle) and the controller's model of it.
     substeps = params.device.substeps
@@ -179,30 +206,54 @@ def main() -> None:
     ]
     bare = sum(count * each for _, count, each, _ in bare_list) * n
 
-    # The controller chain alone: one tick at the posture above, the object 1 mm below the handle.
+    # The controller chain alone: one tick at the posture above, the object 1 mm below the
+    # handle; one trial, and the 16 trials of the batch with their conditions' chains.
     chain = ControllerChain(ctrl, controller_arm, object_mass_kg=env.object_mass)
     x_o = controller_arm.handle_position(q) + np.array([0.0, 0.0, -0.001])
     v_o = np.array([0.05, 0.0, 0.0])
     chain_tick = cost(lambda: chain.compute(q, v, x_o, v_o))
+    trials = len(batch_params)
+    chains = ControllerChain([p.controller for p in batch_params], controller_arm,
+                             object_mass_kg=env.object_mass)
+    qs, vs = np.tile(q, (trials, 1)), np.tile(v, (trials, 1))
+    x_os, v_os = np.tile(x_o, (trials, 1)), np.tile(v_o, (trials, 1))
+    batch_tick = cost(lambda: chains.compute(qs, vs, x_os, v_os)) / trials
 
     rec = recording_cost(task, result, 5)
+    per_step = bare / n
+    batch_sim_s = sum(r.duration_s for r in batch_results)
 
     sim_s = result.duration_s
-    print(f"trial: {condition.name}, {n} steps ({sim_s:.3f} s simulated), status {result.status}")
-    print("bare library calls per step (what a simulated step needs; cost per call measured here):")
+    print(f"participant 1: {trials} virtual trials in one batch, {batch_steps} trial steps "
+          f"({batch_sim_s:.1f} s simulated), status "
+          + ", ".join(sorted({r.status for r in batch_results})))
+    print(f"one trial alone: {condition.name}, {n} steps ({sim_s:.3f} s simulated), status "
+          f"{result.status}")
+    print("bare library calls per step (what a simulated step needs; cost per single call "
+          "measured here):")
     for name, count, each, what in bare_list:
         print(f"  {name:30s} x{count:<2d} {each * 1e6:6.2f} us  {what}")
     if drift > 1e-9:
         print(f"  (the scene replay left the trial's object path by {drift:.1e} m)")
-    print("calls the loop makes per step (one trial, setup included): "
-          + ", ".join(f"{name} {count / n:.2f}" for name, count in made.items() if count))
-    print(f"loop step                 {loop / n * 1e6:8.1f} us")
-    print(f"bare calls per step       {bare / n * 1e6:8.1f} us")
-    print(f"controller chain per tick {chain_tick * 1e6:8.1f} us  (ControllerChain.compute alone)")
-    print(f"step / bare calls         {loop / bare:8.2f}   (target <= 3)")
-    print(f"recording per step        {rec / n * 1e6:8.1f} us  (+{rec / loop:.0%} of the loop; "
-          "target <= 25 %)")
-    print(f"real-time factor          {sim_s / loop:8.2f} x without recording, "
+    print("calls the batch makes per trial step (setup included; batched calls per arm): "
+          + ", ".join(f"{name} {count / batch_steps:.2f}" for name, count in made.items()
+                      if count))
+    print(f"bare calls per step          {per_step * 1e6:8.1f} us")
+    print(f"batch: step per trial        {batch_loop / batch_steps * 1e6:8.1f} us")
+    print(f"batch: step / bare calls     {batch_loop / batch_steps / per_step:8.2f}   "
+          "(target <= 3)")
+    print(f"batch: chain per trial tick  {batch_tick * 1e6:8.1f} us  (ControllerChain.compute "
+          "alone)")
+    print(f"alone: step                  {loop / n * 1e6:8.1f} us")
+    print(f"alone: step / bare calls     {loop / n / per_step:8.2f}")
+    print(f"alone: chain tick            {chain_tick * 1e6:8.1f} us")
+    print(f"recording per step           {rec / n * 1e6:8.1f} us  (+{rec / n / (batch_loop / batch_steps):.0%} "
+          "of the batch's step; target <= 25 %)")
+    rt = batch_sim_s / batch_loop
+    rt_rec = batch_sim_s / (batch_loop + rec / n * batch_steps)
+    print(f"real-time factor (batch)     {rt:8.2f} x without recording, {rt_rec:.2f} x with "
+          "(trial seconds simulated per second)")
+    print(f"real-time factor (alone)     {sim_s / loop:8.2f} x without recording, "
           f"{sim_s / (loop + rec):.2f} x with")
 
 

@@ -17,9 +17,11 @@ the Pinocchio configuration is ``theta = S q`` with a constant matrix ``S``. The
 Plant. ``M(q) qdd + c(q, qd) + g(q) = tau_motor + J(q)^T f_hand - B qd - K (q - q_rest)`` with
 ``B`` the sum of viscous friction and joint damping (Pinocchio ignores URDF ``<dynamics>``, so
 these are added here) and the rotor armature ``eta^2 J_m`` in ``M`` (``model.armature``, on the
-motor joints). Forward dynamics: ``pin.aba`` for a serial arm; for a closed chain
-``pin.forwardDynamics`` with the loop as the joint-space constraint ``C theta_dd = 0``
-(``C S = 0``), whose solution is the reduced equation above (``pin.aba`` does not handle loops).
+motor joints). Forward dynamics: the articulated-body algorithm for a serial arm
+(``pin.abaInParallel`` over the arms of a batch; ``pin.aba`` arm by arm if the device joints are
+not Pinocchio's in order); for a closed chain ``pin.forwardDynamics`` with the loop as the
+joint-space constraint ``C theta_dd = 0`` (``C S = 0``), whose solution is the reduced equation
+above (``pin.aba`` does not handle loops).
 
 Integration. The controller holds the motor torque and the hand force constant over a period
 (zero-order hold); inside it the plant is smooth, and :meth:`ArmDevice.step` integrates it with
@@ -33,33 +35,27 @@ with 16 sub-steps, four times the model evaluations, only to 1e-2 to 3e-2, as la
 joint damping of a light arm dissipates. That accuracy is what lets energy balances (work in =
 change of kinetic and potential energy + dissipation) be checked to 1e-6. The ``substeps`` keep
 ``h`` far inside RK4's stability limit for the fastest passive mode (``max eig(M^-1 B) h`` below
-0.02, against a limit of 2.8).
+0.02, against a limit of 2.8). The hand force's torque ``J(q)^T f`` is re-evaluated at every
+stage, as the plant's equation says: holding it at the sub-step start, as the force itself is
+held, would save three Jacobians per sub-step but moves the handle of a friction-study trial by
+up to 1e-5 m (4e-5 m once the encoders' quantisation amplifies it, over conditions C1 and C8 for
+two participants), which is not negligible.
 
-Implementation. A step is dominated by its Pinocchio calls (four ``pin.aba`` and, with a hand
-force, four handle Jacobians per sub-step) and by the Python around them, so the integrator keeps
-the state in preallocated arrays: each stage's state is one product of the RK4 coefficients with
-the rows ``(q, qd, a1, a2, a3, a4)`` known so far (the nested stage expressions written out, which
-reorders floating-point arithmetic only), and each stage's joint torque one product
-``[f, q, qd, 1] [J; -K; -B; tau + K q_rest]``. The hand force's torque ``J(q)^T f`` is
-re-evaluated at every stage, as the plant's equation says: holding it at the sub-step start, as
-the force itself is held, would save three Jacobians per sub-step but moves the handle of a
-friction-study trial by up to 1e-5 m (4e-5 m once the encoders' quantisation amplifies it, over
-conditions C1 and C8 for two participants), which is not negligible. A trial loop uses
-:meth:`ArmDevice.step_unchecked` (no input checks), :meth:`ArmDevice.sample_floats` (Python
-floats) and :meth:`ArmDevice.handle_motion` (the handle's true position and velocity, whose
-Jacobian the next step's first stage reuses).
+Sensing (:meth:`ArmBatch.sample`, :meth:`ArmDevice.sample`): what a controller reads,
+encoder-quantised joint angles and a first-order low-pass of their backward difference over the
+simulated time since the previous reading.
 
-Sensing. :meth:`ArmDevice.sample` returns what a controller reads: encoder-quantised joint angles
-and a first-order low-pass of their backward difference.
-
-Batches. :class:`ArmBatch` steps ``n`` copies of one device in lockstep, one trial each, with the
-same plant, integrator (one RK4 sub-step per call) and sensing on ``(n, joints)`` arrays: a stage
-is one ``pin.abaInParallel`` over all arms, the handle Jacobians arm by arm, and a few numpy calls
-whose cost the arms share. Arms can be paused (an ``active`` mask) and a diverging arm is frozen
-at its last finite state while the others go on.
-
-A diverging simulation (non-finite state) stops integrating; :meth:`ArmDevice.step` returns
-``False`` and :attr:`ArmDevice.diverged` is set.
+Batches and devices. The integrator and the sensing are implemented once, in :class:`ArmBatch`:
+``n`` copies of one device stepped in lockstep, one trial each, on ``(n, joints)`` arrays, one RK4
+sub-step per :meth:`ArmBatch.step`. A stage is one ``pin.abaInParallel`` over all arms (arm by
+arm for a closed chain), the handle Jacobians arm by arm, and a few numpy calls whose cost the
+arms share. Arms can be paused (an ``active`` mask), and a diverging arm (non-finite state) stops
+integrating and is frozen at its last finite state while the others go on. :class:`ArmDevice`
+holds the model and its Pinocchio terms for controllers (mass matrix, gravity, Jacobians,
+energies) and is one arm of a batch of its own: its :meth:`~ArmDevice.reset`,
+:meth:`~ArmDevice.sample` and :meth:`~ArmDevice.step` (its ``substeps`` sub-steps, each one
+:meth:`ArmBatch.step`) and its state are that arm's. Once it diverged, :meth:`ArmDevice.step`
+returns ``False`` and :attr:`ArmDevice.diverged` is set.
 """
 
 from __future__ import annotations
@@ -209,9 +205,16 @@ class ArmDevice:
     time : float
         Simulated time since the last :meth:`reset`, s.
     diverged : bool
-        Set once the state became non-finite; the device then no longer integrates.
+        Set once the state became non-finite; the device then keeps its last finite state and
+        no longer integrates.
     model, data : pinocchio.Model, pinocchio.Data
-        The Pinocchio model (armature and gravity set) and its workspace.
+        The Pinocchio model (armature and gravity set) and the workspace of the model terms
+        (:meth:`mass_matrix`, :meth:`handle_jacobian`, ...).
+
+    Notes
+    -----
+    The state, the sensing and the integrator are those of one arm of an :class:`ArmBatch` the
+    device builds for itself (given the new model by :meth:`add_handle_mass`, keeping the state).
     joint_map : numpy.ndarray
         ``S`` with Pinocchio's ``theta = S q`` (``model.nv`` x number of device joints).
     """
@@ -282,50 +285,21 @@ class ArmDevice:
         self._k_rest = self._k * self._q_rest
         self._limit = np.asarray(config.torque_limit, float)
         self._resolution = np.asarray(config.encoder_resolution, float)
-        self._resolution_list = self._resolution.tolist()
         self._substeps = config.substeps
         if velocity_filter_hz is not None and not velocity_filter_hz > 0:
             raise ValueError("velocity_filter_hz must be positive or None")
         self._filter_rad_s = (2.0 * math.pi * velocity_filter_hz
                               if velocity_filter_hz is not None else None)
 
-        # The integrator's arrays, written in place (see step_unchecked).
-        # Rows q, qd (the state) and the accelerations of the four RK4 stages, device joints.
-        self._rows = np.zeros((6, n))
-        # Input vector [f_hand (3), 0 (3), q_s, qd_s, 1] of the joint torque of a stage
-        # (T = input @ torque_map); q_s and qd_s are also the inputs of the Pinocchio calls.
-        self._input = np.zeros(7 + 2 * n)
-        self._input[-1] = 1.0
-        self._force_in = self._input[:3]
-        self._stage_state = self._input[6:6 + 2 * n].reshape(2, n)
-        self._q_in = self._input[6:6 + n]
-        self._qd_in = self._input[6 + n:6 + 2 * n]
-        # Rows: the handle Jacobian (6; left zero for a remapped arm, whose hand force acts in
-        # Pinocchio's coordinates), -K, -B, and tau + K q_rest.
-        self._torque_map = np.zeros((7 + 2 * n, n))
-        self._torque_map[6:6 + n] = np.diag(-self._k)
-        self._torque_map[6 + n:6 + 2 * n] = np.diag(self._neg_b)
-        self._tau_in = np.zeros(n)
-        self._new_state = np.zeros((2, n))
-        self._tau_row = self._torque_map[-1]
-        self._known_rows = [self._rows[:k] for k in range(7)]  # views: the rows known so far
-        self._tableau_h = math.nan
-        self._tableau: list[tuple[int, np.ndarray, np.ndarray]] = []
-        self._final = np.zeros((2, 6))
-        self._bind_data()
-        self.reset()
-
-    def _bind_data(self) -> None:
-        """(Re)create the Pinocchio workspace, the view of the handle's world position in it and
-        the integrator's dynamics on it."""
-        self.data = self.model.createData()
-        # A view into data.oMf: every Jacobian of the handle frame updates it in place.
-        self._handle_translation = self.data.oMf[self._frame].translation
-        self._acceleration = (self._serial_acceleration() if self._identity
-                              else self._acceleration_mapped)
+        self.data = model.createData()
+        # The state, sensing and integrator: one arm of a batch.
+        self._batch = ArmBatch(self, 1)
 
     def add_handle_mass(self, mass: float) -> None:
         """Add a point mass at the handle frame's origin to the simulated arm (e.g. the hand's).
+
+        The arm keeps its state, encoder reading and velocity estimate; batches built from the
+        device before the call keep the model they copied.
 
         Parameters
         ----------
@@ -335,51 +309,57 @@ class ArmDevice:
         frame = self.model.frames[self._frame]
         point = pin.Inertia(float(mass), frame.placement.translation, np.zeros((3, 3)))
         self.model.inertias[frame.parentJoint] = self.model.inertias[frame.parentJoint] + point
-        self._bind_data()
+        self.data = self.model.createData()
+        self._batch._bind_model(self.model.copy())
 
     # -- state and sensing -------------------------------------------------------------------
 
     @property
     def q(self) -> np.ndarray:
         """True joint angles, rad (a copy)."""
-        return self._rows[0].copy()
+        return self._batch.q[0]
 
     @property
     def qd(self) -> np.ndarray:
         """True joint velocities, rad/s (a copy)."""
-        return self._rows[1].copy()
+        return self._batch.qd[0]
 
     @property
     def q_measured(self) -> np.ndarray:
         """Encoder angles read by the last :meth:`sample`, rad (a copy)."""
-        return np.array(self._q_measured)
+        return self._batch.q_measured[0]
 
     @property
     def qd_estimated(self) -> np.ndarray:
         """Velocity estimate of the last :meth:`sample`, rad/s (a copy)."""
-        return np.array(self._qd_estimated)
+        return self._batch.qd_estimated[0]
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the last :meth:`reset`, s; it stops once the arm diverged."""
+        return float(self._batch.time[0])
+
+    @property
+    def diverged(self) -> bool:
+        """Whether the state became non-finite; the arm then keeps its last finite state and no
+        longer integrates until :meth:`reset`."""
+        return bool(self._batch.diverged[0])
 
     def reset(self, q: Any = None, qd: Any = None) -> None:
-        """Put the arm at ``q`` (default: the config's home posture) with velocity ``qd`` (rest)."""
-        rows = self._rows
-        rows.fill(0.0)
-        rows[0] = np.array(self.config.home if q is None else q, dtype=float).reshape(self.n)
+        """Put the arm at ``q`` (default: the config's home posture) with velocity ``qd`` (rest);
+        time, encoder reading and velocity estimate start again (:meth:`ArmBatch.reset`)."""
+        q = np.array(self.config.home if q is None else q, dtype=float).reshape(self.n)
         if qd is not None:
-            rows[1] = np.array(qd, dtype=float).reshape(self.n)
-        self.time = 0.0
-        self.diverged = not math.isfinite(float(rows[:2].sum()))
-        self._q_measured = self.quantise(rows[0]).tolist()
-        self._qd_estimated = [0.0] * self.n
-        self._since_sample = 0.0
-        self._jacobian_at_state = False
+            qd = np.array(qd, dtype=float).reshape(self.n)
+        self._batch.reset(q, qd)
 
     def quantise(self, q: Any) -> np.ndarray:
         """Joint angles as the encoders report them, rad."""
-        res = self._resolution
-        return np.round(np.asarray(q, dtype=float) / res) * res
+        return self._batch._quantise(np.asarray(q, dtype=float))
 
     def sample(self) -> tuple[np.ndarray, np.ndarray]:
-        """Read the encoders and update the velocity estimate, as the controller does each tick.
+        """Read the encoders and update the velocity estimate, as the controller does each tick
+        (:meth:`ArmBatch.sample`).
 
         The backward difference is taken over the simulated time since the previous sample.
 
@@ -390,35 +370,8 @@ class ArmDevice:
         qd_estimated : numpy.ndarray
             Low-pass filtered backward-difference velocity, rad/s.
         """
-        qm, qd = self.sample_floats()
-        return np.array(qm), np.array(qd)
-
-    def sample_floats(self) -> tuple[list[float], list[float]]:
-        """:meth:`sample` in Python floats, for a trial loop (a few joints: float arithmetic
-        costs a fraction of a numpy call).
-
-        Returns
-        -------
-        q_measured, qd_estimated : list of float
-            Encoder angles (rad) and velocity estimate (rad/s); the device's own lists, to read
-            only.
-        """
-        if self.diverged:  # round() refuses NaN and infinities, np.round passes them through
-            qm = self.quantise(self._rows[0]).tolist()
-        else:  # round() rounds half to even, as np.round: the same counts
-            qm = [round(x / r) * r for x, r in zip(self._rows[0].tolist(), self._resolution_list)]
-        dt = self._since_sample
-        if dt > 0.0:
-            previous = self._q_measured
-            if self._filter_rad_s is None:
-                self._qd_estimated = [(a - b) / dt for a, b in zip(qm, previous)]
-            else:
-                alpha = -math.expm1(-self._filter_rad_s * dt)
-                self._qd_estimated = [e + alpha * ((a - b) / dt - e)
-                                      for e, a, b in zip(self._qd_estimated, qm, previous)]
-        self._q_measured = qm
-        self._since_sample = 0.0
-        return qm, self._qd_estimated
+        q_measured, qd_estimated = self._batch.sample()
+        return q_measured[0].copy(), qd_estimated[0].copy()
 
     def saturate(self, tau: Any) -> np.ndarray:
         """Motor torques the amplifiers can deliver, N m (clipped joint by joint)."""
@@ -427,7 +380,8 @@ class ArmDevice:
     # -- simulation --------------------------------------------------------------------------
 
     def step(self, tau_motor: Any, f_hand_world: Any, period: float) -> bool:
-        """Advance the arm by one controller period with the inputs held (zero-order hold).
+        """Advance the arm by one controller period with the inputs held (zero-order hold):
+        ``substeps`` RK4 sub-steps of ``period / substeps``, each one :meth:`ArmBatch.step`.
 
         Parameters
         ----------
@@ -442,7 +396,9 @@ class ArmDevice:
         Returns
         -------
         bool
-            ``True`` while the state is finite; ``False`` once the simulation diverged.
+            ``True`` while the state is finite; ``False`` once the simulation diverged (in this
+            or an earlier step; the arm then keeps the state of its last finite sub-step, see
+            :attr:`diverged`).
         """
         if self.diverged:
             return False
@@ -458,144 +414,19 @@ class ArmDevice:
                 raise ValueError(f"f_hand_world has shape {force.shape}, expected (3,)")
             if not force.any():
                 force = None
-        return self.step_unchecked(tau, force, period)
-
-    def step_unchecked(self, tau: Any, force: Any, period: float) -> bool:
-        """:meth:`step` without validation, for a trial loop.
-
-        Parameters
-        ----------
-        tau : sequence of float
-            Motor torques, N m, one per device joint.
-        force : sequence of float or None
-            Hand force at the handle, world, N (three values), or ``None``.
-        period : float
-            Controller period, s (positive).
-
-        Returns
-        -------
-        bool
-            ``True`` while the state is finite.
-
-        Notes
-        -----
-        Classical RK4 on the second-order system, each stage's state formed from the rows
-        ``(q, qd, a1, a2, a3, a4)`` known so far by one product with the method's coefficients
-        (:meth:`_set_tableau`), each stage's joint torque by one product
-        ``[f, 0, q_s, qd_s, 1] @ [J; -K; -B; tau + K q_rest]``: a handful of numpy calls per
-        stage around the two Pinocchio calls. The first stage reuses the Jacobian of
-        :meth:`handle_motion` if that was taken at this state.
-        """
-        if self.diverged:
-            return False
         h = period / self._substeps
-        if h != self._tableau_h:
-            self._set_tableau(h)
-        rows, state, acceleration = self._rows, self._stage_state, self._acceleration
-        state_rows, new_state = self._known_rows[2], self._new_state
-        push = force is not None
-        self._force_in[:] = force if push else (0.0, 0.0, 0.0)
-        self._tau_row[:] = tau
-        if self._has_spring:
-            self._tau_row += self._k_rest
-        jacobian_known = push and self._jacobian_at_state
+        step = self._batch.step
         for _ in range(self._substeps):
-            if not jacobian_known:
-                state[:] = state_rows
-            acceleration(2, push and not jacobian_known)
-            for row, coefficients, known in self._tableau:
-                np.dot(coefficients, known, out=state)
-                acceleration(row, push)
-            np.dot(self._final, rows, out=new_state)
-            state_rows[:] = new_state
-            jacobian_known = False
-        self._jacobian_at_state = False
-        self.time += period
-        self._since_sample += period
-        if not math.isfinite(sum(new_state.ravel().tolist())):
-            self.diverged = True
-            return False
+            if not step(tau, force, h)[0]:
+                return False
         return True
-
-    def _set_tableau(self, h: float) -> None:
-        """Coefficients of RK4 with sub-step ``h`` on the rows ``(q, qd, a1, a2, a3, a4)``
-        (:func:`_rk4_tableau`)."""
-        stages, self._final = _rk4_tableau(h)
-        # (row the stage's acceleration goes to, coefficients, the rows they combine)
-        self._tableau = [(k + 3, c, self._known_rows[k + 3]) for k, c in enumerate(stages)]
-        self._tableau_h = h
-
-    def _serial_acceleration(self) -> Callable[[int, bool], None]:
-        """The dynamics of a serial arm for :meth:`step_unchecked`: ``f(row, jacobian)`` writes
-        the joint accelerations (rad/s^2) at the stage state into ``_rows[row]``, first taking
-        the handle Jacobian at that state if ``jacobian`` (else the torque map holds it). A
-        closure over the Pinocchio objects and buffers: at a few microseconds a stage, attribute
-        lookups count."""
-        model, data, frame, world = self.model, self.data, self._frame, pin.LOCAL_WORLD_ALIGNED
-        q, qd, tau = self._q_in, self._qd_in, self._tau_in
-        inputs, torque_map, rows = self._input, self._torque_map, self._rows
-        jacobian, aba, dot = pin.computeFrameJacobian, pin.aba, np.dot
-
-        def acceleration(row: int, take_jacobian: bool) -> None:
-            if take_jacobian:
-                torque_map[:6] = jacobian(model, data, q, frame, world)
-            dot(inputs, torque_map, out=tau)
-            rows[row] = aba(model, data, q, qd, tau)
-
-        return acceleration
-
-    def _acceleration_mapped(self, row: int, jacobian: bool) -> None:
-        """:meth:`_serial_acceleration`'s dynamics for a closed chain or remapped arm: in
-        Pinocchio's coordinates ``theta = S q``, the hand's torque ``J(theta)^T f`` there
-        (``jacobian``: whether there is a hand force)."""
-        s = self.joint_map
-        theta = s @ self._q_in
-        np.dot(self._input, self._torque_map, out=self._tau_in)
-        t = self._place @ self._tau_in
-        if jacobian:
-            jac = pin.computeFrameJacobian(self.model, self.data, theta, self._frame,
-                                           pin.LOCAL_WORLD_ALIGNED)
-            t += jac[:3].T @ self._force_in
-        if self._constraint.shape[0]:
-            acc = pin.forwardDynamics(self.model, self.data, theta, s @ self._qd_in, t,
-                                      self._constraint, self._constraint_drift)
-        else:
-            acc = pin.aba(self.model, self.data, theta, s @ self._qd_in, t)
-        self._rows[row] = acc[self._dev_idx]
-
-    def handle_motion(self) -> tuple[list[float], list[float]]:
-        """Position (m) and velocity (m/s) of the handle at the true state, world axes, as
-        Python floats, for a trial loop. On a serial arm the Jacobian taken here serves the first
-        stage of the next :meth:`step_unchecked` (the hand force at this state needs it)."""
-        self._stage_state[:] = self._known_rows[2]
-        if self._identity:
-            jac = pin.computeFrameJacobian(self.model, self.data, self._q_in, self._frame,
-                                           pin.LOCAL_WORLD_ALIGNED)
-            self._torque_map[:6] = jac
-            self._jacobian_at_state = True
-            velocity = np.dot(jac, self._qd_in).tolist()[:3]  # the linear rows
-        else:
-            s = self.joint_map
-            jac = pin.computeFrameJacobian(self.model, self.data, s @ self._q_in, self._frame,
-                                           pin.LOCAL_WORLD_ALIGNED)
-            velocity = (jac[:3] @ (s @ self._qd_in)).tolist()
-        return self._handle_translation.tolist(), velocity
 
     def forward_dynamics(self, q: Any, qd: Any, tau_motor: Any,
                          f_hand_world: Any = None) -> np.ndarray:
         """Joint accelerations of the plant (rad/s^2): motor torques, hand force, friction,
-        damping and springs, as integrated by :meth:`step`."""
-        push = f_hand_world is not None
-        self._force_in[:] = f_hand_world if push else (0.0, 0.0, 0.0)
-        self._tau_row[:] = tau_motor
-        if self._has_spring:
-            self._tau_row += self._k_rest
-        self._stage_state[0] = q
-        self._stage_state[1] = qd
-        self._jacobian_at_state = False
-        # Row 5 (the last stage's acceleration) is scratch outside step_unchecked.
-        self._acceleration(5, push)
-        return self._rows[5].copy()
+        damping and springs, as integrated by :meth:`step` (:meth:`ArmBatch.forward_dynamics`;
+        the state does not change)."""
+        return self._batch.forward_dynamics(q, qd, tau_motor, f_hand_world)[0]
 
     # -- model terms for controllers ---------------------------------------------------------
 
@@ -673,17 +504,21 @@ class ArmDevice:
 
 class ArmBatch:
     """``n`` copies of one arm stepped in lockstep, one trial each, to share the Python overhead
-    of a step across the trials.
+    of a step across the trials: the arms' integrator and sensing (an :class:`ArmDevice` is one
+    arm of a batch).
 
-    Every arm follows the plant and integrator of :class:`ArmDevice` (one classical RK4 sub-step
-    per :meth:`step`, the hand force's torque ``J(q)^T f`` re-evaluated at every stage) and its
-    sensing (:meth:`sample`), on its own state. A serial arm's stage is one
-    ``pin.abaInParallel`` over all arms and three numpy calls on stacked arrays (the stage state
-    by one product with the RK4 coefficients, copied into the torque input, and the joint torques
-    by one stacked product ``[f, 0, q_s, qd_s, 1] [J; -K; -B; tau + K q_rest]`` per arm, as
-    :class:`ArmDevice` forms them); only the handle Jacobians, which Pinocchio does not batch,
-    are taken arm by arm. A closed chain (``coupled_joints``) or remapped arm is stepped arm by
-    arm with the constrained forward dynamics of :class:`ArmDevice`.
+    Each arm has its own state and follows the plant of the module docstring: one classical RK4
+    sub-step per :meth:`step` with the inputs held, the hand force's torque ``J(q)^T f``
+    re-evaluated at every stage, and the sensing of :meth:`sample`. A serial arm's stage is one
+    ``pin.abaInParallel`` over all arms and three numpy calls on stacked arrays: the stage state
+    by one product of the RK4 coefficients with the rows ``(q, qd, a1, a2, a3, a4)`` known so far
+    (the nested stage expressions written out, :func:`_rk4_tableau`, which reorders
+    floating-point arithmetic only), copied into the torque input, and the joint torques by one
+    stacked product ``[f, 0, q_s, qd_s, 1] [J; -K; -B; tau + K q_rest]`` per arm. Only the handle
+    Jacobians, which Pinocchio does not batch, are taken arm by arm. A closed chain
+    (``coupled_joints``) or remapped arm is stepped arm by arm in Pinocchio's coordinates
+    ``theta = S q``, with the constrained forward dynamics (``pin.forwardDynamics``) on a closed
+    chain and ``pin.aba`` otherwise.
 
     Parameters
     ----------
@@ -710,14 +545,14 @@ class ArmBatch:
     Notes
     -----
     Arrays are indexed ``[arm, joint]`` (``[arm, axis]`` for handle quantities). :attr:`q`,
-    :attr:`qd`, :attr:`time` and :attr:`diverged` are copies. :meth:`sample`,
-    :meth:`handle_motion` and :meth:`step` return read-only views of the batch's own buffers,
-    which the next call of the same method (and :meth:`reset`) overwrites: copy them to keep
-    them.
+    :attr:`qd`, :attr:`q_measured`, :attr:`qd_estimated`, :attr:`time` and :attr:`diverged` are
+    copies. :meth:`sample`, :meth:`handle_motion` and :meth:`step` return read-only views of the
+    batch's own buffers, which the next call of the same method (and :meth:`reset`) overwrites:
+    copy them to keep them.
 
-    ``pin.abaInParallel`` evaluates ABA in Pinocchio's WORLD convention, ``pin.aba`` (as
-    :class:`ArmDevice` calls it) in the LOCAL one; the accelerations differ by rounding, about
-    1e-13 relative, and a serial arm's trajectory follows :class:`ArmDevice`'s to about that.
+    ``pin.abaInParallel`` evaluates ABA in Pinocchio's WORLD convention, ``pin.aba`` in the LOCAL
+    one (as Pinocchio's other algorithms, e.g. the RNEA of :meth:`ArmDevice.inverse_dynamics`);
+    the accelerations differ by rounding, about 1e-13 relative.
     """
 
     _THREADS = 1
@@ -730,9 +565,6 @@ class ArmBatch:
         self.n = n
         self.dof = dof = device.n
         self.config = device.config
-        self.model = model = device.model.copy()
-        self.data = model.createData()
-        self._pool = pin.ModelPool(model, self._THREADS)
         self._frame = device._frame
         self._identity = device._identity
         self._joint_map = device.joint_map
@@ -756,8 +588,7 @@ class ArmBatch:
         self._new_flat = self._new.reshape(2, n * dof)
         # A stage's joint torques, per arm: input [f_hand (3), 0 (3), q_s, qd_s, 1] times the map
         # [J (6 rows, LOCAL_WORLD_ALIGNED as Pinocchio returns it; zero for a remapped arm,
-        # whose hand force acts in Pinocchio's coordinates); -K; -B; tau + K q_rest], as
-        # ArmDevice's.
+        # whose hand force acts in Pinocchio's coordinates); -K; -B; tau + K q_rest].
         width = 7 + 2 * dof
         self._torque_input = np.zeros((n, 1, width))
         self._torque_input[:, 0, -1] = 1.0
@@ -773,11 +604,9 @@ class ArmBatch:
         self._tau_const = self._torque_map[:, -1]
         self._tau = np.zeros((n, 1, dof))
         self._tau_rows = self._tau[:, 0]
-        # Handle motion; a view of the handle's world position in data, which every Jacobian of
-        # the handle frame updates.
+        # Handle motion.
         self._position = np.zeros((n, 3))
         self._velocity = np.zeros((n, 3))
-        self._translation = self.data.oMf[self._frame].translation
         # Where a stage's dynamics are evaluated: (q and qd as (2, n, dof), their (dof, n)
         # transposes, each arm's angles, the arms' index in the batch) at the state and at a
         # later stage's state; step narrows the last two to the arms it integrates.
@@ -785,9 +614,7 @@ class ArmBatch:
                           list(self._rows[0]), slice(None))
         self._at_stage = (self._stage, self._stage[0].T, self._stage[1].T,
                           list(self._stage[0]), slice(None))
-        self._acceleration = (self._serial_acceleration() if self._identity
-                              else self._mapped_acceleration)
-        self._jacobian_at_state = False
+        self._bind_model(device.model.copy())
 
         self._clock = np.zeros((2, n))           # time since reset, since the last sample, s
         self._time, self._since_sample = self._clock
@@ -810,6 +637,20 @@ class ArmBatch:
         self._final = np.zeros((2, 6))
         self.reset()
 
+    def _bind_model(self, model: pin.Model) -> None:
+        """Simulate the arms with ``model`` (the batch's own; :meth:`ArmDevice.add_handle_mass`
+        passes its new model to its batch): its workspace, the pool of
+        ``pin.abaInParallel``, the view of the handle's world position in the workspace (which
+        every Jacobian of the handle frame updates) and the dynamics on them. The arms keep
+        their state."""
+        self.model = model
+        self.data = model.createData()
+        self._pool = pin.ModelPool(model, self._THREADS)
+        self._translation = self.data.oMf[self._frame].translation
+        self._acceleration = (self._serial_acceleration() if self._identity
+                              else self._mapped_acceleration)
+        self._jacobian_at_state = False
+
     # -- state and sensing -------------------------------------------------------------------
 
     @property
@@ -823,6 +664,18 @@ class ArmBatch:
         return self._rows[1].copy()
 
     @property
+    def q_measured(self) -> np.ndarray:
+        """Encoder angles read by the last :meth:`sample` (or :meth:`reset`), rad, (n, dof)
+        (a copy)."""
+        return self._q_measured.copy()
+
+    @property
+    def qd_estimated(self) -> np.ndarray:
+        """Velocity estimate of the last :meth:`sample` (zero after :meth:`reset`), rad/s,
+        (n, dof) (a copy)."""
+        return self._qd_estimated.copy()
+
+    @property
     def time(self) -> np.ndarray:
         """Simulated time of each arm since :meth:`reset`, s, (n,) (a copy); an arm's time
         stops while it is inactive or diverged."""
@@ -831,13 +684,13 @@ class ArmBatch:
     @property
     def diverged(self) -> np.ndarray:
         """Arms whose state became non-finite, (n,) bool (a copy). Such an arm is no longer
-        integrated and keeps its last finite state (where :class:`ArmDevice` keeps the
-        non-finite one)."""
+        integrated and keeps its last finite state, until :meth:`reset`."""
         return self._diverged.copy()
 
     def reset(self, q: Any = None, qd: Any = None) -> None:
-        """Put every arm at rest or at the given state, as :meth:`ArmDevice.reset` does each
-        (time, encoder reading and velocity estimate too).
+        """Put every arm at rest or at the given state; its time, encoder reading (the
+        quantised angles) and velocity estimate (zero) start again. An arm put at a non-finite
+        state is diverged.
 
         Parameters
         ----------
@@ -862,16 +715,21 @@ class ArmBatch:
         self._qd_estimated.fill(0.0)
         self._jacobian_at_state = False
 
-    def _quantise(self, q: np.ndarray, out: np.ndarray) -> None:
-        """Encoder angles of ``q`` (rad) into ``out``, rounding half to even as ArmDevice."""
-        np.divide(q, self._resolution, out=out)
+    def _quantise(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Encoder angles of ``q`` (rad; joints last): whole counts of the encoder resolution,
+        rounding half to even, into ``out`` (a new array if ``None``), which is returned.
+        Non-finite angles pass through."""
+        out = np.divide(q, self._resolution, out=out)
         np.round(out, out=out)
         out *= self._resolution
+        return out
 
     def sample(self) -> tuple[np.ndarray, np.ndarray]:
-        """Read every arm's encoders and update its velocity estimate, as
-        :meth:`ArmDevice.sample` does (the backward difference over the arm's simulated time
-        since its previous sample, through the device's low-pass).
+        """Read every arm's encoders and update its velocity estimate, as the controller does
+        each tick: the quantised angles' backward difference over the arm's simulated time since
+        its previous sample, through the device's first-order low-pass (cut-off ``f_c``: the
+        estimate moves by ``1 - exp(-2 pi f_c dt)`` of the way to the difference; the raw
+        difference without a filter).
 
         Returns
         -------
@@ -903,9 +761,9 @@ class ArmBatch:
         return self._q_measured_out, self._qd_estimated_out
 
     def handle_motion(self) -> tuple[np.ndarray, np.ndarray]:
-        """Position (m) and velocity (m/s) of every arm's handle at its true state, world axes,
-        as :meth:`ArmDevice.handle_motion`. On a serial arm the Jacobians taken here serve the
-        first stage of the next :meth:`step`.
+        """Position (m) and velocity (m/s) of every arm's handle at its true state, world axes.
+        On a serial arm the Jacobians taken here serve the first stage of the next :meth:`step`
+        (the hand force at this state needs them).
 
         Returns
         -------
@@ -934,8 +792,8 @@ class ArmBatch:
     # -- simulation --------------------------------------------------------------------------
 
     def step(self, tau: Any, f_hand: Any, h: float, active: Any = None) -> np.ndarray:
-        """Advance the active arms by one RK4 sub-step with the inputs held, as
-        :meth:`ArmDevice.step_unchecked` does on a device with one sub-step (no input checks).
+        """Advance the active arms by one classical RK4 sub-step with the inputs held (no
+        input checks).
 
         Parameters
         ----------
@@ -1004,6 +862,42 @@ class ArmBatch:
         np.add(self._clock, h, out=self._clock, where=ok)
         return self._alive_out
 
+    def forward_dynamics(self, q: Any, qd: Any, tau: Any, f_hand: Any = None) -> np.ndarray:
+        """Joint accelerations of every arm's plant (rad/s^2) at the given state and inputs, as
+        :meth:`step` integrates them: motor torques, hand force, friction, damping and springs.
+        The arms' state, time and sensing do not change.
+
+        Parameters
+        ----------
+        q, qd : array_like
+            Joint angles (rad) and velocities (rad/s), (n, dof), or (dof,) for all arms.
+        tau : array_like
+            Motor torques, N m, of the same shapes.
+        f_hand : array_like or None
+            Hand force at each handle, world frame, N, (n, 3) or (3,); ``None`` for free
+            handles.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n, dof), a new array.
+        """
+        shape = (self.n, self.dof)
+        self._stage[0] = np.broadcast_to(np.asarray(q, dtype=float), shape)
+        self._stage[1] = np.broadcast_to(np.asarray(qd, dtype=float), shape)
+        if self._has_spring:
+            np.add(tau, self._k_rest, out=self._tau_const)
+        else:
+            np.copyto(self._tau_const, tau)
+        push = f_hand is not None
+        np.copyto(self._force, f_hand if push else 0.0)
+        # Row 5 (the last stage's acceleration) is scratch between steps; the torque map's
+        # Jacobians are no longer those of the state.
+        self._jacobian_at_state = False
+        with np.errstate(invalid="ignore", over="ignore"):
+            self._acceleration(5, self._at_stage, push)
+        return self._rows[5].copy()
+
     def _set_tableau(self, h: float) -> None:
         """RK4 coefficients for sub-step ``h`` (s) on the batch's rows (:func:`_rk4_tableau`)."""
         stages, self._final = _rk4_tableau(h)
@@ -1015,10 +909,10 @@ class ArmBatch:
         joint accelerations (rad/s^2) of all arms at ``at`` (:attr:`_at_state` or
         :attr:`_at_stage`) into ``_rows[row]``, first taking the handle Jacobians there (of the
         arms ``at`` lists) if ``jacobian`` (else the torque map holds them). A closure over the
-        buffers, as ArmDevice's: the Jacobians go into the map in one assignment of the list
-        Pinocchio returns (a third of the cost of one numpy write per arm), then one stacked
-        product gives every arm's joint torques and one ``pin.abaInParallel`` the
-        accelerations."""
+        Pinocchio objects and buffers (at a few microseconds a stage, attribute lookups count):
+        the Jacobians go into the map in one assignment of the list Pinocchio returns (a third
+        of the cost of one numpy write per arm), then one stacked product gives every arm's
+        joint torques and one ``pin.abaInParallel`` the accelerations."""
         model, data, frame, world = self.model, self.data, self._frame, pin.LOCAL_WORLD_ALIGNED
         pool, threads = self._pool, self._THREADS
         jac, torque_input, torque_map = self._jac, self._torque_input, self._torque_map
@@ -1040,9 +934,9 @@ class ArmBatch:
 
     def _mapped_acceleration(self, row: int, at: tuple, jacobian: bool) -> None:
         """:meth:`_serial_acceleration` for a closed chain or remapped arm, arm by arm (the arms
-        ``at`` lists), as :meth:`ArmDevice._acceleration_mapped`: in Pinocchio's coordinates
-        ``theta = S q``, the hand's torque ``J(theta)^T f`` there (``jacobian``: whether there is
-        a hand force)."""
+        ``at`` lists): in Pinocchio's coordinates ``theta = S q``, the device joints' torques on
+        the motor joints, the hand's torque ``J(theta)^T f`` there (``jacobian``: whether there
+        is a hand force), and on a closed chain the loop as the constraint ``C theta_dd = 0``."""
         state, _, _, _, arms = at
         np.copyto(self._input_state, state)
         np.matmul(self._torque_input, self._torque_map, out=self._tau)  # J rows zero: no hand

@@ -106,6 +106,7 @@ __all__ = [
     "DamperCouplingConfig",
     "GravityCompensation",
     "GravityCompensationConfig",
+    "HandleGuide",
     "LowPass",
     "LowPassConfig",
     "ModelBasedCompensation",
@@ -367,6 +368,8 @@ class ChainOutput:
     force_port : numpy.ndarray
         Port force delivered: couplings and passivity controller after any low-pass and
         saturation (what the passivity observer books).
+    force_guide : numpy.ndarray
+        Force of the chain's :class:`HandleGuide` on the handle (zero without one).
     """
 
     def __init__(self, w: _Tick, single: bool) -> None:
@@ -387,6 +390,7 @@ class ChainOutput:
         self.force_coupling = view(w.force_coupling)
         self.force_object = view(w.force_object)
         self.force_passivity = view(w.force_passivity)
+        self.force_guide = view(w.force_guide)
         self.force_port = view(w.f)
 
     @property
@@ -433,8 +437,10 @@ class _Tick:
         self.x_o = np.zeros((trials, 3))
         self.v_o = np.zeros((trials, 3))
         self.has_object = False
-        self.tau = np.zeros((trials, n))
-        self.f = np.zeros((trials, 3))
+        # the two accumulators side by side, so that a low-pass filters both in one pass
+        self.command = np.zeros((trials, n + 3))
+        self.tau = self.command[:, :n]
+        self.f = self.command[:, n:]
         self.tau_parts = np.zeros((trials, n, 4))
         self.tau_gravity, self.tau_damping, self.tau_inertia, self.tau_sent = (
             self.tau_parts[:, :, i] for i in range(4))
@@ -444,14 +450,16 @@ class _Tick:
         self.force_coupling = np.zeros((trials, 3))
         self.force_passivity = np.zeros((trials, 3))
         self.force_object = np.zeros((trials, 3))
+        self.force_guide = np.zeros((trials, 3))
+        self.theta_rows = list(self.theta)
+        """Row views of ``theta``, one per trial (for the per-trial Jacobians)."""
         self.saturated = np.zeros(trials, dtype=bool)
         self.passivity_energy = np.zeros(trials)
         self.passivity_alpha = np.zeros(trials)
 
     def clear(self) -> None:
         """Empty the accumulators for a new tick."""
-        self.tau.fill(0.0)
-        self.f.fill(0.0)
+        self.command.fill(0.0)
         self.tau_parts.fill(0.0)
         self.force_coupling.fill(0.0)
         self.force_passivity.fill(0.0)
@@ -1050,9 +1058,44 @@ class LowPass(_Batched):
         return self._view(values)
 
     def apply(self, w: _Tick) -> None:
-        """Filter the joint torques and the port force accumulated so far, in place."""
-        self._filter(w.tau, self._y[:, :w.n])
-        self._filter(w.f, self._y[:, w.n:])
+        """Filter the joint torques and the port force accumulated so far, in place (the
+        channels are the joints, then the port force's three axes)."""
+        self._filter(w.command, self._y)
+
+
+class HandleGuide:
+    """A virtual guide on the handle: a spring and damper along ``normal`` about the plane
+    ``normal . x = offset``, on the measured handle state,
+    ``f = -(K (normal . x_h - offset) + B normal . v_h) normal``.
+
+    A task whose motion lies in a plane holds the handle in it with this (the friction task's
+    scene is a vertical plane; 004's participants kept their motion in it themselves).
+
+    Parameters
+    ----------
+    normal : array_like
+        Unit normal of the plane, world axes (3 values).
+    offset : float
+        Position of the plane along ``normal``, m.
+    stiffness : float
+        Guide stiffness K, N/m.
+    damping : float
+        Guide damping B, N s/m.
+    """
+
+    def __init__(self, normal: Any, offset: float, stiffness: float, damping: float) -> None:
+        self.normal = np.asarray(normal, dtype=float).reshape(3)
+        self.offset = float(offset)
+        self.stiffness = float(stiffness)
+        self.damping = float(damping)
+
+    def force(self, x_h: np.ndarray, v_h: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """The guide's force on each handle (N x 3 positions, m, and velocities, m/s), N, into
+        ``out``."""
+        push = -((x_h @ self.normal - self.offset) * self.stiffness
+                 + (v_h @ self.normal) * self.damping)
+        np.multiply(push[:, None], self.normal, out=out)
+        return out
 
 
 # -- the chain ------------------------------------------------------------------------------
@@ -1090,6 +1133,9 @@ class ControllerChain:
     object_mass_kg : float or sequence of float, optional
         Mass of the virtual object (per trial, or one for all), kg, for couplings normalised by
         it.
+    guide : HandleGuide, optional
+        A virtual guide of the task, added to the command after the stages and before
+        saturation (not a port force: the passivity observer does not book it).
 
     Attributes
     ----------
@@ -1103,8 +1149,10 @@ class ControllerChain:
         Number of trials in the batch (1 for one configuration).
     """
 
-    def __init__(self, config: Any, device: Any, object_mass_kg: Any = None) -> None:
+    def __init__(self, config: Any, device: Any, object_mass_kg: Any = None,
+                 guide: HandleGuide | None = None) -> None:
         configs, single = _as_batch(config)
+        self._guide = guide
         structure = chain_structure(configs[0])
         if any(chain_structure(c) != structure for c in configs[1:]):
             raise ValueError("a batch of trials needs the same controller rate, velocity filter, "
@@ -1187,7 +1235,7 @@ class ControllerChain:
             np.matmul(w.qd, m.s.T, out=w.theta_d)
         model, data, frame, jac, x_h = m.model, m.data, m.frame, w.jac, w.x_h
         translation = m.translation
-        for i, theta in enumerate(w.theta):
+        for i, theta in enumerate(w.theta_rows):
             jac6 = pin.computeFrameJacobian(model, data, theta, frame, pin.LOCAL_WORLD_ALIGNED)
             jac[i] = jac6[:3] if m.identity else jac6[:3] @ m.s
             x_h[i] = translation
@@ -1203,10 +1251,15 @@ class ControllerChain:
         for apply in self._apply:
             apply(w)
 
-        # Command tau + J^T f_port, saturated joint by joint.
+        # Command tau + J^T (f_port + f_guide), saturated joint by joint.
         f = w.f
         tau_req = w.tau_requested
-        np.matmul(w.f[:, None, :], jac, out=tau_req[:, None, :])
+        guide = self._guide
+        if guide is None:
+            np.matmul(f[:, None, :], jac, out=tau_req[:, None, :])
+        else:
+            guide.force(w.x_h, w.v_h, out=w.force_guide)
+            np.matmul((f + w.force_guide)[:, None, :], jac, out=tau_req[:, None, :])
         tau_req += w.tau
         p = self._force_map()
         tau_sent = w.tau_sent
@@ -1237,14 +1290,14 @@ class ControllerChain:
         jac, p = w.jac, w.p
         if w.n == 3:
             cof = _cofactors(jac)  # rows j1 x j2, j2 x j0, j0 x j1: det(J) J^-T
-            det = (jac[:, 0] * cof[:, 0]).sum(axis=1)
-            scale = (jac * jac).sum(axis=(1, 2)) / 3.0
+            det = np.einsum("ni,ni->n", jac[:, 0], cof[:, 0])
+            scale = np.einsum("nij,nij->n", jac, jac) / 3.0
             regular = det * det > 1e-12 * scale * scale * scale  # det(J J^T) = det(J)^2
             np.divide(cof, det[:, None, None], out=p)
         else:
             a = jac @ jac.transpose(0, 2, 1)
             cof = _cofactors(a)  # symmetric: det(A) A^-1
-            det = (a[:, 0] * cof[:, 0]).sum(axis=1)
+            det = np.einsum("ni,ni->n", a[:, 0], cof[:, 0])
             scale = np.trace(a, axis1=1, axis2=2) / 3.0
             regular = det > 1e-12 * scale * scale * scale
             np.matmul(cof / det[:, None, None], jac, out=p)

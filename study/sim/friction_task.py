@@ -112,7 +112,12 @@ from study.participants.carrier import (
 )
 from study.participants.synthetic import Question
 from study.sim.arm import DEVICE_MODEL_DIR, ArmBatch, ArmDevice, ArmDeviceConfig, load_arm_config
-from study.sim.controllers import ControllerChain, ControllerChainConfig, chain_structure
+from study.sim.controllers import (
+    ControllerChain,
+    ControllerChainConfig,
+    HandleGuide,
+    chain_structure,
+)
 from study.sim.pick_place import (
     PLANE_NORMAL,
     SCENE_X_AXIS,
@@ -436,12 +441,14 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     # The controller's model of the arm, and the simulated arm that the hand's mass joins.
     arm_model = ArmDevice(first.device, ctrl.velocity_filter_hz)
     device = ArmDevice(first.device.model_copy(update={"substeps": 1}), ctrl.velocity_filter_hz)
-    chain = ControllerChain([p.controller for p in batch], arm_model,
-                            object_mass_kg=env.object_mass)
-    scenes = [PickPlaceScene(env) for _ in batch]
     ex, ey, en = (np.asarray(a, dtype=float) for a in (SCENE_X_AXIS, SCENE_Y_AXIS, PLANE_NORMAL))
     plane = (float(arm_model.handle_position(arm_model.config.home) @ en)
              if task.plane_offset is None else float(task.plane_offset))
+    kg, bg = task.guide_stiffness, task.guide_damping
+    guide = HandleGuide(en, plane, kg, bg) if kg > 0.0 or bg > 0.0 else None
+    chain = ControllerChain([p.controller for p in batch], arm_model,
+                            object_mass_kg=env.object_mass, guide=guide)
+    scenes = [PickPlaceScene(env) for _ in batch]
     sx, sy = env.start, env.rest_height
     offsets = task.grasp_height + _coupling_sags(chain, env)
     origins = en * plane + ex * sx + np.outer(sy + offsets, ey)
@@ -452,9 +459,6 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     for scene in scenes:
         scene.reset()
 
-    limit = np.asarray(first.device.torque_limit, dtype=float)
-    kg, bg = task.guide_stiffness, task.guide_damping
-    guided = kg > 0.0 or bg > 0.0
     scene_axes = np.array([ex, ey])  # 2 x 3: world -> scene rows
     grasp_offset = en * plane + ey * task.grasp_height
     travel2, speed2 = _TRAVEL_LIMIT_M ** 2, _SPEED_LIMIT_M_S ** 2
@@ -489,7 +493,6 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     unstable = np.zeros(trials, dtype=bool)
     active = np.ones(trials, dtype=bool)
     saturated_ticks = np.zeros(trials, dtype=np.int64)
-    guide = np.zeros((trials, 3))
     f_sum = np.zeros((trials, 3))
     previous_v = np.zeros((trials, 3))  # v(k) of the last tick: its hand force needs v(k+1)
     previous_f = np.zeros((trials, 3))  # mean muscle force over the last tick
@@ -500,19 +503,7 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
         x_o, v_o = grasp_points()
         chain.compute(qm, qde, x_o, v_o)
         tau_cmd = out.tau
-        force_command = out.force_total
-        if guided:  # virtual guide on the measured handle state, along the plane normal
-            fg = -((out.handle_position @ en - plane) * kg + (out.handle_velocity @ en) * bg)
-            np.multiply(fg[:, None], en, out=guide)
-            tau_cmd = tau_cmd + (guide[:, None, :] @ out.handle_jacobian)[:, 0]
-            force_command = force_command + guide
-        sent = np.clip(tau_cmd, -limit, limit)
-        cut = (sent != tau_cmd).any(axis=1)
-        if cut.any():  # F_HI of the clipped command
-            force_command = np.where(cut[:, None],
-                                     (out.force_map @ sent[:, :, None])[:, :, 0], force_command)
-            tau_cmd = sent
-        saturated_ticks += (cut | out.saturated) & active
+        saturated_ticks += out.saturated & active
         fo = out.force_object @ scene_axes.T  # on the objects, scene x, y
         for i in live:
             scenes[i].step(fo[i], period)
@@ -535,19 +526,19 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
         row[:, _HV:_HV + 3] = vh
         row[:, _OX:_OX + 2] = objects[:, 0:2]
         row[:, _TX:_TX + 3] = target
-        row[:, _FT:_FT + 3] = force_command - out.force_gravity - guide
+        row[:, _FT:_FT + 3] = out.force_total - out.force_gravity - out.force_guide
         row[:, _FD:_FD + 3] = out.force_damping
         row[:, _FI:_FI + 3] = out.force_inertia
         row[:, _FO:_FO + 3] = out.force_coupling
         row[:, _FP:_FP + 3] = out.force_passivity
         row[:, _FG:_FG + 3] = out.force_gravity
-        row[:, _FGD:_FGD + 3] = guide
-        row[:, _FC:_FC + 3] = force_command
+        row[:, _FGD:_FGD + 3] = out.force_guide
+        row[:, _FC:_FC + 3] = out.force_total
         row[:, _ALPHA] = out.passivity_alpha
         d = xh - origins
         stable = (alive & ((d * d).sum(axis=1) < travel2) & ((vh * vh).sum(axis=1) < speed2)
                   & ((objects[:, 3:5] ** 2).sum(axis=1) < speed2)
-                  & np.isfinite(objects[:, 0] + objects[:, 1]) & np.isfinite(force_command.sum(1)))
+                  & np.isfinite(objects[:, 0] + objects[:, 1] + out.force_total.sum(axis=1)))
         blown = active & ~stable
         if blown.any():
             unstable |= blown

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.integrate import simpson, solve_ivp
 
-from study.sim.arm import DEVICE_MODEL_DIR, ArmDevice
+from study.sim.arm import DEVICE_MODEL_DIR, ArmBatch, ArmDevice
 
 MODELS = ("phantom_premium", "virtuose_6d_positioning", "redundant_7dof")
 PERIOD = 1e-3
@@ -295,27 +295,52 @@ def test_divergence_is_reported_and_stops_integration(name):
 
 
 @pytest.mark.parametrize("name", MODELS)
-def test_fast_path_is_the_checked_path(name):
-    """Reference: the checked public methods on a twin device. ``sample_floats``,
-    ``handle_motion`` and ``step_unchecked`` (the trial loop's fast path, the Jacobian of
-    ``handle_motion`` reused by the next step) give the states, encoder readings and handle
-    motion of ``sample``, ``handle_position``, ``handle_jacobian @ qd`` and ``step``."""
-    fast, checked = _device(name, 50.0), _device(name, 50.0)
-    for dev in (fast, checked):
-        _start(dev, 3)
+def test_batch_of_one_is_the_checked_path(name):
+    """Reference: the checked public methods on a twin device. A batch of one arm built from the
+    device (its sample, its handle_motion, whose Jacobian the next step reuses, and its step with
+    the device's sub-steps) gives the states, encoder readings and handle motion of ``sample``,
+    ``handle_position``, ``handle_jacobian @ qd`` and ``step``."""
+    checked = _device(name, 50.0)
+    batch = ArmBatch(checked, 1)
+    _start(checked, 3)
+    batch.reset(checked.q, checked.qd)
+    substeps = checked.config.substeps
     rng = np.random.default_rng(4)
     for _ in range(50):
-        tau = rng.uniform(-0.2, 0.2, fast.n)
+        tau = rng.uniform(-0.2, 0.2, checked.n)
         force = rng.uniform(-2.0, 2.0, 3)
-        q_f, qd_f = fast.sample_floats()
+        q_b, qd_b = batch.sample()
         q_c, qd_c = checked.sample()
-        np.testing.assert_array_equal(q_f, q_c)
-        np.testing.assert_allclose(qd_f, qd_c, rtol=1e-13, atol=1e-13)
-        position, velocity = fast.handle_motion()
-        np.testing.assert_allclose(position, checked.handle_position(), rtol=0, atol=1e-15)
-        np.testing.assert_allclose(velocity, checked.handle_jacobian() @ checked.qd,
+        np.testing.assert_array_equal(q_b[0], q_c)
+        np.testing.assert_allclose(qd_b[0], qd_c, rtol=1e-13, atol=1e-13)
+        position, velocity = batch.handle_motion()
+        np.testing.assert_allclose(position[0], checked.handle_position(), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(velocity[0], checked.handle_jacobian() @ checked.qd,
                                    rtol=1e-12, atol=1e-15)
-        assert fast.step_unchecked(tau.tolist(), force.tolist(), PERIOD)
+        for _ in range(substeps):
+            assert batch.step(tau[None], force[None], PERIOD / substeps).all()
         assert checked.step(tau, force, PERIOD)
-        np.testing.assert_allclose(fast.q, checked.q, rtol=0, atol=1e-13)
-        np.testing.assert_allclose(fast.qd, checked.qd, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(batch.q[0], checked.q, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(batch.qd[0], checked.qd, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_added_handle_mass_is_simulated_from_the_current_state(name):
+    """Reference: conservation of energy, as in test_energy_conserved_without_dissipation, of
+    the arm with a point mass at the handle: kinetic + potential energy computed with the mass
+    (that of the links plus 1/2 m |v|^2 + m g z of the point) stays constant once it is added
+    mid-motion, which it would not if the steps still simulated the arm without it; adding it
+    leaves the state, time, encoder reading and velocity estimate as they were."""
+    dev = _frictionless(name, velocity_filter_hz=50.0)
+    _start(dev, seed=120 + MODELS.index(name))
+    for _ in range(50):
+        assert dev.step(np.zeros(dev.n), None, PERIOD)
+    dev.sample()
+    before = (dev.q, dev.qd, dev.q_measured, dev.qd_estimated)
+    time = dev.time
+    dev.add_handle_mass(0.5)
+    for old, new in zip(before, (dev.q, dev.qd, dev.q_measured, dev.qd_estimated)):
+        np.testing.assert_array_equal(new, old)
+    assert dev.time == time
+    energy, kinetic, _ = _run(dev, 1.0)
+    assert np.abs(energy - energy[0]).max() < 1e-5 * kinetic.max()

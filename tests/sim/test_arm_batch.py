@@ -1,8 +1,10 @@
 """Tests of ArmBatch (study.sim.arm): n arms stepped in lockstep.
 
-The reference is the single-arm path of ArmDevice, itself tested in test_arm.py: n separate
-devices with one sub-step each, stepped with step_unchecked, read with sample and handle_motion,
-driven by the same inputs as the batch.
+The reference is n separate ArmDevices, each one arm of a batch of its own (its stepping and
+sensing, tested in test_arm.py against independent references), with one sub-step each, stepped
+with step, read with sample, handle_position and handle_jacobian, and driven by the same inputs
+as the batch: the arms of one batch do not mix, whether all, some or none of them are active,
+diverged or reading their handle motion.
 """
 
 from __future__ import annotations
@@ -66,7 +68,7 @@ class _Drive:
         rng = np.random.default_rng(seed)
         n, dof = len(singles), singles[0].n
         self.bias = rng.uniform(-0.02, 0.02, (n, dof))
-        self.targets = np.array([s.handle_motion()[0] for s in singles])
+        self.targets = np.array([s.handle_position() for s in singles])
         self.targets += rng.uniform(-0.03, 0.03, (n, 3))
         self.stiffness = rng.uniform(100.0, 300.0, n)[:, None]   # N/m
 
@@ -86,12 +88,12 @@ SPRINGS = {"stiffness": (2.0, 3.0, 1.5), "rest_angle": (0.1, -0.2, 0.15), "filte
                          + [("virtuose_6d_positioning", SPRINGS)],
                          ids=[*MODELS, "virtuose_springs_unfiltered"])
 def test_batch_equals_separate_devices(name, options):
-    """Reference: n ArmDevices with one sub-step each (step_unchecked, sample, handle_motion),
-    given the batch's inputs: q, qd, the encoder readings and velocity estimates, and the handle
-    motion agree to 1e-12 over 300 sub-steps, free handle for the first 20, the handle motion
-    read before every other step (its Jacobians reused by the step) and between them not; on
-    the three shipped arms, and on the Virtuose with joint springs and an unfiltered velocity
-    estimate."""
+    """Reference: n ArmDevices with one sub-step each (step, sample, handle_position,
+    handle_jacobian @ qd), given the batch's inputs: q, qd, the encoder readings and velocity
+    estimates, and the handle motion agree to 1e-12 over 300 sub-steps, free handle for the
+    first 20, the batch's handle motion read before every other step (its Jacobians reused by
+    the step) and between them not; on the three shipped arms, and on the Virtuose with joint
+    springs and an unfiltered velocity estimate."""
     n = 5
     batch, singles, h = _twins(name, n, seed=MODELS.index(name), **options)
     drive = _Drive(singles, seed=10 + MODELS.index(name))
@@ -107,7 +109,7 @@ def test_batch_equals_separate_devices(name, options):
         tau = drive.torque(np.array([r[1] for r in readings]))
         force = None
         if k % 2 == 0 or k < 20:
-            motion = [s.handle_motion() for s in singles]
+            motion = [(s.handle_position(), s.handle_jacobian() @ s.qd) for s in singles]
             position, velocity = batch.handle_motion()
             record(got, batch.q, batch.qd, q_measured, qd_estimated, position, velocity)
             record(expected, [s.q for s in singles], [s.qd for s in singles],
@@ -119,8 +121,7 @@ def test_batch_equals_separate_devices(name, options):
             force = drive.force(np.array([s.handle_position() for s in singles]),
                                 np.array([s.handle_jacobian() @ s.qd for s in singles]))
         for i, s in enumerate(singles):
-            assert s.step_unchecked(tau[i].tolist(), None if force is None else force[i].tolist(),
-                                    h)
+            assert s.step(tau[i], None if force is None else force[i], h)
         assert batch.step(tau, force, h).all()
     _assert_same(batch, singles)
     np.testing.assert_allclose(np.array(got), np.array(expected), rtol=0, atol=TOL)
@@ -149,13 +150,10 @@ def test_inactive_arm_keeps_its_state_and_resumes(name):
         if k % 2 == 0:   # else the force is held and the step takes all its Jacobians
             position, velocity = batch.handle_motion()
             force = drive.force(position.copy(), velocity.copy())
-            for i, s in enumerate(singles):
-                if active[i]:
-                    s.handle_motion()
         tau = drive.torque(batch.qd)
         for i, s in enumerate(singles):
             if active[i]:
-                s.step_unchecked(tau[i], force[i], h)
+                assert s.step(tau[i], force[i], h)
         assert batch.step(tau, force, h, active).all()
         if paused:
             np.testing.assert_array_equal(batch.q[1], q_before[1])
@@ -187,8 +185,7 @@ def test_diverging_arm_is_reported_and_frozen(name):
                 tau[i] = value
         q_before, qd_before = batch.q, batch.qd
         for i in (0, 1):
-            singles[i].handle_motion()
-            singles[i].step_unchecked(tau[i], force[i], h)
+            assert singles[i].step(tau[i], force[i], h)
         alive = batch.step(tau, force, h)
         for i in blown:
             if not alive[i] and i not in frozen:
@@ -211,22 +208,26 @@ def test_diverging_arm_is_reported_and_frozen(name):
 def test_reset_broadcasts_and_model_is_a_snapshot():
     """Reference: a device with the same hand mass. reset((dof,)) puts every arm at the same
     state, which then moves identically; a mass added to the device after the batch was built
-    does not reach the batch. The arrays the batch hands out of its buffers are read-only."""
+    does not reach the batch (the device itself then moves with it). The arrays the batch hands
+    out of its buffers are read-only."""
     dev, h = _device("virtuose_6d_positioning")
     reference, _ = _device("virtuose_6d_positioning")
     batch = ArmBatch(dev, 3)
     dev.add_handle_mass(1.0)
     q0, qd0 = _starts(reference, 1, seed=40)
     batch.reset(q0[0], qd0[0])
-    reference.reset(q0[0], qd0[0])
+    for device in (reference, dev):
+        device.reset(q0[0], qd0[0])
     force = np.array([1.0, -0.5, 2.0])
     for _ in range(50):
-        reference.step_unchecked([0.01, 0.0, -0.01], force, h)
+        for device in (reference, dev):
+            assert device.step(np.array([0.01, 0.0, -0.01]), force, h)
         batch.step(np.tile([0.01, 0.0, -0.01], (3, 1)), np.tile(force, (3, 1)), h)
     q = batch.q
     np.testing.assert_array_equal(q[0], q[1])
     np.testing.assert_array_equal(q[0], q[2])
     np.testing.assert_allclose(q[0], reference.q, rtol=0, atol=TOL)
+    assert np.abs(dev.q - reference.q).max() > 1e-4
     with pytest.raises(ValueError):
         batch.reset(np.zeros((2, 3)))
     alive = batch.step(np.zeros((3, 3)), None, h)
