@@ -19,7 +19,9 @@ first). For that batch, and for one trial of condition C8 alone (a batch of one)
 - the Pinocchio and pymunk calls the loop really makes per trial step, counted in one run
   (setup included; a batched call counts once per arm), so that calls left out of the bare list
   are visible;
-- the cost per trial step, the bare calls' cost, their ratio, the cost of one tick of the
+- the cost per trial step, the bare calls' cost and their ratio (the batch and the bare calls
+  timed in alternating rounds, the smallest of each, so that the machine's drifting speed does
+  not enter the ratio), the cost of one tick of the
   controller chain alone (one trial, and per trial in the batch), the cost of recording a trial
   as a session does, and the real-time factor with and without recording.
 
@@ -48,6 +50,7 @@ from study.sim.pick_place import SCENE_X_AXIS, SCENE_Y_AXIS, PickPlaceScene
 from timing import best_of, per_call, recording_cost
 
 PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "friction_compensation.yaml"
+_ROUNDS = 5
 _COUNTED = ("aba", "abaInParallel", "computeFrameJacobian", "computeGeneralizedGravity", "rnea",
             "rneaInParallel", "forwardDynamics", "framesForwardKinematics", "crba",
             "nonLinearEffects")
@@ -109,7 +112,6 @@ def main() -> None:
 
     batch_results = batch()
     batch_steps = sum(r.n_samples for r in batch_results)
-    batch_loop = best_of(batch, 3)
     made = _count_calls(batch)
 
     condition = protocol.conditions[-1]
@@ -175,36 +177,58 @@ def main() -> None:
         path.append(tuple(replay.body.position))
     drift = float(np.abs(np.array(path) - np.column_stack(
         [samples["object_x_m"][1:], samples["object_y_m"][1:]])).max()) if path else 0.0
-    scene_steps = best_of(replay_scene, 5, setup=fresh_scene) / (n * env.substeps)
-    fresh_scene()
     body = replay.body
     timing_loop = per_call(lambda: None)  # the per-call overhead of per_call's own loop
 
     def cost(fn: Callable[[], Any]) -> float:
         return max(per_call(fn) - timing_loop, 0.0)
 
-    force_set = cost(lambda: setattr(body, "force", (0.0, 1.0)))
-    bare_list = [
-        ("pin.aba", 4 * substeps, cost(lambda: pin.aba(sim, sim_data, q, v, tau)),
-         "arm: forward dynamics at each RK4 stage"),
-        ("pin.computeFrameJacobian", 4 * substeps,
-         cost(lambda: pin.computeFrameJacobian(sim, sim_data, q, frame, world)),
-         "arm: J(q)^T f_hand at each RK4 stage (the first: the hand's handle state too)"),
-        ("pin.computeFrameJacobian", 1,
-         cost(lambda: pin.computeFrameJacobian(ctl, ctl_data, q, frame, world)),
-         "controller: handle Jacobian and position at the measured state"),
-        ("pin.computeGeneralizedGravity", gravity_stages,
-         cost(lambda: pin.computeGeneralizedGravity(ctl, ctl_data, q)),
-         "controller: gravity compensation"),
-        ("pin.rnea (gravity-free model)", inertia_stages,
-         cost(lambda: pin.rnea(kinetic, kinetic_data, q, v, tau)),
-         "controller: inertia compensation M qdd + C qd"),
-        ("pymunk Body.force (set)", env.substeps, force_set,
-         "scene: the coupling force on the object (cleared by every step)"),
-        ("pymunk Space.step", env.substeps, max(scene_steps - force_set, 0.0),
-         "scene: replaying the trial's coupling forces (its contacts, no callbacks)"),
-    ]
-    bare = sum(count * each for _, count, each, _ in bare_list) * n
+    def measure_bare() -> list[tuple[str, int, float, str]]:
+        """(name, calls per step, cost per call in s, what for) of each bare library call."""
+        scene_steps = best_of(replay_scene, 5, setup=fresh_scene) / (n * env.substeps)
+        fresh_scene()
+        force_set = cost(lambda: setattr(body, "force", (0.0, 1.0)))
+        return [
+            ("pin.aba", 4 * substeps, cost(lambda: pin.aba(sim, sim_data, q, v, tau)),
+             "arm: forward dynamics at each RK4 stage"),
+            ("pin.computeFrameJacobian", 4 * substeps,
+             cost(lambda: pin.computeFrameJacobian(sim, sim_data, q, frame, world)),
+             "arm: J(q)^T f_hand at each RK4 stage (the first: the hand's handle state too)"),
+            ("pin.computeFrameJacobian", 1,
+             cost(lambda: pin.computeFrameJacobian(ctl, ctl_data, q, frame, world)),
+             "controller: handle Jacobian and position at the measured state"),
+            ("pin.computeGeneralizedGravity", gravity_stages,
+             cost(lambda: pin.computeGeneralizedGravity(ctl, ctl_data, q)),
+             "controller: gravity compensation"),
+            ("pin.rnea (gravity-free model)", inertia_stages,
+             cost(lambda: pin.rnea(kinetic, kinetic_data, q, v, tau)),
+             "controller: inertia compensation M qdd + C qd"),
+            ("pymunk Body.force (set)", env.substeps, force_set,
+             "scene: the coupling force on the object (cleared by every step)"),
+            ("pymunk Space.step", env.substeps, max(scene_steps - force_set, 0.0),
+             "scene: replaying the trial's coupling forces (its contacts, no callbacks)"),
+        ]
+
+    # Rounds of bare calls, batch, bare calls: the machine's speed drifts (by half on this
+    # shared machine, within seconds), so each round's ratio takes the batch against the mean
+    # of the bare calls just before and just after it; the ratio reported is the median round.
+    def bare_per_step(bare_list: list[tuple[str, int, float, str]]) -> float:
+        return sum(count * each for _, count, each, _ in bare_list)
+
+    rounds = []
+    before = measure_bare()
+    for _ in range(_ROUNDS):
+        batch_time = best_of(batch, 1)
+        after = measure_bare()
+        rounds.append((batch_time / batch_steps / (0.5 * (bare_per_step(before) + bare_per_step(after))),
+                       batch_time, before, after))
+        before = after
+    rounds.sort(key=lambda r: r[0])
+    ratios = [r[0] for r in rounds]
+    batch_ratio, batch_loop, before, after = rounds[len(rounds) // 2]
+    bare_list = [(name, count, 0.5 * (b[2] + a[2]), what)
+                 for (name, count, _, what), b, a in zip(before, before, after)]  # that round's
+    bare = bare_per_step(bare_list) * n
 
     # The controller chain alone: one tick at the posture above, the object 1 mm below the
     # handle; one trial, and the 16 trials of the batch with their conditions' chains.
@@ -240,8 +264,8 @@ def main() -> None:
                       if count))
     print(f"bare calls per step          {per_step * 1e6:8.1f} us")
     print(f"batch: step per trial        {batch_loop / batch_steps * 1e6:8.1f} us")
-    print(f"batch: step / bare calls     {batch_loop / batch_steps / per_step:8.2f}   "
-          "(target <= 3)")
+    print(f"batch: step / bare calls     {batch_ratio:8.2f}   (target <= 3; median of "
+          f"{len(ratios)} rounds, {ratios[0]:.2f} to {ratios[-1]:.2f})")
     print(f"batch: chain per trial tick  {batch_tick * 1e6:8.1f} us  (ControllerChain.compute "
           "alone)")
     print(f"alone: step                  {loop / n * 1e6:8.1f} us")

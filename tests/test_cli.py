@@ -120,7 +120,7 @@ def test_run_analyze_inspect(tiny_protocol, tmp_path):
     out = tmp_path / "run"
     code, stdout, stderr = _study("run", tiny_protocol, "--out", out, "--participants", "2")
     assert code == 0, stderr
-    assert "24" not in stdout and "16 trials run" in stdout
+    assert "24 trials run" not in stdout and "16 trials run" in stdout  # 2 participants, not 3
     code, _, stderr = _study("run", tiny_protocol, "--out", out)
     assert code == 2 and "not empty" in stderr
     code, stdout, _ = _study("analyze", out, "--json")

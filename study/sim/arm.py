@@ -744,18 +744,25 @@ class ArmBatch:
         """
         q_next, previous, estimate = self._q_next, self._q_measured, self._qd_estimated
         dt = self._since_sample
-        with np.errstate(invalid="ignore", over="ignore"):
-            self._quantise(self._rows[0], q_next)
-            moved = dt > 0.0
-            if moved.any():
-                dt_col = np.where(moved, dt, 1.0)[:, None]
-                rate = (q_next - previous) / dt_col
-                if self._filter_rad_s is None:
-                    updated = rate
-                else:
-                    alpha = -np.expm1(-self._filter_rad_s * dt_col)
-                    updated = estimate + alpha * (rate - estimate)
-                np.copyto(estimate, updated, where=moved[:, None])
+        self._quantise(self._rows[0], q_next)  # the state is finite: a diverged arm keeps its last
+        moved = dt > 0.0
+        if moved.all():  # the usual tick: every arm was stepped since its last sample
+            rate = (q_next - previous) / dt[:, None]
+            if self._filter_rad_s is None:
+                estimate[...] = rate
+            else:
+                rate -= estimate
+                rate *= -np.expm1(-self._filter_rad_s * dt)[:, None]
+                estimate += rate
+        elif moved.any():
+            dt_col = np.where(moved, dt, 1.0)[:, None]
+            rate = (q_next - previous) / dt_col
+            if self._filter_rad_s is None:
+                updated = rate
+            else:
+                alpha = -np.expm1(-self._filter_rad_s * dt_col)
+                updated = estimate + alpha * (rate - estimate)
+            np.copyto(estimate, updated, where=moved[:, None])
         previous[...] = q_next
         dt.fill(0.0)
         return self._q_measured_out, self._qd_estimated_out

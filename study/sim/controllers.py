@@ -429,7 +429,10 @@ class _Tick:
         # Pinocchio configuration theta = S q (the same arrays for a serial arm).
         self.theta = self.q if identity else np.zeros((trials, nv))
         self.theta_d = self.qd if identity else np.zeros((trials, nv))
-        self.jac = np.zeros((trials, 3, n))
+        self.jac6 = np.zeros((trials, 6, n))
+        """Handle Jacobian, world-aligned axes at the handle, linear rows first, m/rad and
+        rad/rad (a serial arm's Pinocchio Jacobians are stored whole: no slicing per trial)."""
+        self.jac = self.jac6[:, :3]
         """Linear handle Jacobian, world axes, m/rad."""
         self.p = np.zeros((trials, 3, n))
         self.x_h = np.zeros((trials, 3))
@@ -602,7 +605,7 @@ class ModelBasedCompensation(_Batched):
             acc *= self._keep
             acc += (qd - self._previous) * self._scale
         self._primed = True
-        self._previous[:] = qd
+        self._previous[...] = qd
         if self._inertial:
             m = self._m
             a = acc if self._unit_gain else acc * self._gain
@@ -621,7 +624,7 @@ class ModelBasedCompensation(_Batched):
                 values = mu * qd
             else:  # joint_at_handle: mu_i |J_i|^2 qd_i
                 jac = w.jac
-                values = (jac * jac).sum(axis=1) * mu * qd
+                values = np.add.reduce(jac * jac, axis=1) * mu * qd
             w.tau += values
             w.tau_damping += values
 
@@ -817,6 +820,7 @@ class PassivityController(_Batched):
         self._per_axis = config.mode == "per_axis"
         self._enabled = np.array([c.enabled for c in configs], dtype=bool)
         self._any_enabled = bool(self._enabled.any())
+        self._enabled_column = self._enabled[:, None]
         self.observes_coupling = config.observe == "coupling"
         self._k = k = 3 if self._per_axis else 1
         self._floor2 = _column([c.velocity_floor for c in configs]) ** 2
@@ -833,6 +837,7 @@ class PassivityController(_Batched):
         self._storage = np.zeros((trials, k))  # coupling port: the springs' energy after the tick
         self._head = 0
         # coupling port: forces held over the last tick and the positions at its start
+        self._correcting = False  # whether alpha and the correction are nonzero
         self._held = np.zeros((4, trials, 3))
         self._holding = False
         self._started = False
@@ -851,6 +856,8 @@ class PassivityController(_Batched):
         """Empty the observer."""
         self._e.fill(0.0)
         self._alpha.fill(0.0)
+        self._d.fill(0.0)
+        self._correcting = False
         self._storage.fill(0.0)
         if self._ring is not None:
             self._ring.fill(0.0)
@@ -858,27 +865,31 @@ class PassivityController(_Batched):
         self._holding = False
         self._started = False
 
-    def _correct(self, f: np.ndarray, v: np.ndarray) -> None:
+    def _correct(self, f: np.ndarray, v: np.ndarray) -> bool:
         """Set ``alpha`` and ``self._d = -alpha v`` for the port force ``f`` (not applied; zero
-        where the controller is disabled or the energy suffices)."""
+        where the controller is disabled or the energy suffices); False when no trial needs a
+        correction (``alpha`` and ``self._d`` are then zero)."""
         dt = self._period
-        if self._per_axis:
-            w = self._e - self._storage - dt * (f * v)
-            v2 = v * v
-        else:
-            w = self._e - self._storage - dt * (f * v).sum(axis=1, keepdims=True)
-            v2 = (v * v).sum(axis=1, keepdims=True)
+        # the energy the port would hold after the tick (the springs' storage on the coupling)
+        w = self._e - dt * (f * v if self._per_axis else np.add.reduce(f * v, axis=1, keepdims=True))
+        if self.observes_coupling:
+            w -= self._storage
         if self._ring is not None:
             w -= self._ring[self._head]
-        short = (w < 0.0) & self._enabled[:, None]
-        if not short.any():
-            self._alpha.fill(0.0)
-            self._d.fill(0.0)
-            return
+        short = (w < 0.0) & self._enabled_column
+        if not np.count_nonzero(short):
+            if self._correcting:
+                self._alpha.fill(0.0)
+                self._d.fill(0.0)
+                self._correcting = False
+            return False
+        v2 = v * v if self._per_axis else np.add.reduce(v * v, axis=1, keepdims=True)
         alpha = np.minimum(-w / (dt * np.maximum(v2, self._floor2)), self._cap)
         np.copyto(self._alpha, np.where(short, alpha, 0.0))
         np.multiply(self._alpha, v, out=self._d)
         np.negative(self._d, out=self._d)
+        self._correcting = True
+        return True
 
     def control(self, force: Any, velocity: Any) -> np.ndarray:
         """Force to render at the port this tick (the observer is not updated: see
@@ -898,8 +909,7 @@ class PassivityController(_Batched):
             ``force - alpha v``, N.
         """
         f = _rows(force, 3)
-        if self._any_enabled:
-            self._correct(f, _rows(velocity, 3))
+        if self._any_enabled and self._correct(f, _rows(velocity, 3)):
             f = f + self._d
         return self._view(f)
 
@@ -918,7 +928,7 @@ class PassivityController(_Batched):
     def _commit(self, f: np.ndarray, v: np.ndarray) -> None:
         p = f * v
         self._book(p * -self._period if self._per_axis
-                   else -self._period * p.sum(axis=1, keepdims=True))
+                   else -self._period * np.add.reduce(p, axis=1, keepdims=True))
 
     def hold(self, force_handle: Any, force_object: Any, handle_position: Any,
              object_position: Any) -> None:
@@ -946,7 +956,7 @@ class PassivityController(_Batched):
 
     def _sum(self, values: np.ndarray) -> np.ndarray:
         """Per-axis values as the observer's samples: as they are, or summed over the axes."""
-        return values if self._per_axis else values.sum(axis=1, keepdims=True)
+        return values if self._per_axis else np.add.reduce(values, axis=1, keepdims=True)
 
     def _observe(self, x_h: np.ndarray, x_o: np.ndarray) -> None:
         if not self._started:
@@ -988,8 +998,7 @@ class PassivityController(_Batched):
             self._predict_storage(w.x_h, w.x_o, v)
         else:
             v = w.v_h
-        if self._any_enabled:
-            self._correct(w.f, v)
+        if self._any_enabled and self._correct(w.f, v):
             w.f += self._d
             w.force_passivity += self._d
 
@@ -999,8 +1008,9 @@ class PassivityController(_Batched):
             self.hold(w.f, w.force_object, w.x_h, w.x_o)
         else:
             self._commit(w.f, w.v_h)
-        w.passivity_energy[:] = self._e.sum(axis=1)
-        w.passivity_alpha[:] = self._alpha.max(axis=1)
+        if self._per_axis:  # (one axis: the chain's outputs are views of the observer's arrays)
+            np.add.reduce(self._e, axis=1, out=w.passivity_energy)
+            np.maximum.reduce(self._alpha, axis=1, out=w.passivity_alpha)
 
 
 class LowPass(_Batched):
@@ -1049,7 +1059,7 @@ class LowPass(_Batched):
         y -= u
         y *= self._a
         y += u
-        u[:] = y
+        u[...] = y
 
     def filter(self, u: Any) -> np.ndarray:
         """Advance one tick with input ``u`` (all channels) and return the output."""
@@ -1088,12 +1098,16 @@ class HandleGuide:
         self.offset = float(offset)
         self.stiffness = float(stiffness)
         self.damping = float(damping)
+        self._k_normal = -self.stiffness * self.normal
+        self._b_normal = -self.damping * self.normal
+        self._k_offset = -self.stiffness * self.offset
 
     def force(self, x_h: np.ndarray, v_h: np.ndarray, out: np.ndarray) -> np.ndarray:
         """The guide's force on each handle (N x 3 positions, m, and velocities, m/s), N, into
         ``out``."""
-        push = -((x_h @ self.normal - self.offset) * self.stiffness
-                 + (v_h @ self.normal) * self.damping)
+        push = x_h @ self._k_normal
+        push += v_h @ self._b_normal
+        push -= self._k_offset
         np.multiply(push[:, None], self.normal, out=out)
         return out
 
@@ -1191,6 +1205,9 @@ class ControllerChain:
             elif isinstance(first, PassivityControllerConfig):
                 stage = self._passivity = PassivityController(cfg, self.period_s,
                                                               coupling_stiffness.copy())
+                if not stage._per_axis:  # the port's energy and damping, seen directly
+                    self._w.passivity_energy = stage._e[:, 0]
+                    self._w.passivity_alpha = stage._alpha[:, 0]
             elif isinstance(first, LowPassConfig):
                 stage = LowPass(cfg, self.period_s, n + 3)
             else:  # pragma: no cover - the union admits nothing else
@@ -1228,21 +1245,26 @@ class ControllerChain:
         """
         w = self._w
         m = self._m
-        w.q[:] = _rows(q, w.n) if self._single else q
-        w.qd[:] = _rows(qd, w.n) if self._single else qd
+        w.q[...] = _rows(q, w.n) if self._single else q
+        w.qd[...] = _rows(qd, w.n) if self._single else qd
         if not m.identity:
             np.matmul(w.q, m.s.T, out=w.theta)
             np.matmul(w.qd, m.s.T, out=w.theta_d)
         model, data, frame, jac, x_h = m.model, m.data, m.frame, w.jac, w.x_h
-        translation = m.translation
-        for i, theta in enumerate(w.theta_rows):
-            jac6 = pin.computeFrameJacobian(model, data, theta, frame, pin.LOCAL_WORLD_ALIGNED)
-            jac[i] = jac6[:3] if m.identity else jac6[:3] @ m.s
-            x_h[i] = translation
+        translation, jacobian, world = m.translation, pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+        if m.identity:
+            jac6 = w.jac6
+            for i, theta in enumerate(w.theta_rows):
+                jac6[i] = jacobian(model, data, theta, frame, world)
+                x_h[i] = translation
+        else:
+            for i, theta in enumerate(w.theta_rows):
+                jac[i] = jacobian(model, data, theta, frame, world)[:3] @ m.s
+                x_h[i] = translation
         np.matmul(jac, w.qd[:, :, None], out=w.v_h[:, :, None])
         if object_position is not None and object_velocity is not None:
-            w.x_o[:] = object_position
-            w.v_o[:] = object_velocity
+            w.x_o[...] = object_position
+            w.v_o[...] = object_velocity
             w.has_object = True
         else:
             w.has_object = False
@@ -1263,10 +1285,11 @@ class ControllerChain:
         tau_req += w.tau
         p = self._force_map()
         tau_sent = w.tau_sent
-        np.clip(tau_req, -self._limit, self._limit, out=tau_sent)
+        np.maximum(tau_req, -self._limit, out=tau_sent)
+        np.minimum(tau_sent, self._limit, out=tau_sent)
         np.not_equal(tau_sent, tau_req, out=w.tau_requested_cut)
-        np.any(w.tau_requested_cut, axis=1, out=w.saturated)
-        if w.saturated.any():
+        np.logical_or.reduce(w.tau_requested_cut, axis=1, out=w.saturated)
+        if np.count_nonzero(w.saturated):
             # What saturation cut is taken off the port force: the observer books what is sent.
             f += (p @ (tau_sent - tau_req)[:, :, None])[:, :, 0]
         np.matmul(p, w.tau_parts, out=w.force_parts)
@@ -1290,18 +1313,18 @@ class ControllerChain:
         jac, p = w.jac, w.p
         if w.n == 3:
             cof = _cofactors(jac)  # rows j1 x j2, j2 x j0, j0 x j1: det(J) J^-T
-            det = np.einsum("ni,ni->n", jac[:, 0], cof[:, 0])
-            scale = np.einsum("nij,nij->n", jac, jac) / 3.0
+            det = np.add.reduce(jac[:, 0] * cof[:, 0], axis=1)
+            scale = np.add.reduce((jac * jac).reshape(-1, 9), axis=1) / 3.0
             regular = det * det > 1e-12 * scale * scale * scale  # det(J J^T) = det(J)^2
             np.divide(cof, det[:, None, None], out=p)
         else:
             a = jac @ jac.transpose(0, 2, 1)
             cof = _cofactors(a)  # symmetric: det(A) A^-1
-            det = np.einsum("ni,ni->n", a[:, 0], cof[:, 0])
+            det = np.add.reduce(a[:, 0] * cof[:, 0], axis=1)
             scale = np.trace(a, axis1=1, axis2=2) / 3.0
             regular = det > 1e-12 * scale * scale * scale
             np.matmul(cof / det[:, None, None], jac, out=p)
-        if not regular.all():  # a singular posture (rare): least squares
+        if np.count_nonzero(regular) < w.trials:  # a singular posture (rare): least squares
             for i in np.flatnonzero(~regular):
                 p[i] = np.linalg.pinv(jac[i].T)
         return p

@@ -364,44 +364,57 @@ def handle_start(device: ArmDevice, target: np.ndarray) -> np.ndarray:
 class _Hands:
     """The participant's hand on the arm's handle, one per trial of a batch: its mass is added
     to the simulated arm at the handle (a point mass moving with it), its muscles push with
-    impedance and feedforward.
+    impedance and feedforward along the planned paths.
 
-    Vectors are world axes, m, N, one row per trial.
+    The muscle force is ``K (x_eq - x) + B (v_eq - v) + m_ff a_eq + support``; its planned part
+    ``K x_eq + B v_eq + m_ff a_eq + support`` is computed for the whole trial before it starts
+    (the paths are planned), so each sub-step only adds ``-(K x + B v)``. Vectors are world axes,
+    m, N, one row per trial.
+
+    Parameters
+    ----------
+    device : ArmDevice
+        The simulated arm the hands' mass joins.
+    traits : dict
+        The participant's traits (hand mass, damping, stiffness).
+    object_mass, gravity : float
+        The real object's mass (kg, the feedforward) and gravity (m/s^2).
+    origins : numpy.ndarray
+        Each trial's equilibrium point at the path's start, world, m (trials x 3).
+    scene_origin : tuple of float
+        The path's start, scene coordinates, m.
+    paths : numpy.ndarray
+        The planned paths at every sub-step (sub-steps x trials x 6: x, y, vx, vy, ax, ay,
+        scene; :meth:`~study.participants.carrier.ViaPointReach.sample`).
     """
 
     def __init__(self, device: ArmDevice, traits: dict, object_mass: float, gravity: float,
-                 origins: np.ndarray, scene_origin: tuple[float, float]) -> None:
+                 origins: np.ndarray, scene_origin: tuple[float, float],
+                 paths: np.ndarray) -> None:
         self.m = float(traits["hand_mass"])
         self.b = float(traits["hand_damping"])
         self.k = float(traits["hand_stiffness"])
         device.add_handle_mass(self.m)
         up = np.asarray(SCENE_Y_AXIS, dtype=float)
-        self.m_ff = self.m + object_mass  # feedforward: the hand and the real object,
+        m_ff = self.m + object_mass  # feedforward: the hand and the real object,
         # and the real object's weight and the hand's own, up
-        self.support = (object_mass + self.m) * gravity * up
+        support = (object_mass + self.m) * gravity * up
         self.hand_weight = -self.m * gravity * up
-        self.origins = np.asarray(origins, dtype=float)
-        self.scene_origin = np.asarray(scene_origin, dtype=float)
-        self.axes = np.array([SCENE_X_AXIS, SCENE_Y_AXIS], dtype=float)
-        """Scene x and y axes in world coordinates, 2 x 3."""
-        trials = len(self.origins)
-        self.target = np.zeros((trials, 3))
-        """Equilibrium points at the last :meth:`update`, m."""
-        self.force = np.zeros((trials, 3))
+        axes = np.array([SCENE_X_AXIS, SCENE_Y_AXIS], dtype=float)  # scene x, y in world, 2 x 3
+        self.targets = (paths[..., 0:2] - np.asarray(scene_origin, dtype=float)) @ axes + origins
+        """Equilibrium points at every sub-step, m (sub-steps x trials x 3)."""
+        self._planned = (self.targets * self.k + (paths[..., 2:4] @ axes) * self.b
+                         + (paths[..., 4:6] @ axes) * m_ff + support)
+        self.force = np.zeros(origins.shape)
         """Muscle forces of the last :meth:`update`, N (held over a sub-step)."""
 
-    def update(self, path: np.ndarray, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
-        """Muscle forces for the planned paths' state ``path`` (trials x 6: x, y, vx, vy, ax, ay,
-        scene; :meth:`~study.participants.carrier.ViaPointReach.at`) and the handles' true
-        states: :attr:`target` and :attr:`force`, N."""
-        axes = self.axes
-        np.matmul(path[:, 0:2] - self.scene_origin, axes, out=self.target)
-        self.target += self.origins
+    def update(self, substep: int, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """Muscle forces at sub-step ``substep`` of the trial (the index into the paths) for the
+        handles' true states: :attr:`force`, N."""
         f = self.force
-        np.multiply(self.target - position, self.k, out=f)
-        f += (path[:, 2:4] @ axes - velocity) * self.b
-        f += (path[:, 4:6] @ axes) * self.m_ff
-        f += self.support
+        np.multiply(position, -self.k, out=f)
+        f -= velocity * self.b
+        f += self._planned[substep]
         return f
 
 
@@ -448,40 +461,37 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     guide = HandleGuide(en, plane, kg, bg) if kg > 0.0 or bg > 0.0 else None
     chain = ControllerChain([p.controller for p in batch], arm_model,
                             object_mass_kg=env.object_mass, guide=guide)
-    scenes = [PickPlaceScene(env) for _ in batch]
+    scene = PickPlaceScene(env, trials)  # one object per trial, in one space
     sx, sy = env.start, env.rest_height
     offsets = task.grasp_height + _coupling_sags(chain, env)
     origins = en * plane + ex * sx + np.outer(sy + offsets, ey)
-    hands = _Hands(device, participant.traits, env.object_mass, env.gravity, origins, (sx, sy))
+    n_max = max(ticks)
+    # the planned paths at every sub-step of every tick, t = k T + j h: (ticks x substeps) x
+    # trials x 6
+    times = np.add.outer(np.arange(n_max) * period, np.arange(substeps) * h).ravel()
+    paths = np.stack([reach.sample(times) for reach in reaches], axis=1)
+    hands = _Hands(device, participant.traits, env.object_mass, env.gravity, origins, (sx, sy),
+                   paths)
     arms = ArmBatch(device, trials)
     arms.reset(np.array([handle_start(arm_model, o) for o in origins]))
     chain.reset()
-    for scene in scenes:
-        scene.reset()
 
     scene_axes = np.array([ex, ey])  # 2 x 3: world -> scene rows
     grasp_offset = en * plane + ey * task.grasp_height
     travel2, speed2 = _TRAVEL_LIMIT_M ** 2, _SPEED_LIMIT_M_S ** 2
     m_h = hands.m
     per_tick = 1.0 / period
-    n_max = max(ticks)
-    # the planned paths at every sub-step of every tick, t = k T + j h: (ticks x substeps) x
-    # trials x 6
-    times = np.add.outer(np.arange(n_max) * period, np.arange(substeps) * h).ravel()
-    paths = np.stack([reach.sample(times) for reach in reaches], axis=1)
     objects = np.zeros((trials, 5))  # x, y, angle, vx, vy of each object (scene)
 
     def grasp_points() -> tuple[np.ndarray, np.ndarray]:
         """Grasp points' positions (m) and velocities (m/s), world, after the last scene
         step."""
-        for i in live:
-            objects[i] = scenes[i].sample[:5]
+        objects[...] = scene.sample[:, :5]  # a frozen trial's row keeps its last values
         return (objects[:, 0:2] @ scene_axes + grasp_offset,
                 objects[:, 3:5] @ scene_axes)
 
     # The participant grasps the handle before the movement: the controller runs on the arm at
     # rest until its low-pass has settled (the arm does not move; the observer books nothing).
-    live = list(range(trials))
     q_rest, qd_rest = arms.sample()
     x_o, v_o = grasp_points()
     for _ in range(_settle_ticks(ctrl)):
@@ -504,28 +514,31 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
         chain.compute(qm, qde, x_o, v_o)
         tau_cmd = out.tau
         saturated_ticks += out.saturated & active
-        fo = out.force_object @ scene_axes.T  # on the objects, scene x, y
-        for i in live:
-            scenes[i].step(fo[i], period)
-        f_sum.fill(0.0)
+        scene.step(out.force_object @ scene_axes.T, period)  # on the objects, scene x, y
+        row = table[k]
+        xh, vh = row[:, _HX:_HX + 3], row[:, _HV:_HV + 3]  # the handle at the tick's start
         alive = active.copy()
         for j in range(substeps):
-            xh, vh = arms.handle_motion()
-            f_hand = hands.update(paths[k * substeps + j], xh, vh)
-            f_sum += f_hand
+            x_true, v_true = arms.handle_motion()
+            f_hand = hands.update(k * substeps + j, x_true, v_true)
             if j == 0:
-                xh, vh = xh.copy(), vh.copy()
-                target = hands.target.copy()
+                xh[...] = x_true
+                vh[...] = v_true
                 if k > 0:  # the last tick's mean hand force, from v(k+1)
                     _finish_hand_force(table[k - 1], previous_v, previous_f, vh, m_h,
                                        hands.hand_weight, per_tick, ended)
+                if substeps == 1:
+                    previous_f = f_hand.copy()
+                else:
+                    f_sum[...] = f_hand
+            else:
+                f_sum += f_hand
             alive &= arms.step(tau_cmd, f_hand, h, alive)
-        previous_v, previous_f = vh, f_sum * (1.0 / substeps)
-        row = table[k]
-        row[:, _HX:_HX + 3] = xh
-        row[:, _HV:_HV + 3] = vh
+        previous_v = vh
+        if substeps > 1:
+            previous_f = f_sum * (1.0 / substeps)
         row[:, _OX:_OX + 2] = objects[:, 0:2]
-        row[:, _TX:_TX + 3] = target
+        row[:, _TX:_TX + 3] = hands.targets[k * substeps]
         row[:, _FT:_FT + 3] = out.force_total - out.force_gravity - out.force_guide
         row[:, _FD:_FD + 3] = out.force_damping
         row[:, _FI:_FI + 3] = out.force_inertia
@@ -536,17 +549,21 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
         row[:, _FC:_FC + 3] = out.force_total
         row[:, _ALPHA] = out.passivity_alpha
         d = xh - origins
-        stable = (alive & ((d * d).sum(axis=1) < travel2) & ((vh * vh).sum(axis=1) < speed2)
-                  & ((objects[:, 3:5] ** 2).sum(axis=1) < speed2)
-                  & np.isfinite(objects[:, 0] + objects[:, 1] + out.force_total.sum(axis=1)))
+        v_obj = objects[:, 3:5]
+        stable = (alive & (np.add.reduce(d * d, axis=1) < travel2)
+                  & (np.add.reduce(vh * vh, axis=1) < speed2)
+                  & (np.add.reduce(v_obj * v_obj, axis=1) < speed2)
+                  & np.isfinite(np.add.reduce(objects[:, 0:2], axis=1)
+                                + np.add.reduce(out.force_total, axis=1)))
         blown = active & ~stable
-        if blown.any():
+        if np.count_nonzero(blown):
             unstable |= blown
             length[blown] = k + 1
         ended = active.copy()  # the rows finished at the next tick: every trial active now
         active &= stable & (k + 1 < length)
-        live = np.flatnonzero(active).tolist()
-        if not live:
+        for i in np.flatnonzero(ended & ~active).tolist():
+            scene.freeze(i)  # its object's state stays as the trial ended
+        if not np.count_nonzero(active):
             break
     _, vh = arms.handle_motion()
     rows_last = np.maximum(length - 1, 0)
@@ -557,7 +574,7 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     for i in range(trials):
         status = "unstable" if unstable[i] else "ok"
         rows = np.ascontiguousarray(table[:length[i], i].T)
-        placed = status != "unstable" and _placed(scenes[i], env)
+        placed = status != "unstable" and _placed(scene, i, env)
         results.append((status, rows, placed, int(saturated_ticks[i])))
     return results
 
@@ -572,13 +589,13 @@ def _finish_hand_force(rows: np.ndarray, velocity: np.ndarray, muscle: np.ndarra
     rows[which, _FH:_FH + 3] = force[which]
 
 
-def _placed(scene: PickPlaceScene, env: PickPlaceConfig) -> bool:
-    """Past the cylinder, set down on the end target and at rest.
+def _placed(scene: PickPlaceScene, trial: int, env: PickPlaceConfig) -> bool:
+    """Past the cylinder, set down on the end target and at rest (a trial of the scene's batch).
 
     The table need not carry the whole weight: the hand may still hold part of it through the
     coupling's spring when the movement ends."""
-    state = scene.task_state()
-    x, y, _, vx, vy = (float(v) for v in scene.sample[:5])
+    state = scene.task_state(trial)
+    x, y, _, vx, vy = scene.sample[trial, :5].tolist()
     bottom = y - 0.5 * env.object_height
     return bool(state.passed_cylinder and abs(x - env.end) <= env.target_tolerance
                 and bottom - env.table_height <= env.lift_threshold

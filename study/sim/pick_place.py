@@ -59,6 +59,7 @@ from typing import Annotated, Any, Literal, NamedTuple
 
 import numpy as np
 import pymunk
+import pymunk.batch
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 __all__ = [
@@ -104,7 +105,6 @@ _Finite = Annotated[float, Field(allow_inf_nan=False)]
 _OBJECT, _TABLE, _CYLINDER = 1, 2, 3  # collision types
 _TABLE_HALF_LENGTH_M = 1.0  # table extent either side of the cylinder
 _TABLE_RADIUS_M = 0.01  # half thickness of the table segment; its top is table_height
-_NO_CONTACT = (0.0, 0.0, 0.0, 0.0, 0, 0)
 _X, _Y, _ANGLE, _VX, _VY, _OMEGA, _TFX, _TFY, _CFX, _CFY = range(len(SAMPLE_FIELDS))
 
 
@@ -255,49 +255,122 @@ class TaskState(NamedTuple):
     """The object has touched the cylinder since the reset (a collision with the obstacle)."""
 
 
-_SET_FORCE = pymunk.Body.force.fset
+_STATE_FIELDS = (pymunk.batch.BodyFields.ANGLE | pymunk.batch.BodyFields.POSITION
+                 | pymunk.batch.BodyFields.VELOCITY | pymunk.batch.BodyFields.ANGULAR_VELOCITY)
+_FORCE_FIELDS = pymunk.batch.BodyFields.FORCE | pymunk.batch.BodyFields.TORQUE
+_OBJECTS_APART = 1  # shape filter group of the objects: shapes of one group never collide
+
+
+def _columns(layout: pymunk.batch.Layout, fields: tuple) -> list[int]:
+    """Float-record columns of ``fields`` (each a (field, component) pair) in ``layout``."""
+    return [layout[field][0] + component for field, component in fields]
+
+
+_B = pymunk.batch.BodyFields
+# the batch API's record columns of SAMPLE_FIELDS' x, y, angle, vx, vy, angular velocity
+_STATE_COLUMNS = np.array(_columns(pymunk.batch.get_body_layout(_STATE_FIELDS), (
+    (_B.POSITION, 0), (_B.POSITION, 1), (_B.ANGLE, 0), (_B.VELOCITY, 0), (_B.VELOCITY, 1),
+    (_B.ANGULAR_VELOCITY, 0))))
+
+
+def _runs(columns: Any) -> list[tuple[slice, slice]]:
+    """``(sample slice, record slice)`` pairs that copy record ``columns[i]`` to sample field
+    ``i``, consecutive columns as one slice."""
+    pairs: list[tuple[slice, slice]] = []
+    start = 0
+    for i in range(1, len(columns) + 1):
+        if i == len(columns) or columns[i] != columns[i - 1] + 1:
+            pairs.append((slice(start, i), slice(int(columns[start]), int(columns[i - 1]) + 1)))
+            start = i
+    return pairs
+
+
+_STATE_RUNS = _runs(_STATE_COLUMNS)
+_FORCE_LAYOUT = pymunk.batch.get_body_layout(_FORCE_FIELDS)
+_FORCE_COLUMNS = np.array(_columns(_FORCE_LAYOUT, ((_B.FORCE, 0), (_B.FORCE, 1),
+                                                   (_B.TORQUE, 0))))
 
 
 class PickPlaceScene:
-    """The pick-and-place scene stepped at the controller rate.
+    """The pick-and-place scene stepped at the controller rate, for one trial or a batch.
+
+    A batch holds one object per trial in one pymunk space: the objects never touch each other
+    (one shape filter group), each meets the table and the cylinder as it would alone, and one
+    ``Space.step`` advances them all (Chipmunk solves each object's contacts with static shapes
+    only, so an object's trajectory does not depend on the others'). Forces are set and states
+    read for all objects at once through ``pymunk.batch`` (pymunk is pinned: that module is
+    marked experimental).
 
     Parameters
     ----------
     config : PickPlaceConfig
         Geometry, mass, contacts and solver settings.
+    trials : int, optional
+        Number of objects (trials) in the batch; without it, one, and the arrays are seen
+        without the trial axis.
 
     Attributes
     ----------
     space : pymunk.Space
         The physics space (rebuilt by :meth:`reset`).
-    body : pymunk.Body
-        The object.
+    bodies : list of pymunk.Body
+        The objects, one per trial.
     time : float
         Simulated time since the last reset, s.
     sample : numpy.ndarray
-        The last tick's :data:`SAMPLE_FIELDS`, updated in place by :meth:`step` (copy to keep).
+        The last tick's :data:`SAMPLE_FIELDS` (one row per trial in a batch), updated in place
+        by :meth:`step` (copy to keep).
     table_force, cylinder_force : numpy.ndarray
         Read-only views of ``sample``: the mean forces of the table and of the cylinder on the
         object over the last tick, scene ``(x, y)``, N. They follow every step without
         allocation.
     """
 
-    def __init__(self, config: PickPlaceConfig) -> None:
+    def __init__(self, config: PickPlaceConfig, trials: int | None = None) -> None:
         self.config = config
-        self.sample = np.zeros(len(SAMPLE_FIELDS))
-        self.table_force = self.sample[_TFX:_TFY + 1]
-        self.cylinder_force = self.sample[_CFX:_CFY + 1]
+        self._single = trials is None
+        n = self.trials = 1 if trials is None else int(trials)
+        if n < 1:
+            raise ValueError(f"a scene needs at least one trial, got {trials}")
+        self._sample = np.zeros((n, len(SAMPLE_FIELDS)))
+        self.sample = self._sample[0] if self._single else self._sample
+        self.table_force = self.sample[..., _TFX:_TFY + 1]
+        self.cylinder_force = self.sample[..., _CFX:_CFY + 1]
         self.table_force.flags.writeable = False
         self.cylinder_force.flags.writeable = False
-        # table x, y, cylinder x, y impulses and table, cylinder contact counts, over a tick
-        self._impulses = [0.0, 0.0, 0.0, 0.0, 0, 0]
+        # per trial: table x, y, cylinder x, y impulses and table, cylinder contact counts, over
+        # a tick (written by the contact callbacks)
+        self._impulses = np.zeros((n, 6))
+        self._touched = [False, False]  # any contact this tick, any with the cylinder
+        self._touched_before = False  # any contact in the tick before (its forces to clear)
+        self._active = np.ones(n, dtype=bool)
+        self._picked_up = np.zeros(n, dtype=bool)
+        self._over_cylinder = np.zeros(n, dtype=bool)
+        self._cylinder_touched = np.zeros(n, dtype=bool)
         half_w, half_h = 0.5 * config.object_width, 0.5 * config.object_height
         self._half = (half_w, half_h)
         c = config.cylinder_position
         r = 0.5 * config.cylinder_diameter
         self._cylinder_span = (c - r, c + r)
         self._direction = 1.0 if config.end > c else -1.0
+        self._table_top, self._lift_threshold = config.table_height, config.lift_threshold
+        self._top_resting = config.cylinder_top - 2.0 * config.collision_slop
+        self._state_buffer = pymunk.batch.Buffer()
         self.reset()
+
+    @property
+    def body(self) -> pymunk.Body:
+        """The object of a single-trial scene."""
+        if not self._single:
+            raise AttributeError("a batch scene has one body per trial: use bodies")
+        return self.bodies[0]
+
+    @property
+    def object_shape(self) -> pymunk.Poly:
+        """The object's shape of a single-trial scene."""
+        if not self._single:
+            raise AttributeError("a batch scene has one shape per trial: use object_shapes")
+        return self.object_shapes[0]
 
     def _build(self) -> None:
         cfg = self.config
@@ -313,47 +386,75 @@ class PickPlaceScene:
         top = cfg.cylinder_top
         cylinder = pymunk.Poly(space.static_body,
                                [(left, y0), (right, y0), (right, top), (left, top)])
-        moment = (pymunk.moment_for_box(cfg.object_mass, (cfg.object_width, cfg.object_height))
-                  if cfg.object_rotates else math.inf)
-        body = pymunk.Body(cfg.object_mass, moment)
-        box = pymunk.Poly.create_box(body, (cfg.object_width, cfg.object_height))
         # pymunk multiplies the two shapes' coefficients: the object's are 1, the surfaces' the
         # pair's coefficients.
-        table.friction, cylinder.friction, box.friction = (cfg.friction_table,
-                                                           cfg.friction_cylinder, 1.0)
+        table.friction, cylinder.friction = cfg.friction_table, cfg.friction_cylinder
         table.elasticity = cylinder.elasticity = cfg.elasticity
-        box.elasticity = 1.0
         table.collision_type, cylinder.collision_type = _TABLE, _CYLINDER
-        box.collision_type = _OBJECT
-        space.add(table, cylinder, body, box)
-        impulses = self._impulses
+        space.add(table, cylinder)
+        moment = (pymunk.moment_for_box(cfg.object_mass, (cfg.object_width, cfg.object_height))
+                  if cfg.object_rotates else math.inf)
+        apart = pymunk.ShapeFilter(group=_OBJECTS_APART)
+        bodies, boxes = [], []
+        for _ in range(self.trials):
+            body = pymunk.Body(cfg.object_mass, moment)
+            box = pymunk.Poly.create_box(body, (cfg.object_width, cfg.object_height))
+            box.friction = box.elasticity = 1.0
+            box.collision_type = _OBJECT
+            box.filter = apart
+            space.add(body, box)
+            bodies.append(body)
+            boxes.append(box)
+        trial_of = {box: i for i, box in enumerate(boxes)}
+        impulses, touched = self._impulses, self._touched
 
         def on_table(arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
             j = arbiter.total_impulse
-            impulses[0] += j.x
-            impulses[1] += j.y
-            impulses[4] += 1
+            row = impulses[trial_of[arbiter.shapes[0]]]
+            row[0] += j.x
+            row[1] += j.y
+            row[4] += 1
+            touched[0] = True
 
         def on_cylinder(arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
             j = arbiter.total_impulse
-            impulses[2] += j.x
-            impulses[3] += j.y
-            impulses[5] += 1
+            row = impulses[trial_of[arbiter.shapes[0]]]
+            row[2] += j.x
+            row[3] += j.y
+            row[5] += 1
+            touched[0] = touched[1] = True
 
         space.on_collision(_OBJECT, _TABLE, post_solve=on_table)
         space.on_collision(_OBJECT, _CYLINDER, post_solve=on_cylinder)
-        self.space, self.body, self.table_shape, self.cylinder_shape, self.object_shape = (
-            space, body, table, cylinder, box)
+        self.space, self.bodies, self.table_shape, self.cylinder_shape, self.object_shapes = (
+            space, bodies, table, cylinder, boxes)
+        # The batch API reads and writes the bodies in the space's own order.
+        ids = pymunk.batch.Buffer()
+        pymunk.batch.get_space_bodies(space, pymunk.batch.BodyFields.BODY_ID, ids)
+        native = list(memoryview(ids.int_buf()).cast("P"))  # the static body's too
+        record = {body_id: r for r, body_id in enumerate(native)}
+        self._records = len(native)
+        of_trial = np.array([record[body.id] for body in bodies])
+        first = int(of_trial[0])
+        # The trials' records, as a slice when they are in order (the usual case) or by index.
+        self._trial_records: Any = (slice(first, first + self.trials)
+                                    if np.array_equal(of_trial, np.arange(first, first + self.trials))
+                                    else of_trial)
+        self._force_buffer = pymunk.batch.Buffer()
+        self._force_records = np.zeros((self._records, _FORCE_LAYOUT.float_stride))
+        self._force_buffer.set_float_buf(self._force_records.reshape(-1))
 
     def reset(self, start: float | None = None, lift: float = 0.0) -> None:
-        """Rebuild the space with the object level and at rest, its bottom ``lift`` above the table.
+        """Rebuild the space with the objects level and at rest, their bottoms ``lift`` above
+        the table.
 
         Parameters
         ----------
         start : float, optional
-            Scene x of the object's centre, m; the config's ``start`` by default.
+            Scene x of the objects' centres, m; the config's ``start`` by default.
         lift : float
-            Height of the object's bottom above the table top, m (>= 0; 0 rests it on the table).
+            Height of the objects' bottoms above the table top, m (>= 0; 0 rests them on the
+            table).
         """
         cfg = self.config
         x = cfg.start if start is None else float(start)
@@ -366,25 +467,40 @@ class PickPlaceScene:
             raise ValueError(f"an object at x = {x} m with its bottom {lift} m above the table "
                              "overlaps the cylinder")
         self._build()
-        self.body.position = (x, cfg.table_height + lift + half_h)
-        self.space.reindex_shapes_for_body(self.body)
+        for body in self.bodies:
+            body.position = (x, cfg.table_height + lift + half_h)
+            self.space.reindex_shapes_for_body(body)
         self.time = 0.0
-        self._impulses[:] = _NO_CONTACT
-        self._picked_up = self._over_cylinder = self._cylinder_touched = False
+        self._impulses.fill(0.0)
+        self._touched[:] = (False, False)
+        self._touched_before = True  # the sample's contact forces start at zero
+        self._active.fill(True)
+        self._picked_up.fill(False)
+        self._over_cylinder.fill(False)
+        self._flags_set = False
+        self._cylinder_touched.fill(False)
         self._write_sample(0.0)
 
-    def step(self, force: Any, dt: float, torque: float = 0.0) -> np.ndarray:
-        """Advance one controller tick with the coupling force held on the object.
+    def freeze(self, trial: int) -> None:
+        """End a trial of the batch: its object no longer touches anything and its
+        :attr:`sample` row and task state keep their last values (it still falls in the space,
+        unobserved; the other objects are not affected)."""
+        self._active[trial] = False
+        self.object_shapes[trial].filter = pymunk.ShapeFilter(group=_OBJECTS_APART, mask=0)
+        self.space.reindex_shapes_for_body(self.bodies[trial])
+
+    def step(self, force: Any, dt: float, torque: Any = 0.0) -> np.ndarray:
+        """Advance one controller tick with the coupling forces held on the objects.
 
         Parameters
         ----------
         force : array_like
-            Coupling force on the object's centre of mass, scene ``(x, y)``, N (gravity is added
-            by the scene). The arm renders its opposite.
+            Coupling force on each object's centre of mass, scene ``(x, y)``, N (2 values, or
+            trials x 2; gravity is added by the scene). The arm renders its opposite.
         dt : float
             Controller period, s; keep it fixed (Chipmunk's contact persistence assumes so).
-        torque : float
-            Coupling torque on the object, N m (no effect unless ``object_rotates``).
+        torque : float or array_like
+            Coupling torque on each object, N m (no effect unless ``object_rotates``).
 
         Returns
         -------
@@ -392,77 +508,88 @@ class PickPlaceScene:
             :attr:`sample`, the state at the end of the tick and the mean contact forces over it
             (:data:`SAMPLE_FIELDS`); the same array each call, overwritten by the next step.
         """
-        fx, fy = force
-        force_xy = (float(fx), float(fy))
-        torque = float(torque)
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be a positive period, got {dt}")
+        records = self._force_records[self._trial_records]  # a view for a slice
+        records[:, _FORCE_COLUMNS[0:2]] = force
+        records[:, _FORCE_COLUMNS[2]] = torque
+        if not isinstance(self._trial_records, slice):
+            self._force_records[self._trial_records] = records
         n = self.config.substeps
         h = dt / n
-        body, space = self.body, self.space
-        self._impulses[:] = _NO_CONTACT
-        set_force = _SET_FORCE  # the property's setter, without pymunk's attribute guard
+        space, buffer, set_bodies = self.space, self._force_buffer, pymunk.batch.set_space_bodies
+        touched = self._touched
+        if touched[0]:  # the contact callbacks wrote impulses last tick
+            self._impulses.fill(0.0)
+            touched[0] = touched[1] = False
         for _ in range(n):
-            set_force(body, force_xy)  # pymunk clears forces after every step: set them again
-            if torque:
-                body.torque = torque
+            # pymunk clears forces after every step: set them again
+            set_bodies(space, _FORCE_FIELDS, buffer)
             space.step(h)
         self.time += dt
         self._write_sample(1.0 / dt)
         return self.sample
 
     def _write_sample(self, per_s: float) -> None:
-        """Copy the body's state and the tick's mean contact forces into ``sample``; update the
-        task's lasting flags."""
-        body, j = self.body, self._impulses
-        x, y = body.position
-        vx, vy = body.velocity
-        if self.config.object_rotates:
-            angle, omega = body.angle, body.angular_velocity
-        else:  # an infinite moment of inertia: the object never turns
-            angle = omega = 0.0
-        self.sample[:] = (x, y, angle, vx, vy, omega,  # SAMPLE_FIELDS order
-                          j[0] * per_s, j[1] * per_s, j[2] * per_s, j[3] * per_s)
-        if not (self._picked_up and self._over_cylinder):  # once both are set, nothing to do
-            half_w, half_h = self._extents(angle)
+        """Copy the bodies' states and the tick's mean contact forces into ``sample`` (the
+        active trials' rows); update the task's lasting flags."""
+        buffer = self._state_buffer
+        buffer.clear()
+        pymunk.batch.get_space_bodies(self.space, _STATE_FIELDS, buffer)
+        records = np.frombuffer(buffer.float_buf()).reshape(self._records, -1)
+        records = records[self._trial_records]
+        sample, active, n = self._sample, self._active, self.trials
+        every = np.count_nonzero(active) == n
+        target = sample if every else np.empty_like(sample)
+        for field, column in _STATE_RUNS:  # SAMPLE_FIELDS order, by trial
+            target[:, field] = records[:, column]
+        if self._touched[0] or self._touched_before:  # contact forces (zero without contact)
+            np.multiply(self._impulses[:, 0:4], per_s, out=target[:, _TFX:])
+        elif not every:
+            target[:, _TFX:] = 0.0
+        if not every:
+            np.copyto(sample, target, where=active[:, None])
+        if not self._flags_set:
+            x, y = sample[:, _X], sample[:, _Y]
+            half_w, half_h = self._extents(sample[:, _ANGLE])
             bottom = y - half_h
-            if (not self._picked_up
-                    and bottom - self.config.table_height > self.config.lift_threshold):
-                self._picked_up = True
-            if not self._over_cylinder and self._above(x, half_w, bottom):
-                self._over_cylinder = True
-        if j[5]:
-            self._cylinder_touched = True
+            self._picked_up |= active & (bottom - self._table_top > self._lift_threshold)
+            self._over_cylinder |= active & self._above(x, half_w, bottom)
+            self._flags_set = np.count_nonzero(self._picked_up & self._over_cylinder) == n
+        if self._touched[1]:
+            self._cylinder_touched |= active & (self._impulses[:, 5] > 0)
+        self._touched_before = self._touched[0]
 
-    def _extents(self, angle: float) -> tuple[float, float]:
-        """Half width and half height of the object's axis-aligned bounding box at ``angle``."""
+    def _extents(self, angle: Any) -> tuple[Any, Any]:
+        """Half width and half height of the object's axis-aligned bounding box at ``angle``
+        (rad; one value or an array of them)."""
         half_w, half_h = self._half
-        if angle:
-            ca, sa = abs(math.cos(angle)), abs(math.sin(angle))
-            return half_w * ca + half_h * sa, half_w * sa + half_h * ca
-        return half_w, half_h
+        if not self.config.object_rotates:
+            return half_w, half_h
+        ca, sa = np.abs(np.cos(angle)), np.abs(np.sin(angle))
+        return half_w * ca + half_h * sa, half_w * sa + half_h * ca
 
-    def _above(self, x: float, half_w: float, bottom: float) -> bool:
+    def _above(self, x: Any, half_w: Any, bottom: Any) -> Any:
         """Whether an object spanning ``x +- half_w`` with its bottom at ``bottom`` is over the
         cylinder (resting on its top counts: contacts settle up to twice the slop deep)."""
         left, right = self._cylinder_span
-        return (x + half_w > left and x - half_w < right
-                and bottom >= self.config.cylinder_top - 2.0 * self.config.collision_slop)
+        return (x + half_w > left) & (x - half_w < right) & (bottom >= self._top_resting)
 
-    def object_state(self) -> ObjectState:
-        """Position, velocity, angle and angular velocity of the object now."""
-        s = self.sample.tolist()
+    def object_state(self, trial: int = 0) -> ObjectState:
+        """Position, velocity, angle and angular velocity of a trial's object now."""
+        s = self._sample[trial].tolist()
         return ObjectState((s[_X], s[_Y]), (s[_VX], s[_VY]), s[_ANGLE], s[_OMEGA])
 
-    def task_state(self) -> TaskState:
-        """Progress of the transfer after the last tick (see :class:`TaskState`)."""
-        cfg, s = self.config, self.sample.tolist()
+    def task_state(self, trial: int = 0) -> TaskState:
+        """Progress of a trial's transfer after the last tick (see :class:`TaskState`)."""
+        cfg, s = self.config, self._sample[trial].tolist()
         x = s[_X]
         half_w, half_h = self._extents(s[_ANGLE])
-        above = self._above(x, half_w, s[_Y] - half_h)
+        half_w, half_h = float(half_w), float(half_h)
+        above = bool(self._above(x, half_w, s[_Y] - half_h))
         left, right = self._cylinder_span
         beyond = x - half_w >= right if self._direction > 0 else x + half_w <= left
-        passed = self._over_cylinder and beyond
+        passed = bool(self._over_cylinder[trial]) and beyond
         placed = (passed and s[_TFY] > 0.0 and abs(x - cfg.end) <= cfg.target_tolerance
                   and math.hypot(s[_VX], s[_VY]) <= cfg.placed_speed)
         if placed:
@@ -471,8 +598,9 @@ class PickPlaceScene:
             phase = "past_cylinder"
         elif above:
             phase = "above_cylinder"
-        elif self._picked_up:
+        elif self._picked_up[trial]:
             phase = "lifted"
         else:
             phase = "start"
-        return TaskState(phase, self._picked_up, above, passed, placed, self._cylinder_touched)
+        return TaskState(phase, bool(self._picked_up[trial]), above, passed, placed,
+                         bool(self._cylinder_touched[trial]))
