@@ -19,9 +19,9 @@ first). For that batch, and for one trial of condition C8 alone (a batch of one)
 - the Pinocchio and pymunk calls the loop really makes per trial step, counted in one run
   (setup included; a batched call counts once per arm), so that calls left out of the bare list
   are visible;
-- the cost per trial step, the bare calls' cost and their ratio (the batch and the bare calls
-  timed in alternating rounds, the smallest of each, so that the machine's drifting speed does
-  not enter the ratio), the cost of one tick of the
+- the cost per trial step, the bare calls' cost and their ratio (rounds of bare calls, batch,
+  bare calls, each round's ratio against the mean of the bare calls around it, the median
+  round reported, so that the machine's drifting speed does not enter the ratio), the cost of one tick of the
   controller chain alone (one trial, and per trial in the batch), the cost of recording a trial
   as a session does, and the real-time factor with and without recording.
 
@@ -226,8 +226,9 @@ def main() -> None:
     rounds.sort(key=lambda r: r[0])
     ratios = [r[0] for r in rounds]
     batch_ratio, batch_loop, before, after = rounds[len(rounds) // 2]
-    bare_list = [(name, count, 0.5 * (b[2] + a[2]), what)
-                 for (name, count, _, what), b, a in zip(before, before, after)]  # that round's
+    bare_list = [(name, count, 0.5 * (each_before + each_after), what)  # the median round's
+                 for (name, count, each_before, what), (_, _, each_after, _)
+                 in zip(before, after)]
     bare = bare_per_step(bare_list) * n
 
     # The controller chain alone: one tick at the posture above, the object 1 mm below the

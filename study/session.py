@@ -1,9 +1,10 @@
 """One participant-session: its trials, run in order, each recorded before it counts as done.
 
-A session simulates its participant's planned trials one after the other. Each finished trial is
-written to the session's MCAP file and flushed to disk, and only then reported as a row for
+A session simulates its participant's planned trials :data:`BATCH_TRIALS` at a time (their virtual
+trials in lockstep, :func:`run_planned_trials`) and records them in order: each trial is written
+to the session's MCAP file and flushed to disk, and only then reported as a row for
 ``trials.csv``; a session resumed after a crash first repairs its recording, keeping exactly the
-trials that have a row.
+trials that have a row (a crash loses at most the batch in progress).
 """
 
 from __future__ import annotations

@@ -831,6 +831,8 @@ class ArmBatch:
             np.logical_not(diverged, out=live)
             if active is not None:
                 live &= active
+            if not np.count_nonzero(live):  # nothing to integrate
+                return self._alive_out
             every = bool(live.all())
         if self._has_spring:
             np.add(tau, self._k_rest, out=self._tau_const)

@@ -25,9 +25,10 @@ then run in the order of the chain on two accumulators: the joint torques ``tau`
 terms (gravity, Eq. 4), and the Cartesian force ``f_port`` on the handle at the port between the
 virtual environment and the device, which the virtual couplings add to and the passivity
 controller modifies. A low-pass filters both (it sits, as in 004 Fig. 3, on the sum of both
-actions). After the last stage the command is ``tau + J^T f_port``, saturated at the device's
-torque limits; whatever saturation cuts is taken off the port force, and the passivity observer
-books the energy of the port force so delivered. The result, :class:`ChainOutput`, holds the
+actions). After the last stage the command is ``tau + J^T (f_port + f_guide)``, with the force of
+a task's virtual guide (:class:`HandleGuide`, none by default), saturated at the device's torque
+limits; whatever saturation cuts is taken off the port force (the guide is delivered whole), and
+the passivity observer books the energy of the port force so delivered. The result, :class:`ChainOutput`, holds the
 command and its decomposition into handle forces (004, Table 2 and Fig. 8: damping compensation,
 inertia compensation, force of the virtual object, total control effort ``F_HI``). A joint torque
 ``tau`` is reported as the handle force ``P tau`` with ``P = (J J^T)^-1 J``: the force whose
@@ -295,6 +296,11 @@ def _as_batch(configs: Any) -> tuple[list[Any], bool]:
     return configs, False
 
 
+_SHAPING_FIELDS = {"model_based_compensation": ("space",),
+                   "passivity_controller": ("observe", "mode", "window_s")}
+"""Fields that shape a stage's computation: a batch's trials must agree on them."""
+
+
 def _same(configs: list[Any], *fields: str) -> None:
     """Require the fields that shape a stage's computation to agree across a batch."""
     for name in fields:
@@ -340,7 +346,8 @@ class ChainOutput:
     tau : numpy.ndarray
         Joint torque command after saturation: what to pass to the device's ``step``.
     tau_requested : numpy.ndarray
-        Joint torque command of the stages, ``tau_model + J^T f_port``, before saturation.
+        Joint torque command of the stages and the guide, ``tau_model + J^T (f_port +
+        f_guide)``, before saturation.
     handle_position, handle_velocity : numpy.ndarray
         Handle position (m) and velocity ``J qd`` (m/s) from the measured joint state.
     handle_jacobian : numpy.ndarray
@@ -561,7 +568,7 @@ class ModelBasedCompensation(_Batched):
 
     def __init__(self, configs: Any, model: _Model, period_s: float) -> None:
         configs, self._single = _as_batch(configs)
-        _same(configs, "space")
+        _same(configs, *_SHAPING_FIELDS["model_based_compensation"])
         config = self.config = configs[0]
         n = model.n
         size = 3 if config.space == "cartesian" else n
@@ -590,8 +597,8 @@ class ModelBasedCompensation(_Batched):
 
     @property
     def acceleration(self) -> np.ndarray:
-        """Filtered acceleration estimate ``qdd_hat``, rad/s^2."""
-        return self._view(self._acc)
+        """Filtered acceleration estimate ``qdd_hat``, rad/s^2 (a copy)."""
+        return self._view(self._acc).copy()
 
     def reset(self) -> None:
         """Forget the acceleration estimate."""
@@ -801,8 +808,8 @@ class PassivityController(_Batched):
     period_s : float
         Controller period T, s.
     coupling_stiffness : float or sequence of float
-        Total stiffness (per trial, or one for all) of the couplings the ``coupling`` observer watches, N/m (for the energy
-        they hold at the start).
+        Total stiffness (per trial, or one for all) of the couplings the ``coupling`` observer
+        watches, N/m (for the energy they hold at the start).
 
     Attributes
     ----------
@@ -812,7 +819,7 @@ class PassivityController(_Batched):
 
     def __init__(self, configs: Any, period_s: float, coupling_stiffness: Any = 0.0) -> None:
         configs, self._single = _as_batch(configs)
-        _same(configs, "observe", "mode", "window_s")
+        _same(configs, *_SHAPING_FIELDS["passivity_controller"])
         config = self.config = configs[0]
         trials = len(configs)
         self._stiffness = _column(np.broadcast_to(np.asarray(coupling_stiffness, float), trials))
@@ -870,10 +877,10 @@ class PassivityController(_Batched):
         where the controller is disabled or the energy suffices); False when no trial needs a
         correction (``alpha`` and ``self._d`` are then zero)."""
         dt = self._period
-        # the energy the port would hold after the tick (the springs' storage on the coupling)
-        w = self._e - dt * (f * v if self._per_axis else np.add.reduce(f * v, axis=1, keepdims=True))
-        if self.observes_coupling:
-            w -= self._storage
+        # the energy the port would hold after the tick (less the springs' storage on the
+        # coupling's port; on the device's it is zero)
+        w = self._e - self._storage if self.observes_coupling else self._e.copy()
+        w -= dt * (f * v if self._per_axis else np.add.reduce(f * v, axis=1, keepdims=True))
         if self._ring is not None:
             w -= self._ring[self._head]
         short = (w < 0.0) & self._enabled_column
@@ -1114,8 +1121,6 @@ class HandleGuide:
 
 # -- the chain ------------------------------------------------------------------------------
 
-_SHAPING_FIELDS = {"model_based_compensation": ("space",),
-                   "passivity_controller": ("observe", "mode", "window_s")}
 
 
 def chain_structure(config: ControllerChainConfig) -> tuple:
@@ -1125,6 +1130,22 @@ def chain_structure(config: ControllerChainConfig) -> tuple:
     return (config.rate_hz, config.velocity_filter_hz,
             *((s.stage, *(repr(getattr(s, f)) for f in _SHAPING_FIELDS.get(s.stage, ())))
               for s in config.chain))
+
+
+def _structure_difference(first: ControllerChainConfig, other: ControllerChainConfig) -> str:
+    """The first thing that keeps ``other`` out of a batch with ``first``, in words."""
+    for name in ("rate_hz", "velocity_filter_hz"):
+        if getattr(first, name) != getattr(other, name):
+            return f"{name} ({getattr(other, name)} against {getattr(first, name)})"
+    stages, others = [s.stage for s in first.chain], [s.stage for s in other.chain]
+    if stages != others:
+        return f"its stages ({others} against {stages})"
+    for i, (a, b) in enumerate(zip(first.chain, other.chain)):
+        for name in _SHAPING_FIELDS.get(a.stage, ()):
+            if getattr(a, name) != getattr(b, name):
+                return (f"chain[{i}] ({a.stage}) {name}: {getattr(b, name)!r} against "
+                        f"{getattr(a, name)!r}")
+    return "its structure"  # pragma: no cover - chain_structure has no other parts
 
 
 class ControllerChain:
@@ -1168,10 +1189,12 @@ class ControllerChain:
         configs, single = _as_batch(config)
         self._guide = guide
         structure = chain_structure(configs[0])
-        if any(chain_structure(c) != structure for c in configs[1:]):
-            raise ValueError("a batch of trials needs the same controller rate, velocity filter, "
-                             "stages and stage kinds (space, observe, mode, window_s) in every "
-                             "trial")
+        for trial, other in enumerate(configs[1:], start=2):
+            if chain_structure(other) != structure:
+                raise ValueError("a batch of trials needs the same controller rate, velocity "
+                                 "filter, stages and stage kinds (space, observe, mode, "
+                                 f"window_s) in every trial; trial {trial} differs from trial 1 "
+                                 f"in {_structure_difference(configs[0], other)}")
         self.config = configs[0]
         self.period_s = self.config.period_s
         self.trials = trials = len(configs)
@@ -1217,6 +1240,8 @@ class ControllerChain:
                 coupling_stiffness += stage._k[:, 0]
             self.stages.append(stage)
         self._apply = [stage.apply for stage in self.stages]
+        self.coupling_stiffness = coupling_stiffness
+        """Total stiffness of the chain's couplings per trial, N/m (N values)."""
 
     def reset(self) -> None:
         """Reset every stage's state (filters, acceleration estimate, passivity observer)."""
@@ -1251,7 +1276,8 @@ class ControllerChain:
             np.matmul(w.q, m.s.T, out=w.theta)
             np.matmul(w.qd, m.s.T, out=w.theta_d)
         model, data, frame, jac, x_h = m.model, m.data, m.frame, w.jac, w.x_h
-        translation, jacobian, world = m.translation, pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+        translation, jacobian = m.translation, pin.computeFrameJacobian
+        world = pin.LOCAL_WORLD_ALIGNED
         if m.identity:
             jac6 = w.jac6
             for i, theta in enumerate(w.theta_rows):

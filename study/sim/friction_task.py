@@ -12,21 +12,21 @@ handle at the object's grasp point: the controller runs on that state until its 
 have settled (10 time constants; the arm does not move, the passivity observer books nothing).
 Then, each controller tick (rate ``controller.rate_hz``):
 
-1. the arm's encoders are read and the velocity estimated (:meth:`ArmDevice.sample`);
+1. the arm's encoders are read and the velocity estimated (:meth:`~study.sim.arm.ArmBatch.sample`);
 2. the controller chain (:class:`~study.sim.controllers.ControllerChain`: gravity compensation,
    model-based compensation, the object's PD coupling, passivity controller, low-pass) computes
    the joint torques from the measured state and the virtual object's grasp point at the start
-   of the tick;
-3. the virtual guide, a spring-damper along the normal of the plane of the transfer about the
-   plane, on the measured handle state, is added to the command (004's device is free in 3-D and
-   the participant keeps the motion in a vertical plane; here the scene is that plane, so the
-   guide keeps the handle in it), and the sum is saturated at the joints' torque limits;
-4. the pick-and-place scene (:class:`~study.sim.pick_place.PickPlaceScene`) advances one tick
+   of the tick, with the virtual guide (:class:`~study.sim.controllers.HandleGuide`), a
+   spring-damper along the normal of the plane of the transfer about the plane, on the measured
+   handle state (004's device is free in 3-D and the participant keeps the motion in a vertical
+   plane; here the scene is that plane, so the guide keeps the handle in it); the sum is
+   saturated at the joints' torque limits;
+3. the pick-and-place scene (:class:`~study.sim.pick_place.PickPlaceScene`) advances one tick
    with the coupling's force on the object (``force_object`` taken into the scene plane) held;
-5. the arm advances one tick with the command held (zero-order hold), pushed by the
+4. the arm advances one tick with the command held (zero-order hold), pushed by the
    participant's hand: at each of the device's ``substeps`` the hand's muscle force is computed
    from the arm's true state and the hand's equilibrium point at that time, then held over one
-   fourth-order Runge-Kutta step of the arm (:meth:`ArmDevice.step`).
+   fourth-order Runge-Kutta step of the arm (:meth:`~study.sim.arm.ArmBatch.step`).
 
 The hand (:mod:`study.participants.carrier`) is a Cartesian mass-damper-spring about a moving
 equilibrium point, with the feedforward force of the real object's dynamics. Its mass moves with
@@ -76,16 +76,18 @@ static weight to both settings), ``peak_force_n``, and the force profile
 (:func:`~study.participants.carrier.reference_features`). Device measures are NaN in real
 trials, comparison measures without a reference.
 
-Per-tick cost. The loop runs at the controller rate in Python, where a numpy call on a 3-vector
-costs more than the arithmetic itself: world vectors are Python floats component by component,
-joint vectors lists of floats, and the arm is driven through its fast path
-(:meth:`~study.sim.arm.ArmDevice.sample_floats`, ``step_unchecked``, ``handle_motion``), whose
-handle Jacobian at the true state serves both the hand's impedance and the first RK4 stage of the
-step; the guide uses the controller's Jacobian at the measured state (``handle_jacobian`` of the
-chain's output). Each
-tick's samples are one list of floats; the table is built once at the end (fields x ticks, each
-field a contiguous array). ``benchmarks/trial_loop.py`` measures the loop against the library
-calls it cannot avoid.
+Lockstep batches. The virtual trials of one participant are physically independent (each has
+its own arm, object and planned path; the real trial before each only enters its ratings), and a
+numpy or Pinocchio call costs about a microsecond whether it works on one trial or sixteen, so
+:func:`run_pick_place_batch` steps them together: the arms are one
+:class:`~study.sim.arm.ArmBatch` (batched forward dynamics), the chains one batch
+:class:`~study.sim.controllers.ControllerChain` (each trial its own parameters), the objects share
+one pymunk space in which they never touch, and the hands and the planned paths (computed for the
+whole trial before it starts) are arrays. What stays per trial is the handle Jacobians. A trial
+that ends (its ticks done, or unstable) is frozen while the others go on; its result is the one
+it has alone (:func:`run_pick_place`, a batch of one), to rounding. Each tick's samples go into a
+preallocated table (ticks x trials x fields), cut to each trial's length at the end.
+``benchmarks/trial_loop.py`` measures the loop against the library calls it cannot avoid.
 """
 
 from __future__ import annotations
@@ -334,9 +336,7 @@ def _scene_path(env: PickPlaceConfig, task: PickPlaceTask) -> tuple[tuple[float,
 def _coupling_sags(chain: ControllerChain, env: PickPlaceConfig) -> np.ndarray:
     """Static stretch of the couplings holding the object's weight, m, per trial of the chain's
     batch (0 without a spring)."""
-    stiffness = np.zeros(chain.trials)
-    for stage in chain.stages:
-        stiffness += getattr(stage, "stiffness", 0.0)
+    stiffness = chain.coupling_stiffness
     weight = env.object_mass * env.gravity
     return np.divide(weight, stiffness, out=np.zeros(chain.trials), where=stiffness > 0.0)
 
@@ -362,9 +362,9 @@ def handle_start(device: ArmDevice, target: np.ndarray) -> np.ndarray:
 
 
 class _Hands:
-    """The participant's hand on the arm's handle, one per trial of a batch: its mass is added
-    to the simulated arm at the handle (a point mass moving with it), its muscles push with
-    impedance and feedforward along the planned paths.
+    """The participant's hand on the arm's handle, one per trial of a batch: its mass is part of
+    the simulated arm (a point mass at the handle, added by the trial loop), its muscles push
+    with impedance and feedforward along the planned paths.
 
     The muscle force is ``K (x_eq - x) + B (v_eq - v) + m_ff a_eq + support``; its planned part
     ``K x_eq + B v_eq + m_ff a_eq + support`` is computed for the whole trial before it starts
@@ -373,8 +373,6 @@ class _Hands:
 
     Parameters
     ----------
-    device : ArmDevice
-        The simulated arm the hands' mass joins.
     traits : dict
         The participant's traits (hand mass, damping, stiffness).
     object_mass, gravity : float
@@ -388,13 +386,11 @@ class _Hands:
         scene; :meth:`~study.participants.carrier.ViaPointReach.sample`).
     """
 
-    def __init__(self, device: ArmDevice, traits: dict, object_mass: float, gravity: float,
-                 origins: np.ndarray, scene_origin: tuple[float, float],
-                 paths: np.ndarray) -> None:
+    def __init__(self, traits: dict, object_mass: float, gravity: float, origins: np.ndarray,
+                 scene_origin: tuple[float, float], paths: np.ndarray) -> None:
         self.m = float(traits["hand_mass"])
         self.b = float(traits["hand_damping"])
         self.k = float(traits["hand_stiffness"])
-        device.add_handle_mass(self.m)
         up = np.asarray(SCENE_Y_AXIS, dtype=float)
         m_ff = self.m + object_mass  # feedforward: the hand and the real object,
         # and the real object's weight and the hand's own, up
@@ -429,9 +425,11 @@ def _settle_ticks(ctrl: ControllerChainConfig) -> int:
 
 def _batch_key(params: FrictionTrialParams) -> tuple:
     """Trials with equal keys run in one lockstep batch: the same arm, scene and task, and
-    controller chains of the same structure (their parameters may differ)."""
+    controller chains of the same structure and settling time (their other parameters may
+    differ)."""
     return (params.device.model_dump_json(), params.environment.model_dump_json(),
-            params.task.model_dump_json(), chain_structure(params.controller))
+            params.task.model_dump_json(), chain_structure(params.controller),
+            _settle_ticks(params.controller))
 
 
 def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipant,
@@ -441,9 +439,10 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     'placed' and the number of ticks with a saturated command.
 
     Each trial has its own controller chain parameters, planned path, number of ticks and
-    scene; the arm's and the chain's arithmetic is done for all trials at once, the scene and
+    scene; the arm's, the chain's and the scene's arithmetic is done for all trials at once,
     the handle Jacobians trial by trial. A trial that ends (its ticks done, or unstable) is
-    frozen and leaves the batch's per-trial work.
+    frozen: its arm is no longer integrated, its object no longer observed, its rows no longer
+    recorded (its chain's arithmetic goes on with the batch, unused).
     """
     first = batch[0]
     ctrl, env, task = first.controller, first.environment, first.task
@@ -463,15 +462,15 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
                             object_mass_kg=env.object_mass, guide=guide)
     scene = PickPlaceScene(env, trials)  # one object per trial, in one space
     sx, sy = env.start, env.rest_height
-    offsets = task.grasp_height + _coupling_sags(chain, env)
+    offsets = task.grasp_height + _coupling_sags(chain, env)  # per trial
     origins = en * plane + ex * sx + np.outer(sy + offsets, ey)
     n_max = max(ticks)
     # the planned paths at every sub-step of every tick, t = k T + j h: (ticks x substeps) x
     # trials x 6
     times = np.add.outer(np.arange(n_max) * period, np.arange(substeps) * h).ravel()
     paths = np.stack([reach.sample(times) for reach in reaches], axis=1)
-    hands = _Hands(device, participant.traits, env.object_mass, env.gravity, origins, (sx, sy),
-                   paths)
+    device.add_handle_mass(float(participant.traits["hand_mass"]))  # before the batch copies it
+    hands = _Hands(participant.traits, env.object_mass, env.gravity, origins, (sx, sy), paths)
     arms = ArmBatch(device, trials)
     arms.reset(np.array([handle_start(arm_model, o) for o in origins]))
     chain.reset()
@@ -506,7 +505,7 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     f_sum = np.zeros((trials, 3))
     previous_v = np.zeros((trials, 3))  # v(k) of the last tick: its hand force needs v(k+1)
     previous_f = np.zeros((trials, 3))  # mean muscle force over the last tick
-    ended = active.copy()  # the trials whose last row awaits its hand force
+    awaiting_hand_force = active.copy()  # the trials whose last row awaits its hand force
     out = chain.output
     for k in range(n_max):
         qm, qde = arms.sample()
@@ -526,7 +525,8 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
                 vh[...] = v_true
                 if k > 0:  # the last tick's mean hand force, from v(k+1)
                     _finish_hand_force(table[k - 1], previous_v, previous_f, vh, m_h,
-                                       hands.hand_weight, per_tick, ended)
+                                       hands.hand_weight, per_tick,
+                                       awaiting_hand_force)
                 if substeps == 1:
                     previous_f = f_hand.copy()
                 else:
@@ -559,16 +559,17 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
         if np.count_nonzero(blown):
             unstable |= blown
             length[blown] = k + 1
-        ended = active.copy()  # the rows finished at the next tick: every trial active now
+        awaiting_hand_force = active.copy()  # this tick's rows, finished at the next tick
         active &= stable & (k + 1 < length)
-        for i in np.flatnonzero(ended & ~active).tolist():
+        for i in np.flatnonzero(awaiting_hand_force & ~active).tolist():
             scene.freeze(i)  # its object's state stays as the trial ended
         if not np.count_nonzero(active):
             break
     _, vh = arms.handle_motion()
     rows_last = np.maximum(length - 1, 0)
     last = table[rows_last, np.arange(trials)]  # a copy: written back below
-    _finish_hand_force(last, previous_v, previous_f, vh, m_h, hands.hand_weight, per_tick, ended)
+    _finish_hand_force(last, previous_v, previous_f, vh, m_h, hands.hand_weight, per_tick,
+                       awaiting_hand_force)
     table[rows_last, np.arange(trials)] = last
     results = []
     for i in range(trials):

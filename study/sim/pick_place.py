@@ -333,6 +333,7 @@ class PickPlaceScene:
         if n < 1:
             raise ValueError(f"a scene needs at least one trial, got {trials}")
         self._sample = np.zeros((n, len(SAMPLE_FIELDS)))
+        self._target = np.zeros((n, len(SAMPLE_FIELDS)))  # the rows of a partly frozen batch
         self.sample = self._sample[0] if self._single else self._sample
         self.table_force = self.sample[..., _TFX:_TFY + 1]
         self.cylinder_force = self.sample[..., _CFX:_CFY + 1]
@@ -437,9 +438,8 @@ class PickPlaceScene:
         of_trial = np.array([record[body.id] for body in bodies])
         first = int(of_trial[0])
         # The trials' records, as a slice when they are in order (the usual case) or by index.
-        self._trial_records: Any = (slice(first, first + self.trials)
-                                    if np.array_equal(of_trial, np.arange(first, first + self.trials))
-                                    else of_trial)
+        in_order = np.array_equal(of_trial, np.arange(first, first + self.trials))
+        self._trial_records: Any = slice(first, first + self.trials) if in_order else of_trial
         self._force_buffer = pymunk.batch.Buffer()
         self._force_records = np.zeros((self._records, _FORCE_LAYOUT.float_stride))
         self._force_buffer.set_float_buf(self._force_records.reshape(-1))
@@ -483,8 +483,9 @@ class PickPlaceScene:
 
     def freeze(self, trial: int) -> None:
         """End a trial of the batch: its object no longer touches anything and its
-        :attr:`sample` row and task state keep their last values (it still falls in the space,
-        unobserved; the other objects are not affected)."""
+        :attr:`sample` row and task state keep their last values (it keeps moving in the space
+        under whatever force :meth:`step` gives it, unobserved; the other objects are not
+        affected)."""
         self._active[trial] = False
         self.object_shapes[trial].filter = pymunk.ShapeFilter(group=_OBJECTS_APART, mask=0)
         self.space.reindex_shapes_for_body(self.bodies[trial])
@@ -540,7 +541,7 @@ class PickPlaceScene:
         records = records[self._trial_records]
         sample, active, n = self._sample, self._active, self.trials
         every = np.count_nonzero(active) == n
-        target = sample if every else np.empty_like(sample)
+        target = sample if every else self._target
         for field, column in _STATE_RUNS:  # SAMPLE_FIELDS order, by trial
             target[:, field] = records[:, column]
         if self._touched[0] or self._touched_before:  # contact forces (zero without contact)
@@ -555,7 +556,9 @@ class PickPlaceScene:
             bottom = y - half_h
             self._picked_up |= active & (bottom - self._table_top > self._lift_threshold)
             self._over_cylinder |= active & self._above(x, half_w, bottom)
-            self._flags_set = np.count_nonzero(self._picked_up & self._over_cylinder) == n
+            # a frozen trial's flags no longer change
+            self._flags_set = np.count_nonzero((self._picked_up & self._over_cylinder)
+                                               | ~active) == n
         if self._touched[1]:
             self._cylinder_touched |= active & (self._impulses[:, 5] > 0)
         self._touched_before = self._touched[0]

@@ -6,7 +6,7 @@ features, the closed-form expectation of the documented probit model (perceptual
 noise add as independent normals: for the load item the latent answer is
 N(g log(r) / w + bias, 1 + g^2)), Gauss-Hermite quadrature over the two perceptual noises of the
 realism item, the documented noise model of the path, and re-runs with generators of the same
-seed.
+seed; the vectorised path has the one-time evaluation for reference.
 """
 
 from __future__ import annotations
@@ -16,6 +16,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import brentq
 from scipy.stats import norm
 
@@ -24,6 +26,7 @@ from study.participants.carrier import (
     DEFAULT_CARRIER_POPULATION,
     PROFILE_MEASURES,
     CarrierParticipant,
+    ViaPointReach,
     rate_many,
     reference_features,
 )
@@ -243,3 +246,55 @@ def test_draw_respects_the_population():
     assert 0.07 < weber.mean() < 0.10  # Jones 1989: 7-10 %
     again = CarrierParticipant.draw(population, questions, np.random.default_rng(0))
     assert again == participants[0]
+
+
+# -- the planned path at many times --------------------------------------------------------------
+
+
+def _edge_times(reach: ViaPointReach) -> list[float]:
+    """Times where the path changes branch: its start (and -0.0), the via time and the floats
+    either side of it, the end and the floats either side of it, and long before and after."""
+    tv, d = reach.via_time, reach.duration
+    return [0.0, -0.0, np.nextafter(0.0, 1.0), tv, np.nextafter(tv, -math.inf),
+            np.nextafter(tv, math.inf), d, np.nextafter(d, -math.inf), np.nextafter(d, math.inf),
+            -1e3, 1e3]
+
+
+def _assert_sample_is_at(reach: ViaPointReach, times) -> None:
+    t = np.asarray(times, dtype=float)
+    got = reach.sample(t)
+    expected = np.array([reach.at(float(x)) for x in t]).reshape(-1, 6)
+    assert got.shape == (t.size, 6)
+    assert np.array_equal(got, expected)
+    assert got.tobytes() == expected.tobytes()  # bit for bit, signed zeros included
+
+
+@pytest.mark.parametrize(("seed", "via_x", "noise"), [(0, 0.0, 0.0), (1, 0.05, 0.05),
+                                                      (2, -0.08, 0.1), (3, 0.1, 0.15)])
+def test_sample_is_at_bit_for_bit_for_planned_reaches(seed, via_x, noise):
+    """Reference: the one-time evaluation: sample(t) equals [at(t) for t in t] bit for bit for
+    reaches planned by the participant (via time from the crossing of the via point, noisy apex
+    and pace), on a dense grid from 0.3 s before the start to 0.3 s after the end, on the
+    controller's tick and sub-step grid that the friction task samples, and at the branch
+    edges (0, the via time and the end, and the floats either side of them)."""
+    reach = _participant(motor_noise=noise).reach(START, (via_x, VIA[1]), END,
+                                                  np.random.default_rng(seed))
+    d = reach.duration
+    grid = np.linspace(-0.3, d + 0.3, 3001)
+    ticks = np.add.outer(np.arange(round(d / 1e-3) + 50) * 1e-3, np.arange(4) * 2.5e-4).ravel()
+    _assert_sample_is_at(reach, np.concatenate([grid, ticks, _edge_times(reach)]))
+    _assert_sample_is_at(reach, [])
+    np.testing.assert_array_equal(reach.sample(reach.via_time)[0], reach.at(reach.via_time))
+
+
+@settings(max_examples=200, deadline=None)
+@given(x0=st.floats(-0.3, 0.3), x1=st.floats(-0.3, 0.3), y0=st.floats(-0.5, 0.0),
+       y1=st.floats(-0.5, 0.0), rise=st.floats(0.0, 0.3), duration=st.floats(0.05, 5.0),
+       via=st.floats(0.001, 0.999),
+       fractions=st.lists(st.floats(-2.0, 3.0), min_size=0, max_size=40))
+def test_sample_is_at_bit_for_bit_for_any_reach(x0, x1, y0, y1, rise, duration, via, fractions):
+    """Reference: the one-time evaluation, as above, for arbitrary reaches (any start and end,
+    either direction, a level or raised apex, any via time inside the movement) at arbitrary
+    times before the start, inside and after the end, and at the branch edges."""
+    reach = ViaPointReach((x0, y0), (x1, y1), y0 + rise, via * duration, duration)
+    _assert_sample_is_at(reach, [f * duration for f in fractions] + _edge_times(reach))

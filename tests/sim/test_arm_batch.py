@@ -233,3 +233,14 @@ def test_reset_broadcasts_and_model_is_a_snapshot():
     alive = batch.step(np.zeros((3, 3)), None, h)
     for array in (alive, *batch.sample(), *batch.handle_motion()):
         assert not array.flags.writeable
+
+
+def test_a_step_with_no_live_arm_changes_nothing():
+    """Reference: the documented mask: with every arm inactive (the last trials of a batch have
+    ended) a step with a hand force integrates nothing and reports every arm alive."""
+    dev, h = _device("virtuose_6d_positioning")
+    batch = ArmBatch(dev, 3)
+    q0 = batch.q
+    alive = batch.step(np.zeros((3, dev.n)), np.ones((3, 3)), h, np.zeros(3, dtype=bool))
+    assert alive.all()
+    np.testing.assert_array_equal(batch.q, q0)

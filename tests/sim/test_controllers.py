@@ -5,7 +5,8 @@ closed-form joint-to-handle mapping from the URDF's link lengths, finite differe
 position and of the kinetic energy (Lagrange's equations, Eq. 4 of 004 written out), the felt
 damping measured in simulation against the Cartesian damping ``J^-T B J^-1``, the textbook step
 response of a second-order system and of a first-order low-pass, hand-computed energy sums, and
-the validation rules of the configuration schema.
+the validation rules of the configuration schema. A batch of trials run in lockstep has the
+single-trial chains of its configurations, fed the same inputs, for reference.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from study.sim.controllers import (
     ControllerChain,
     ControllerChainConfig,
     DamperCouplingConfig,
+    HandleGuide,
     LowPass,
     LowPassConfig,
     ModelBasedCompensationConfig,
@@ -33,6 +35,7 @@ from study.sim.controllers import (
     PassivityControllerConfig,
     PDCoupling,
     PDCouplingConfig,
+    chain_structure,
 )
 
 MODELS = ("phantom_premium", "virtuose_6d_positioning", "redundant_7dof")
@@ -688,3 +691,231 @@ def test_reset_replays_the_same_ticks():
     run(used)
     used.reset()
     np.testing.assert_array_equal(run(used), run(_chain(dev, *stages, object_mass_kg=0.47)))
+
+
+# -- batches of trials in lockstep -----------------------------------------------------------
+
+_CHAIN_OUTPUTS = ("tau", "tau_requested", "tau_gravity", "tau_damping", "tau_inertia",
+                  "force_gravity", "force_damping", "force_inertia", "force_total",
+                  "force_coupling", "force_object", "force_passivity", "force_port",
+                  "force_guide", "handle_position", "handle_velocity", "handle_jacobian",
+                  "force_map", "saturated", "passivity_energy", "passivity_alpha")
+"""Every array of a ChainOutput."""
+
+_BATCH_TRIALS = (  # mu per world axis, passivity enabled, coupling f_n (Hz), low-pass f_c (Hz)
+    ((3.0, 0.0, 0.0), True, 10.0, 100.0),
+    ((0.0, 3.0, 1.0), False, 8.0, 50.0),
+    ((1.0, 1.0, 1.0), True, 14.0, 200.0),
+    ((0.0, 0.0, 0.0), True, 5.0, 30.0),
+    ((5.0, 2.0, 0.5), False, 12.0, 80.0),
+)
+_SATURATING = 2  # the trial whose object is pulled far from its handle for a few ticks
+_TICKS = 100
+
+
+def _trial_config(mu, enabled: bool, natural_frequency_hz: float, cutoff_hz: float,
+                  **passivity) -> ControllerChainConfig:
+    """004's chain (gravity, Eq. 4, PD coupling, passivity controller, low-pass) with one
+    trial's parameters."""
+    return ControllerChainConfig.model_validate({"rate_hz": 1000, "chain": [
+        {"stage": "gravity_compensation"},
+        {"stage": "model_based_compensation", "mu": list(mu)},
+        {"stage": "pd_coupling", "natural_frequency_hz": natural_frequency_hz},
+        {"stage": "passivity_controller", "enabled": enabled, **passivity},
+        {"stage": "low_pass", "cutoff_hz": cutoff_hz}]})
+
+
+def _batch_inputs(dev: ArmDevice, trials: int, seed: int, pull: float = 0.1) -> list[tuple]:
+    """Per-trial inputs of ``_TICKS`` ticks, ``(q, qd, x_o, v_o)`` each trials x 3: a smooth
+    random joint motion per trial (its own posture, amplitudes, frequency and phases, ``q``
+    consistent with ``qd``) with noise on the velocity estimate; the object a few millimetres
+    from the handle (positions and velocities from ArmDevice, not from the chain), reported at
+    2.5 times the handle velocity in ticks 10-39 and 70-99 (the coupling's damper then pushes
+    energy into the port: an active environment) and at rest otherwise; trial
+    ``_SATURATING``'s object ``pull`` m above its handle in ticks 50-59."""
+    rng = np.random.default_rng(seed)
+    q0 = rng.uniform(-0.3, 0.3, (trials, 3))
+    amplitude = rng.uniform(0.2, 0.6, (trials, 3))
+    w = 2 * math.pi * rng.uniform(2.0, 6.0, (trials, 1))
+    phase = rng.uniform(0.0, 2 * math.pi, (trials, 3))
+    inputs = []
+    for k in range(_TICKS):
+        t = k * PERIOD
+        q = q0 + amplitude / w * np.sin(w * t + phase)
+        qd = amplitude * np.cos(w * t + phase) + rng.normal(0.0, 0.01, (trials, 3))
+        x_h = np.array([dev.handle_position(row) for row in q])
+        v_h = np.array([dev.handle_jacobian(a) @ b for a, b in zip(q, qd)])
+        x_o = x_h + rng.uniform(-2e-3, 2e-3, (trials, 3))
+        v_o = 2.5 * v_h if 10 <= k < 40 or 70 <= k else np.zeros((trials, 3))
+        if 50 <= k < 60:
+            x_o[_SATURATING] = x_h[_SATURATING] + np.array([0.0, 0.0, pull])
+        inputs.append((q, qd, x_o, v_o))
+    return inputs
+
+
+def _batch_and_singles(configs, dev: ArmDevice, inputs, masses, guide=None):
+    """Run one batch chain of ``configs`` and one single-configuration chain per trial on the
+    same per-trial inputs; every ChainOutput array of every tick, as (ticks x trials x ...)
+    arrays, for the batch and for the singles."""
+    batch = ControllerChain(configs, dev, object_mass_kg=masses, guide=guide)
+    singles = [ControllerChain(c, dev, object_mass_kg=m, guide=guide)
+               for c, m in zip(configs, masses)]
+    assert batch.trials == len(configs) and all(s.trials == 1 for s in singles)
+    got = {name: [] for name in _CHAIN_OUTPUTS}
+    expected = {name: [] for name in _CHAIN_OUTPUTS}
+    for q, qd, x_o, v_o in inputs:
+        out = batch.compute(q, qd, x_o, v_o)
+        for name in _CHAIN_OUTPUTS:
+            got[name].append(np.array(getattr(out, name)))  # copies: the next tick overwrites
+        ticks = [s.compute(q[i], qd[i], x_o[i], v_o[i]) for i, s in enumerate(singles)]
+        for name in _CHAIN_OUTPUTS:
+            expected[name].append(np.array([np.array(getattr(o, name)) for o in ticks]))
+    return ({k: np.array(v) for k, v in got.items()},
+            {k: np.array(v) for k, v in expected.items()})
+
+
+def _assert_batch_equals_singles(got: dict, expected: dict) -> None:
+    """Every output to 1e-12 relative, and absolute 1e-12 of the largest magnitude the output
+    reaches over the run (a component that cancels to nothing is compared at its field's scale;
+    an output the singles give as exactly zero throughout must be zero); ``saturated`` exactly."""
+    for name in _CHAIN_OUTPUTS:
+        assert got[name].shape == expected[name].shape, name
+        if name == "saturated":
+            np.testing.assert_array_equal(got[name], expected[name], err_msg=name)
+            continue
+        scale = float(np.abs(expected[name]).max())
+        np.testing.assert_allclose(got[name], expected[name], rtol=1e-12, atol=1e-12 * scale,
+                                   err_msg=name)
+
+
+def test_batch_chain_equals_single_chains_of_its_configurations():
+    """Reference: the single-trial path: five single-configuration chains, each fed its
+    trial's joint and object states, give every ChainOutput array of the batch chain of the
+    five configurations (mu per axis, passivity controller on or off, coupling frequency and
+    low-pass cut-off differing; same stages) over 100 ticks on the Virtuose, to 1e-12. The run
+    covers what a batch must keep apart per trial: the controller acting (alpha > 0) in the
+    enabled trials while the disabled ones, whose observed energy goes negative too, get no
+    damping; ticks with no correction after corrections; saturation in one trial only."""
+    dev = _device()
+    configs = [_trial_config(*trial) for trial in _BATCH_TRIALS]
+    assert len({chain_structure(c) for c in configs}) == 1
+    inputs = _batch_inputs(dev, len(configs), seed=21)
+    got, expected = _batch_and_singles(configs, dev, inputs, [0.47] * len(configs))
+    _assert_batch_equals_singles(got, expected)
+
+    enabled = np.array([trial[1] for trial in _BATCH_TRIALS])
+    alpha, energy = expected["passivity_alpha"], expected["passivity_energy"]
+    assert (alpha[:, enabled] > 0).any(axis=0).all()  # every enabled trial was corrected
+    assert not alpha[:, ~enabled].any()
+    assert (energy[:, ~enabled] < 0).any(axis=0).all()  # ... where a deficit had built up
+    acting = (alpha > 0).any(axis=1)
+    assert (~acting[np.argmax(acting):]).any()  # a tick with no correction after one
+    saturated = expected["saturated"]
+    assert saturated[:, _SATURATING].any()
+    assert not np.delete(saturated, _SATURATING, axis=1).any()
+    assert not expected["force_guide"].any()
+
+
+@pytest.mark.parametrize("mode", ["port", "per_axis"])
+def test_batch_chain_with_the_coupling_observer_equals_single_chains(mode):
+    """Reference: the single-trial path, as above, with the passivity observer on the
+    coupling's two-port (its damping inside the coupling, the springs' storage known), per-trial
+    object masses (the PD gains are normalised by them) and a per-trial forgetting time (null
+    in some trials): every ChainOutput array of the batch equals the single chains' to 1e-12;
+    the object's force includes the controller's damping, and the controller acts."""
+    dev = _device()
+    configs = [_trial_config(mu, enabled, f_n, f_c, observe="coupling", mode=mode,
+                             forgetting_time_s=None if i % 2 else 0.05)
+               for i, (mu, enabled, f_n, f_c) in enumerate(_BATCH_TRIALS)]
+    inputs = _batch_inputs(dev, len(configs), seed=22)
+    got, expected = _batch_and_singles(configs, dev, inputs, [0.47, 0.2, 1.0, 0.47, 2.0])
+    _assert_batch_equals_singles(got, expected)
+    enabled = np.array([trial[1] for trial in _BATCH_TRIALS])
+    alpha = expected["passivity_alpha"]
+    assert (alpha[:, enabled] > 0).any(axis=0).all()
+    assert not alpha[:, ~enabled].any()
+    np.testing.assert_allclose(expected["force_object"],
+                               -(expected["force_coupling"] + expected["force_passivity"]),
+                               rtol=1e-12, atol=1e-12)
+    assert expected["saturated"][:, _SATURATING].any()
+
+
+def test_batch_chain_with_a_handle_guide_equals_single_chains():
+    """Reference: the single-trial path, as above, with one HandleGuide (a plane 2 mm off the
+    home handle position along world x) given to the batch chain and to each single chain: the
+    guide's force, the command that includes it and its saturation equal the singles' to
+    1e-12. The guide force is the plane's spring and damper on the measured handle state
+    (written out here), and it is not a port force: the batch without the guide, on the same
+    inputs, has the same port force and observed energy until saturation, and a command that
+    differs by J^T f_guide."""
+    dev = _device()
+    normal = np.array([1.0, 0.0, 0.0])
+    offset = float(dev.handle_position(dev.config.home) @ normal) + 2e-3
+    guide = HandleGuide(normal, offset, stiffness=300.0, damping=5.0)
+    configs = [_trial_config(*trial) for trial in _BATCH_TRIALS]
+    inputs = _batch_inputs(dev, len(configs), seed=23)
+    got, expected = _batch_and_singles(configs, dev, inputs, [0.47] * len(configs), guide)
+    _assert_batch_equals_singles(got, expected)
+    x_h, v_h = expected["handle_position"], expected["handle_velocity"]
+    by_hand = -(300.0 * (x_h @ normal - offset) + 5.0 * (v_h @ normal))[..., None] * normal
+    np.testing.assert_allclose(expected["force_guide"], by_hand, rtol=1e-12, atol=1e-12)
+    assert np.abs(by_hand).max() > 1.0
+    # Not a port force: until a trial first saturates (with or without the guide), its port
+    # force and observed energy are those of the same batch without the guide, and the command
+    # differs from that batch's by J^T f_guide.
+    plain, _ = _batch_and_singles(configs, dev, inputs, [0.47] * len(configs))
+    saturated = expected["saturated"] | plain["saturated"]
+    assert saturated.any() and not saturated[0].any()
+    jac = expected["handle_jacobian"]
+    guide_torque = np.einsum("tnij,tni->tnj", jac, expected["force_guide"])
+    for i in range(len(configs)):
+        free = slice(0, int(np.argmax(saturated[:, i])) if saturated[:, i].any() else None)
+        np.testing.assert_allclose(expected["force_port"][free, i], plain["force_port"][free, i],
+                                   rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(expected["passivity_energy"][free, i],
+                                   plain["passivity_energy"][free, i], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(
+            expected["tau_requested"][free, i] - plain["tau_requested"][free, i],
+            guide_torque[free, i], rtol=1e-9, atol=1e-12)
+
+
+_STRUCTURE_CHANGES = {
+    "space": (lambda tree: tree["chain"][1].update(space="joint"), "stage kinds"),
+    "stage list": (lambda tree: tree.update(chain=tree["chain"][:-1]), "stages"),
+    "stage order": (lambda tree: tree.update(chain=tree["chain"][::-1]), "stages"),
+    "observe": (lambda tree: tree["chain"][3].update(observe="coupling"), "stage kinds"),
+    "mode": (lambda tree: tree["chain"][3].update(mode="per_axis"), "stage kinds"),
+    "window_s": (lambda tree: tree["chain"][3].update(window_s=0.01), "stage kinds"),
+    "rate": (lambda tree: tree.update(rate_hz=500), "controller rate"),
+    "velocity filter": (lambda tree: tree.update(velocity_filter_hz=50), "velocity filter"),
+}
+
+
+@pytest.mark.parametrize("change", list(_STRUCTURE_CHANGES))
+def test_batch_of_different_structures_is_rejected(change):
+    """Reference: the documented rule of a batch (chain_structure: rate, velocity filter,
+    stages in order, and space, observe, mode and window_s of their stages must agree; the other
+    parameters may differ): a trial that differs in one of them gets a ValueError naming what
+    must agree, and its chain_structure differs."""
+    edit, words = _STRUCTURE_CHANGES[change]
+    base = _trial_config(*_BATCH_TRIALS[0])
+    tree = base.model_dump()
+    edit(tree)
+    other = ControllerChainConfig.model_validate(tree)
+    assert chain_structure(other) != chain_structure(base)
+    with pytest.raises(ValueError, match=f"batch of trials needs the same .*{words}"):
+        ControllerChain([base, other], _device(), object_mass_kg=0.47)
+    ControllerChain([base, _trial_config(*_BATCH_TRIALS[1])], _device(), object_mass_kg=0.47)
+
+
+@pytest.mark.parametrize("field,value", [("observe", "coupling"), ("mode", "per_axis"),
+                                         ("window_s", 0.01)])
+def test_passivity_stage_batch_of_different_kinds_names_the_field(field, value):
+    """Reference: the stage's documented rule: a PassivityController batch needs the same
+    observe, mode and window_s in every trial; the ValueError names the stage and the field."""
+    configs = [PassivityControllerConfig(), PassivityControllerConfig(**{field: value})]
+    with pytest.raises(ValueError, match=f"passivity_controller: .*same {field}"):
+        PassivityController(configs, PERIOD)
+    PassivityController([PassivityControllerConfig(), PassivityControllerConfig(enabled=False,
+                                                                                 max_damping=5.0)],
+                        PERIOD)

@@ -28,6 +28,7 @@ from study.sim.friction_task import (
     FrictionTrialParams,
     default_params,
     run_pick_place,
+    run_pick_place_batch,
 )
 from tests.sim.conftest import MEAN_TRAITS, QUESTIONS, SHORT, carrier
 
@@ -356,3 +357,37 @@ def test_per_step_cost(record_property):
     print(f"pick-and-place trial: {costs['virtual']:.0f} us/tick virtual, "
           f"{costs['real']:.0f} us/tick real")
     assert all(math.isfinite(c) for c in costs.values())
+
+
+# -- lockstep batches --------------------------------------------------------------------------
+
+
+def test_a_batch_gives_each_trial_its_result_alone(real_trial):
+    """Reference: each trial run alone (run_pick_place). One call with four trials of different
+    conditions, two of them with another low-pass cut-off (a different settling time before the
+    movement, so a batch of their own), and a motor-noisy participant (each trial its own
+    planned path): every trial's samples, measures, status and answers are its own."""
+    chain = [dict(stage) for stage in DEFAULT_CHAIN]
+    chain[-1] = {"stage": "low_pass", "cutoff_hz": 20.0}
+    paced = {"movement_time_range_s": (0.8, 1.3), "hold_s": 0.2}  # trials of their own lengths
+    params = [default_params(PAPER_CONDITIONS[0], task=paced),
+              default_params(PAPER_CONDITIONS[7], task=paced),
+              default_params(PAPER_CONDITIONS[2], task=paced, controller={"chain": chain}),
+              default_params(PAPER_CONDITIONS[5], task=paced, controller={"chain": chain})]
+    participant = _participant(motor_noise=0.1)
+    seeds = [11, 12, 13, 14]
+    batch = run_pick_place_batch(params, participant, QUESTIONS,
+                                 [np.random.default_rng(s) for s in seeds],
+                                 [real_trial.measures] * 4)
+    for p, seed, together in zip(params, seeds, batch):
+        alone = run_pick_place(p, participant, QUESTIONS, np.random.default_rng(seed),
+                               reference=real_trial.measures)
+        assert together.status == alone.status and together.ratings == alone.ratings
+        assert together.n_samples == alone.n_samples
+        for name, value in alone.measures.items():
+            assert together.measures[name] == pytest.approx(value, rel=1e-9, abs=1e-12,
+                                                            nan_ok=True), name
+        for name, values in alone.samples.items():
+            np.testing.assert_allclose(together.samples[name], values, rtol=1e-9, atol=1e-9,
+                                       err_msg=name)
+    assert len({r.n_samples for r in batch}) > 1  # trials of different lengths in one batch

@@ -381,3 +381,104 @@ def test_per_step_cost(record_property):
         record_property(f"pick_place_step_us_{name}", round(costs[name], 2))
     print(f"pick_place step: {costs['contact']:.1f} us in contact, {costs['free']:.1f} us free")
     assert all(math.isfinite(c) for c in costs.values())
+
+
+# -- a batch of objects in one space ---------------------------------------------------------
+
+_BATCH_TICKS = 3300  # the length of _handle_path
+
+
+def _batch_references(cfg: PickPlaceConfig) -> tuple[np.ndarray, np.ndarray, list, list]:
+    """Three single scenes, each its own object in its own space, and their force histories:
+    trial 0 carried by the mass-normalised coupling along :func:`_handle_path` (as
+    :func:`_carry`: it bumps the cylinder, lifts over it, sets down on the end target), trial 1
+    pushed to and fro along the table (3 N, above the friction limit, at 1 Hz: it slides into
+    the cylinder's face, stops and turns), trial 2 left resting. Returns the forces (ticks x 3 x
+    2), the samples (ticks x 3 x fields), and per tick the task states and object states of the
+    three."""
+    target, target_v = _handle_path(cfg)
+    assert len(target) == _BATCH_TICKS
+    m = cfg.object_mass
+    t = np.arange(_BATCH_TICKS) * DT
+    forces = np.zeros((_BATCH_TICKS, 3, 2))
+    forces[:, 1, 0] = 3.0 * np.sin(2 * math.pi * t)
+    scenes = [PickPlaceScene(cfg) for _ in range(3)]
+    samples, tasks, states = [], [], []
+    for k in range(_BATCH_TICKS):
+        s = scenes[0].sample
+        forces[k, 0] = (m * (KP * (target[k, 0] - s[X]) + KD * (target_v[k, 0] - s[VX])),
+                        m * (KP * (target[k, 1] - s[Y]) + KD * (target_v[k, 1] - s[VY])))
+        samples.append([scene.step(forces[k, i], DT).copy() for i, scene in enumerate(scenes)])
+        tasks.append([scene.task_state() for scene in scenes])
+        states.append([scene.object_state() for scene in scenes])
+    assert tasks[-1][0].placed
+    return forces, np.array(samples), tasks, states
+
+
+@pytest.fixture(scope="module")
+def batch_references():
+    return _batch_references(_config())
+
+
+def test_batch_scene_equals_single_scenes_bit_for_bit(batch_references):
+    """Reference: the single-trial path: three single scenes (each object alone in its own
+    space) driven by three force histories (one carried over the cylinder after bumping it, one
+    pushed to and fro along the table and against the cylinder, one resting). A batch scene of
+    three objects in one space driven by the same forces gives, every tick, the same sample
+    rows bit for bit, the same task states and object states. The three objects start in the
+    same place and overlap through most of the run (checked here): that they never interact is
+    what the bitwise equality shows, each meets the table and the cylinder as it would alone
+    (two of them press on the cylinder at the same time)."""
+    forces, expected, tasks, states = batch_references
+    cfg = _config()
+    scene = PickPlaceScene(cfg, trials=3)
+    assert scene.sample.shape == (3, len(SAMPLE_FIELDS))
+    overlapping = 0
+    for k in range(_BATCH_TICKS):
+        out = scene.step(forces[k], DT)
+        assert out is scene.sample
+        assert out.tobytes() == expected[k].tobytes(), f"tick {k}"
+        for i in range(3):
+            assert scene.task_state(i) == tasks[k][i], f"tick {k}, trial {i}"
+            assert scene.object_state(i) == states[k][i], f"tick {k}, trial {i}"
+        x, y = out[:, X], out[:, Y]
+        apart = ((np.abs(x[:, None] - x) >= cfg.object_width)
+                 | (np.abs(y[:, None] - y) >= cfg.object_height))
+        overlapping += not apart[np.triu_indices(3, 1)].all()
+    assert overlapping > _BATCH_TICKS // 2
+    # the histories differ: flight, sliding, rest, and two objects against the cylinder at once
+    assert [tasks[-1][i].phase for i in range(3)] == ["placed", "start", "start"]
+    assert [tasks[-1][i].cylinder_touched for i in range(3)] == [True, True, False]
+    assert (expected[1000:2000, 0, TFY] == 0).any()
+    assert np.abs(expected[:, 1, VX]).max() > 0.1 and np.abs(expected[:, 2, VX]).max() < 1e-9
+    assert ((expected[:, 0, CFX] < 0) & (expected[:, 1, CFX] < 0)).any()
+    assert not expected[:, 2, CFX:].any() and (expected[1:, 2, TFY] > 0).all()
+
+
+@pytest.mark.parametrize("frozen,at", [(0, 500), (1, 450), (0, 1800), (2, 5)])
+def test_frozen_trial_keeps_its_row_while_the_others_continue(batch_references, frozen, at):
+    """Reference: the single-trial path, as above. After freeze(i) at a tick, row i of the
+    sample and task_state(i) keep, bit for bit, the values they had after that tick (the single
+    scene's at that tick) over the next 1200 ticks (the frozen object still gets its forces and
+    falls, unobserved), and the other rows go on equal to their single scenes' bit for bit.
+    Frozen: the carried object and the pushed one while both press on the cylinder (ticks 500
+    and 450), the carried one in flight, the resting one."""
+    forces, expected, tasks, _ = batch_references
+    scene = PickPlaceScene(_config(), trials=3)
+    others = [i for i in range(3) if i != frozen]
+    if at in (450, 500):
+        assert (expected[at, :2, CFX] < 0).all()
+    for k in range(at + 1):
+        scene.step(forces[k], DT)
+    assert scene.sample.tobytes() == expected[at].tobytes()
+    scene.freeze(frozen)
+    kept, kept_task = expected[at, frozen].tobytes(), tasks[at][frozen]
+    for k in range(at + 1, min(at + 1201, _BATCH_TICKS)):
+        out = scene.step(forces[k], DT)
+        assert out[frozen].tobytes() == kept, f"tick {k}"
+        assert scene.task_state(frozen) == kept_task, f"tick {k}"
+        assert out[others].tobytes() == expected[k, others].tobytes(), f"tick {k}"
+        for i in others:
+            assert scene.task_state(i) == tasks[k][i], f"tick {k}, trial {i}"
+    # the frozen object left the observed world: it is no longer where its row says
+    assert scene.bodies[frozen].position.y < expected[at, frozen, Y] - 0.1
