@@ -834,12 +834,7 @@ class ArmBatch:
             if not np.count_nonzero(live):  # nothing to integrate
                 return self._alive_out
             every = bool(live.all())
-        if self._has_spring:
-            np.add(tau, self._k_rest, out=self._tau_const)
-        else:
-            np.copyto(self._tau_const, tau)
-        push = f_hand is not None
-        np.copyto(self._force, f_hand if push else 0.0)
+        push = self._hold_inputs(tau, f_hand)
         at_state, at_stage = self._at_state, self._at_stage
         if not every:  # the Jacobians and, arm by arm, the dynamics of the live arms only
             arms = np.flatnonzero(live).tolist()
@@ -894,18 +889,24 @@ class ArmBatch:
         shape = (self.n, self.dof)
         self._stage[0] = np.broadcast_to(np.asarray(q, dtype=float), shape)
         self._stage[1] = np.broadcast_to(np.asarray(qd, dtype=float), shape)
-        if self._has_spring:
-            np.add(tau, self._k_rest, out=self._tau_const)
-        else:
-            np.copyto(self._tau_const, tau)
-        push = f_hand is not None
-        np.copyto(self._force, f_hand if push else 0.0)
+        push = self._hold_inputs(tau, f_hand)
         # Row 5 (the last stage's acceleration) is scratch between steps; the torque map's
         # Jacobians are no longer those of the state.
         self._jacobian_at_state = False
         with np.errstate(invalid="ignore", over="ignore"):
             self._acceleration(5, self._at_stage, push)
         return self._rows[5].copy()
+
+    def _hold_inputs(self, tau: Any, f_hand: Any) -> bool:
+        """Load the held motor torques (with the springs' rest torque) and hand forces into the
+        torque map's inputs; whether there is a hand force."""
+        if self._has_spring:
+            np.add(tau, self._k_rest, out=self._tau_const)
+        else:
+            np.copyto(self._tau_const, tau)
+        push = f_hand is not None
+        np.copyto(self._force, f_hand if push else 0.0)
+        return push
 
     def _set_tableau(self, h: float) -> None:
         """RK4 coefficients for sub-step ``h`` (s) on the batch's rows (:func:`_rk4_tableau`)."""
