@@ -212,6 +212,12 @@ def order_with_max_run(blocks: list[list[int]], limits: Sequence[tuple[int, np.n
     preferred = [list(dict.fromkeys(b)) for b in blocks]  # distinct items, first-seen order
     visited = 0
     exhausted = True
+    urgent = False  # the second search: the items whose levels have the most left go first
+
+    def urgency(left: dict[int, int], item: int) -> int:
+        """Items left in the block that share a limited level with ``item``."""
+        return sum(n for other, n in left.items() for _, level_of in limits
+                   if level_of[other] == level_of[item])
 
     def search(block: int, filled: int) -> bool:
         nonlocal visited, exhausted
@@ -223,6 +229,8 @@ def order_with_max_run(blocks: list[list[int]], limits: Sequence[tuple[int, np.n
         candidates = [c for c in preferred[block] if left.get(c)]
         if rng is not None:
             candidates = [candidates[i] for i in rng.permutation(len(candidates))]
+        if urgent:  # stable: ties keep their random order
+            candidates.sort(key=lambda c: -urgency(left, c))
         for cand in candidates:
             if not _run_ok(seq, cand, limits):
                 continue
@@ -251,6 +259,18 @@ def order_with_max_run(blocks: list[list[int]], limits: Sequence[tuple[int, np.n
     sys.setrecursionlimit(max(limit, 4 * sum(sizes) + 100))
     try:
         found = search(0, 0)
+        if not found and not exhausted:
+            # The random search ran out of budget, which does not prove that no order exists
+            # (a level with many items left can be stranded at the end). Search again placing
+            # the items of the most crowded levels first, the greedy rule that solves a single
+            # limit, with backtracking and a fresh budget.
+            seq[:] = list(prefix)
+            for i, block in enumerate(blocks):
+                remaining[i].clear()
+                for item in block:
+                    remaining[i][item] = remaining[i].get(item, 0) + 1
+            visited, exhausted, urgent = 0, True, True
+            found = search(0, 0)
     finally:
         sys.setrecursionlimit(limit)
     if not found:

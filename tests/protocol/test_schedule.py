@@ -85,10 +85,24 @@ def test_search_respects_block_boundaries():
 
 
 def test_search_is_bounded():
+    """Eight items of level 0 and six of level 1 cannot alternate; proving it takes more than
+    the budget, so the search stops without having proved it."""
     level_of = np.arange(12) % 2
     with pytest.raises(NoOrderError) as e:
-        order_with_max_run([list(range(12)) + [0]], [(1, level_of)], np.random.default_rng(0), budget=50)
+        order_with_max_run([list(range(12)) + [0, 2]], [(1, level_of)], np.random.default_rng(0),
+                           budget=50)
     assert not e.value.exhausted and e.value.visited > 50
+
+
+def test_a_feasible_order_is_found_when_the_random_search_runs_out():
+    """Reference: an order exists (four levels of nine items each, no level twice in a row:
+    cycle through the levels). The random search with this seed runs out of budget; the second
+    search, crowded levels first, finds one."""
+    conditions = list(range(12))
+    level_of = np.array([c // 3 for c in conditions])
+    out = order_with_max_run([conditions * 3], [(1, level_of)], np.random.default_rng(4))
+    assert sorted(out[0]) == sorted(conditions * 3)
+    assert _max_run(out[0], level_of) == 1
 
 
 def test_same_generator_same_order():
