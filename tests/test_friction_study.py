@@ -90,3 +90,23 @@ def test_power_of_the_friction_study_from_its_digital_twin(tmp_path):
     for result in power.values():
         assert len(result.effects) == 7
         assert all(0.0 <= r.power <= 1.0 for r in result.records)
+
+
+@pytest.mark.slow
+def test_interrupted_friction_run_resumes_identically(tmp_path):
+    """Reference: the same run uninterrupted. A session simulates its trials in batches; a run
+    stopped after its fifth row (a real trial, within the first batch) and resumed writes the
+    same trials.csv, byte for byte: a trial's result does not depend on the batch it ran in."""
+    protocol = load_protocol(PROTOCOLS / "friction_compensation.yaml", participants=1)
+    plan = make_plan(protocol)
+    run_study(protocol, plan, tmp_path / "whole")
+
+    def stop_after_five(done, total):
+        if done == 5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_study(protocol, plan, tmp_path / "cut", progress=stop_after_five)
+    run_study(protocol, plan, tmp_path / "cut", resume=True)
+    assert ((tmp_path / "cut" / "trials.csv").read_bytes()
+            == (tmp_path / "whole" / "trials.csv").read_bytes())
