@@ -388,7 +388,7 @@ class ChainOutput:
         self.tau_gravity, self.tau_damping, self.tau_inertia, self.tau = (
             view(w.tau_parts[:, :, i]) for i in range(4))
         self.force_gravity, self.force_damping, self.force_inertia, self.force_total = (
-            view(w.force_parts[:, :, i]) for i in range(4))
+            view(w.force_parts[:, i]) for i in range(4))
         self.tau_requested = view(w.tau_requested)
         self.handle_position = view(w.x_h)
         self.handle_velocity = view(w.v_h)
@@ -454,11 +454,14 @@ class _Tick:
         self.tau_parts = np.zeros((trials, n, 4))
         self.tau_gravity, self.tau_damping, self.tau_inertia, self.tau_sent = (
             self.tau_parts[:, :, i] for i in range(4))
-        self.force_parts = np.zeros((trials, 3, 4))
+        self.force_parts = np.zeros((trials, 4, 3))
+        """The handle forces of ``tau_parts``, one row of three per part (contiguous)."""
         self.tau_requested = np.zeros((trials, n))
         self.tau_requested_cut = np.zeros((trials, n), dtype=bool)
-        self.force_coupling = np.zeros((trials, 3))
-        self.force_passivity = np.zeros((trials, 3))
+        self.port_parts = np.zeros((trials, 2, 3))
+        """The couplings' and the passivity controller's forces side by side (contiguous)."""
+        self.force_coupling = self.port_parts[:, 0]
+        self.force_passivity = self.port_parts[:, 1]
         self.force_object = np.zeros((trials, 3))
         self.force_guide = np.zeros((trials, 3))
         self.theta_rows = list(self.theta)
@@ -471,8 +474,7 @@ class _Tick:
         """Empty the accumulators for a new tick."""
         self.command.fill(0.0)
         self.tau_parts.fill(0.0)
-        self.force_coupling.fill(0.0)
-        self.force_passivity.fill(0.0)
+        self.force_coupling.fill(0.0)  # (the passivity controller writes its own)
 
 
 class _Model:
@@ -845,6 +847,7 @@ class PassivityController(_Batched):
         self._head = 0
         # coupling port: forces held over the last tick and the positions at its start
         self._correcting = False  # whether alpha and the correction are nonzero
+        self._wrote = False  # whether the tick's force_passivity holds a correction
         self._held = np.zeros((4, trials, 3))
         self._holding = False
         self._started = False
@@ -865,6 +868,7 @@ class PassivityController(_Batched):
         self._alpha.fill(0.0)
         self._d.fill(0.0)
         self._correcting = False
+        self._wrote = True  # the chain's force_passivity is cleared at the next tick
         self._storage.fill(0.0)
         if self._ring is not None:
             self._ring.fill(0.0)
@@ -879,8 +883,12 @@ class PassivityController(_Batched):
         dt = self._period
         # the energy the port would hold after the tick (less the springs' storage on the
         # coupling's port; on the device's it is zero)
-        w = self._e - self._storage if self.observes_coupling else self._e.copy()
-        w -= dt * (f * v if self._per_axis else np.add.reduce(f * v, axis=1, keepdims=True))
+        power = f * v if self._per_axis else np.add.reduce(f * v, axis=1, keepdims=True)
+        if self.observes_coupling:
+            w = self._e - self._storage
+            w -= dt * power
+        else:
+            w = self._e - dt * power
         if self._ring is not None:
             w -= self._ring[self._head]
         short = (w < 0.0) & self._enabled_column
@@ -1007,7 +1015,11 @@ class PassivityController(_Batched):
             v = w.v_h
         if self._any_enabled and self._correct(w.f, v):
             w.f += self._d
-            w.force_passivity += self._d
+            w.force_passivity[...] = self._d  # a chain has one passivity controller
+            self._wrote = True
+        elif self._wrote:
+            w.force_passivity.fill(0.0)
+            self._wrote = False
 
     def deliver(self, w: _Tick) -> None:
         """Book (device port) or hold (coupling port) the forces delivered this tick."""
@@ -1204,6 +1216,12 @@ class ControllerChain:
         n = model.n
         self._w = _Tick(trials, n, model.nv, model.identity)
         self.output = ChainOutput(self._w, single)
+        self.force_parts = self._w.force_parts
+        """The handle forces of gravity, damping and inertia compensation and of the saturated
+        command, trials x 4 x 3, N (the same array every tick; ``output`` views it)."""
+        self.port_parts = self._w.port_parts
+        """The couplings' and the passivity controller's forces on the handle, trials x 2 x 3,
+        N (the same array every tick; ``output`` views it)."""
         self._limit = np.asarray(device.config.torque_limit, dtype=float).copy()
         if self._limit.shape != (n,):
             raise ValueError(f"torque_limit has {self._limit.size} values for {n} joints")
@@ -1318,7 +1336,7 @@ class ControllerChain:
         if np.count_nonzero(w.saturated):
             # What saturation cut is taken off the port force: the observer books what is sent.
             f += (p @ (tau_sent - tau_req)[:, :, None])[:, :, 0]
-        np.matmul(p, w.tau_parts, out=w.force_parts)
+        np.matmul(w.tau_parts.transpose(0, 2, 1), p.transpose(0, 2, 1), out=w.force_parts)
         fc, fp = w.force_coupling, w.force_passivity
         pc = self._passivity
         if pc is not None and pc.observes_coupling:
@@ -1340,8 +1358,9 @@ class ControllerChain:
         if w.n == 3:
             cof = _cofactors(jac)  # rows j1 x j2, j2 x j0, j0 x j1: det(J) J^-T
             det = np.add.reduce(jac[:, 0] * cof[:, 0], axis=1)
-            scale = np.add.reduce((jac * jac).reshape(-1, 9), axis=1) / 3.0
-            regular = det * det > 1e-12 * scale * scale * scale  # det(J J^T) = det(J)^2
+            # det(J J^T) = det(J)^2 against (|J|_F^2 / 3)^3: a posture-relative threshold
+            squares = np.add.reduce((jac * jac).reshape(-1, 9), axis=1)
+            regular = det * det * 27e12 > squares * squares * squares
             np.divide(cof, det[:, None, None], out=p)
         else:
             a = jac @ jac.transpose(0, 2, 1)

@@ -506,13 +506,19 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     previous_v = np.zeros((trials, 3))  # v(k) of the last tick: its hand force needs v(k+1)
     previous_f = np.zeros((trials, 3))  # mean muscle force over the last tick
     awaiting_hand_force = active.copy()  # the trials whose last row awaits its hand force
+    running = trials  # how many are active
     out = chain.output
+    # the chain's outputs the table takes in one piece each (damping then inertia, coupling then
+    # passivity: side by side in both, see FRICTION_STATE_FIELDS)
+    damping_inertia = chain.force_parts[:, 1:3].reshape(trials, 6)
+    coupling_passivity = chain.port_parts.reshape(trials, 6)
     for k in range(n_max):
         qm, qde = arms.sample()
         x_o, v_o = grasp_points()
         chain.compute(qm, qde, x_o, v_o)
         tau_cmd = out.tau
-        saturated_ticks += out.saturated & active
+        if np.count_nonzero(out.saturated):
+            saturated_ticks += out.saturated & active
         scene.step(out.force_object @ scene_axes.T, period)  # on the objects, scene x, y
         row = table[k]
         xh, vh = row[:, _HX:_HX + 3], row[:, _HV:_HV + 3]  # the handle at the tick's start
@@ -539,11 +545,11 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
             previous_f = f_sum * (1.0 / substeps)
         row[:, _OX:_OX + 2] = objects[:, 0:2]
         row[:, _TX:_TX + 3] = hands.targets[k * substeps]
-        row[:, _FT:_FT + 3] = out.force_total - out.force_gravity - out.force_guide
-        row[:, _FD:_FD + 3] = out.force_damping
-        row[:, _FI:_FI + 3] = out.force_inertia
-        row[:, _FO:_FO + 3] = out.force_coupling
-        row[:, _FP:_FP + 3] = out.force_passivity
+        f_hi = row[:, _FT:_FT + 3]
+        np.subtract(out.force_total, out.force_gravity, out=f_hi)
+        f_hi -= out.force_guide
+        row[:, _FD:_FD + 6] = damping_inertia  # the chain's damping and inertia parts
+        row[:, _FO:_FO + 6] = coupling_passivity  # and its couplings' and controller's forces
         row[:, _FG:_FG + 3] = out.force_gravity
         row[:, _FGD:_FGD + 3] = out.force_guide
         row[:, _FC:_FC + 3] = out.force_total
@@ -561,10 +567,13 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
             length[blown] = k + 1
         awaiting_hand_force = active.copy()  # this tick's rows, finished at the next tick
         active &= stable & (k + 1 < length)
-        for i in np.flatnonzero(awaiting_hand_force & ~active).tolist():
-            scene.freeze(i)  # its object's state stays as the trial ended
-        if not np.count_nonzero(active):
-            break
+        still = np.count_nonzero(active)
+        if still < running:
+            for i in np.flatnonzero(awaiting_hand_force & ~active).tolist():
+                scene.freeze(i)  # its object's state stays as the trial ended
+            running = still
+            if not running:
+                break
     _, vh = arms.handle_motion()
     rows_last = np.maximum(length - 1, 0)
     last = table[rows_last, np.arange(trials)]  # a copy: written back below
@@ -587,7 +596,10 @@ def _finish_hand_force(rows: np.ndarray, velocity: np.ndarray, muscle: np.ndarra
     ``mean muscle force + hand weight - m_h (v(k+1) - v(k)) / T``, into ``rows`` (trials x
     fields) for the trials in ``which``."""
     force = muscle + hand_weight - (velocity_next - velocity) * (m_h * per_tick)
-    rows[which, _FH:_FH + 3] = force[which]
+    if np.count_nonzero(which) == len(which):
+        rows[:, _FH:_FH + 3] = force
+    else:
+        rows[which, _FH:_FH + 3] = force[which]
 
 
 def _placed(scene: PickPlaceScene, trial: int, env: PickPlaceConfig) -> bool:

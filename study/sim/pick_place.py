@@ -289,6 +289,9 @@ _STATE_RUNS = _runs(_STATE_COLUMNS)
 _FORCE_LAYOUT = pymunk.batch.get_body_layout(_FORCE_FIELDS)
 _FORCE_COLUMNS = np.array(_columns(_FORCE_LAYOUT, ((_B.FORCE, 0), (_B.FORCE, 1),
                                                    (_B.TORQUE, 0))))
+_FORCE_XY = (slice(int(_FORCE_COLUMNS[0]), int(_FORCE_COLUMNS[0]) + 2)
+             if _FORCE_COLUMNS[1] == _FORCE_COLUMNS[0] + 1 else _FORCE_COLUMNS[0:2])
+_TORQUE = int(_FORCE_COLUMNS[2])
 
 
 class PickPlaceScene:
@@ -442,6 +445,7 @@ class PickPlaceScene:
         self._trial_records: Any = slice(first, first + self.trials) if in_order else of_trial
         self._force_buffer = pymunk.batch.Buffer()
         self._force_records = np.zeros((self._records, _FORCE_LAYOUT.float_stride))
+        self._torqued = False  # whether a torque was set (else the records hold zero)
         self._force_buffer.set_float_buf(self._force_records.reshape(-1))
 
     def reset(self, start: float | None = None, lift: float = 0.0) -> None:
@@ -490,7 +494,7 @@ class PickPlaceScene:
         self.object_shapes[trial].filter = pymunk.ShapeFilter(group=_OBJECTS_APART, mask=0)
         self.space.reindex_shapes_for_body(self.bodies[trial])
 
-    def step(self, force: Any, dt: float, torque: Any = 0.0) -> np.ndarray:
+    def step(self, force: Any, dt: float, torque: Any = None) -> np.ndarray:
         """Advance one controller tick with the coupling forces held on the objects.
 
         Parameters
@@ -500,8 +504,9 @@ class PickPlaceScene:
             trials x 2; gravity is added by the scene). The arm renders its opposite.
         dt : float
             Controller period, s; keep it fixed (Chipmunk's contact persistence assumes so).
-        torque : float or array_like
-            Coupling torque on each object, N m (no effect unless ``object_rotates``).
+        torque : float or array_like, optional
+            Coupling torque on each object, N m (no effect unless ``object_rotates``); none by
+            default.
 
         Returns
         -------
@@ -512,8 +517,10 @@ class PickPlaceScene:
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be a positive period, got {dt}")
         records = self._force_records[self._trial_records]  # a view for a slice
-        records[:, _FORCE_COLUMNS[0:2]] = force
-        records[:, _FORCE_COLUMNS[2]] = torque
+        records[:, _FORCE_XY] = force
+        if torque is not None or self._torqued:
+            records[:, _TORQUE] = 0.0 if torque is None else torque
+            self._torqued = torque is not None
         if not isinstance(self._trial_records, slice):
             self._force_records[self._trial_records] = records
         n = self.config.substeps
