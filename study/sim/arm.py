@@ -746,7 +746,8 @@ class ArmBatch:
         dt = self._since_sample
         self._quantise(self._rows[0], q_next)  # the state is finite: a diverged arm keeps its last
         moved = dt > 0.0
-        if moved.all():  # the usual tick: every arm was stepped since its last sample
+        stepped = np.count_nonzero(moved)
+        if stepped == self.n:  # the usual tick: every arm was stepped since its last sample
             rate = (q_next - previous) / dt[:, None]
             if self._filter_rad_s is None:
                 estimate[...] = rate
@@ -754,7 +755,7 @@ class ArmBatch:
                 rate -= estimate
                 rate *= -np.expm1(-self._filter_rad_s * dt)[:, None]
                 estimate += rate
-        elif moved.any():
+        elif stepped:
             dt_col = np.where(moved, dt, 1.0)[:, None]
             rate = (q_next - previous) / dt_col
             if self._filter_rad_s is None:
@@ -833,7 +834,7 @@ class ArmBatch:
                 live &= active
             if not np.count_nonzero(live):  # nothing to integrate
                 return self._alive_out
-            every = bool(live.all())
+            every = np.count_nonzero(live) == self.n
         push = self._hold_inputs(tau, f_hand)
         at_state, at_stage = self._at_state, self._at_stage
         if not every:  # the Jacobians and, arm by arm, the dynamics of the live arms only
@@ -848,7 +849,7 @@ class ArmBatch:
                 np.dot(coefficients, known, out=self._stage_flat)
                 acceleration(row, at_stage, push)
             np.dot(self._final, self._known[6], out=self._new_flat)
-            finite = math.isfinite(float(new.sum()))
+            finite = math.isfinite(np.add.reduce(self._new_flat, axis=None))
         self._jacobian_at_state = False
         rows = self._rows
         if every and finite:
