@@ -28,18 +28,20 @@ Integration. The controller holds the motor torque and the hand force constant o
 classical fourth-order Runge-Kutta over ``substeps`` equal sub-steps. RK4 rather than
 semi-implicit Euler: its error is fourth order in the step ``h`` (halving ``h`` divides it by 16)
 where semi-implicit Euler's is first order, and semi-implicit Euler in ``(q, qd)`` is not
-symplectic once the inertia depends on ``q``. On the shipped models, started at joint speeds up to
-2 rad/s and left to fall under gravity for 3 s, RK4 at the models' sub-steps keeps the energy to
-about 1e-8 (PHANTOM, Virtuose) and 6e-7 (7-DOF) of the initial kinetic energy; semi-implicit Euler
-with 16 sub-steps, four times the model evaluations, only to 1e-2 to 3e-2, as large as what the
-joint damping of a light arm dissipates. That accuracy is what lets energy balances (work in =
-change of kinetic and potential energy + dissipation) be checked to 1e-6. The ``substeps`` keep
+symplectic once the inertia depends on ``q``. When the integrator was chosen (a one-off
+comparison, not repeated by a test), the shipped models started at joint speeds up to 2 rad/s and
+left to fall under gravity for 3 s kept their energy with RK4 at the models' sub-steps to about
+1e-8 (PHANTOM, Virtuose) and 6e-7 (7-DOF) of the initial kinetic energy, and with semi-implicit
+Euler at 16 sub-steps, four times the model evaluations, only to 1e-2 to 3e-2, as large as what
+the joint damping of a light arm dissipates. The tests check conservation to 1e-5 of the largest
+kinetic energy and the energy balances (work in = change of kinetic and potential energy +
+dissipation) to 1e-6. The ``substeps`` keep
 ``h`` far inside RK4's stability limit for the fastest passive mode (``max eig(M^-1 B) h`` below
 0.02, against a limit of 2.8). The hand force's torque ``J(q)^T f`` is re-evaluated at every
 stage, as the plant's equation says: holding it at the sub-step start, as the force itself is
-held, would save three Jacobians per sub-step but moves the handle of a friction-study trial by
-up to 1e-5 m (4e-5 m once the encoders' quantisation amplifies it, over conditions C1 and C8 for
-two participants), which is not negligible.
+held, would save three Jacobians per sub-step but moved the handle of a friction-study trial by
+up to 1e-5 m (4e-5 m once the encoders' quantisation amplified it, over conditions C1 and C8 for
+two participants, in a one-off comparison no test repeats), which is not negligible.
 
 Sensing (:meth:`ArmBatch.sample`, :meth:`ArmDevice.sample`): what a controller reads,
 encoder-quantised joint angles and a first-order low-pass of their backward difference over the
@@ -921,9 +923,9 @@ class ArmBatch:
         :attr:`_at_stage`) into ``_rows[row]``, first taking the handle Jacobians there (of the
         arms ``at`` lists) if ``jacobian`` (else the torque map holds them). A closure over the
         Pinocchio objects and buffers (at a few microseconds a stage, attribute lookups count):
-        the Jacobians go into the map in one assignment of the list Pinocchio returns (a third
-        of the cost of one numpy write per arm), then one stacked product gives every arm's
-        joint torques and one ``pin.abaInParallel`` the accelerations."""
+        the Jacobians go into the map in one assignment of the list Pinocchio returns (cheaper
+        than one numpy write per arm), then one stacked product gives every arm's joint torques
+        and one ``pin.abaInParallel`` the accelerations."""
         model, data, frame, world = self.model, self.data, self._frame, pin.LOCAL_WORLD_ALIGNED
         pool, threads = self._pool, self._THREADS
         jac, torque_input, torque_map = self._jac, self._torque_input, self._torque_map

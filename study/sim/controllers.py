@@ -846,6 +846,11 @@ class PassivityController(_Batched):
         self._storage = np.zeros((trials, k))  # coupling port: the springs' energy after the tick
         self._head = 0
         # coupling port: forces held over the last tick and the positions at its start
+        # one value per trial: the energy held (summed over the axes) and the largest damping
+        self.energy_total = np.zeros(trials) if self._per_axis else self._e[:, 0]
+        """Observed energy of each trial after the last tick, J (summed over the axes)."""
+        self.alpha_largest = np.zeros(trials) if self._per_axis else self._alpha[:, 0]
+        """Damping added to each trial by the last correction, N s/m (its largest axis)."""
         self._correcting = False  # whether alpha and the correction are nonzero
         self._wrote = False  # whether the tick's force_passivity holds a correction
         self._held = np.zeros((4, trials, 3))
@@ -1027,9 +1032,9 @@ class PassivityController(_Batched):
             self.hold(w.f, w.force_object, w.x_h, w.x_o)
         else:
             self._commit(w.f, w.v_h)
-        if self._per_axis:  # (one axis: the chain's outputs are views of the observer's arrays)
-            np.add.reduce(self._e, axis=1, out=w.passivity_energy)
-            np.maximum.reduce(self._alpha, axis=1, out=w.passivity_alpha)
+        if self._per_axis:  # (on the port, the totals are views of the observer's arrays)
+            np.add.reduce(self._e, axis=1, out=self.energy_total)
+            np.maximum.reduce(self._alpha, axis=1, out=self.alpha_largest)
 
 
 class LowPass(_Batched):
@@ -1203,10 +1208,11 @@ class ControllerChain:
         structure = chain_structure(configs[0])
         for trial, other in enumerate(configs[1:], start=2):
             if chain_structure(other) != structure:
+                kinds = ", ".join(f for fields in _SHAPING_FIELDS.values() for f in fields)
                 raise ValueError("a batch of trials needs the same controller rate, velocity "
-                                 "filter, stages and stage kinds (space, observe, mode, "
-                                 f"window_s) in every trial; trial {trial} differs from trial 1 "
-                                 f"in {_structure_difference(configs[0], other)}")
+                                 f"filter, stages and stage kinds ({kinds}) in every trial; "
+                                 f"trial {trial} differs from trial 1 in "
+                                 f"{_structure_difference(configs[0], other)}")
         self.config = configs[0]
         self.period_s = self.config.period_s
         self.trials = trials = len(configs)
@@ -1246,9 +1252,8 @@ class ControllerChain:
             elif isinstance(first, PassivityControllerConfig):
                 stage = self._passivity = PassivityController(cfg, self.period_s,
                                                               coupling_stiffness.copy())
-                if not stage._per_axis:  # the port's energy and damping, seen directly
-                    self._w.passivity_energy = stage._e[:, 0]
-                    self._w.passivity_alpha = stage._alpha[:, 0]
+                self._w.passivity_energy = stage.energy_total
+                self._w.passivity_alpha = stage.alpha_largest
             elif isinstance(first, LowPassConfig):
                 stage = LowPass(cfg, self.period_s, n + 3)
             else:  # pragma: no cover - the union admits nothing else

@@ -502,9 +502,8 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     unstable = np.zeros(trials, dtype=bool)
     active = np.ones(trials, dtype=bool)
     saturated_ticks = np.zeros(trials, dtype=np.int64)
-    f_sum = np.zeros((trials, 3))
+    f_sum = np.zeros((trials, 3))  # the mean muscle force over the last tick
     previous_v = np.zeros((trials, 3))  # v(k) of the last tick: its hand force needs v(k+1)
-    previous_f = np.zeros((trials, 3))  # mean muscle force over the last tick
     awaiting_hand_force = active.copy()  # the trials whose last row awaits its hand force
     running = trials  # how many are active
     out = chain.output
@@ -529,20 +528,17 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
             if j == 0:
                 xh[...] = x_true
                 vh[...] = v_true
-                if k > 0:  # the last tick's mean hand force, from v(k+1)
-                    _finish_hand_force(table[k - 1], previous_v, previous_f, vh, m_h,
+                if k > 0:  # the last tick's mean hand force, from v(k+1) (before f_sum moves on)
+                    _finish_hand_force(table[k - 1], previous_v, f_sum, vh, m_h,
                                        hands.hand_weight, per_tick,
                                        awaiting_hand_force)
-                if substeps == 1:
-                    previous_f = f_hand.copy()
-                else:
-                    f_sum[...] = f_hand
+                f_sum[...] = f_hand
             else:
                 f_sum += f_hand
             alive &= arms.step(tau_cmd, f_hand, h, alive)
         previous_v = vh
         if substeps > 1:
-            previous_f = f_sum * (1.0 / substeps)
+            f_sum *= 1.0 / substeps  # the mean muscle force over the tick
         row[:, _OX:_OX + 2] = objects[:, 0:2]
         row[:, _TX:_TX + 3] = hands.targets[k * substeps]
         f_hi = row[:, _FT:_FT + 3]
@@ -577,7 +573,7 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     _, vh = arms.handle_motion()
     rows_last = np.maximum(length - 1, 0)
     last = table[rows_last, np.arange(trials)]  # a copy: written back below
-    _finish_hand_force(last, previous_v, previous_f, vh, m_h, hands.hand_weight, per_tick,
+    _finish_hand_force(last, previous_v, f_sum, vh, m_h, hands.hand_weight, per_tick,
                        awaiting_hand_force)
     table[rows_last, np.arange(trials)] = last
     results = []
