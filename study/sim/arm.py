@@ -68,6 +68,7 @@ from typing import Annotated, Any, Callable, Literal
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -628,7 +629,6 @@ class ArmBatch:
         self._ok_state = self._ok[None, :, None]
         self._q_measured = np.zeros((n, dof))
         self._qd_estimated = np.zeros((n, dof))
-        self._q_next = np.zeros((n, dof))
         self._alive_out = _read_only(self._alive)
         self._q_measured_out = _read_only(self._q_measured)
         self._qd_estimated_out = _read_only(self._qd_estimated)
@@ -722,7 +722,7 @@ class ArmBatch:
         rounding half to even, into ``out`` (a new array if ``None``), which is returned.
         Non-finite angles pass through."""
         out = np.divide(q, self._resolution, out=out)
-        np.round(out, out=out)
+        np.rint(out, out=out)
         out *= self._resolution
         return out
 
@@ -744,30 +744,10 @@ class ArmBatch:
         Both are read-only views of the batch's buffers, overwritten by the next :meth:`sample`
         or :meth:`reset`.
         """
-        q_next, previous, estimate = self._q_next, self._q_measured, self._qd_estimated
-        dt = self._since_sample
-        self._quantise(self._rows[0], q_next)  # the state is finite: a diverged arm keeps its last
-        moved = dt > 0.0
-        stepped = np.count_nonzero(moved)
-        if stepped == self.n:  # the usual tick: every arm was stepped since its last sample
-            rate = (q_next - previous) / dt[:, None]
-            if self._filter_rad_s is None:
-                estimate[...] = rate
-            else:
-                rate -= estimate
-                rate *= -np.expm1(-self._filter_rad_s * dt)[:, None]
-                estimate += rate
-        elif stepped:
-            dt_col = np.where(moved, dt, 1.0)[:, None]
-            rate = (q_next - previous) / dt_col
-            if self._filter_rad_s is None:
-                updated = rate
-            else:
-                alpha = -np.expm1(-self._filter_rad_s * dt_col)
-                updated = estimate + alpha * (rate - estimate)
-            np.copyto(estimate, updated, where=moved[:, None])
-        previous[...] = q_next
-        dt.fill(0.0)
+        # (the state is finite: a diverged arm keeps its last)
+        _sample(self._rows[0], self._resolution, self._since_sample,
+                -1.0 if self._filter_rad_s is None else self._filter_rad_s,
+                self._q_measured, self._qd_estimated)
         return self._q_measured_out, self._qd_estimated_out
 
     def handle_motion(self) -> tuple[np.ndarray, np.ndarray]:
@@ -970,6 +950,29 @@ class ArmBatch:
             else:
                 acc = pin.aba(model, data, theta, s @ qd[i], t)
             out[i] = acc[dev_idx]
+
+
+@njit(cache=True)
+def _sample(q, resolution, since, filter_rad_s, measured, estimate):
+    """:meth:`ArmBatch.sample` arm by arm: the encoder angles of ``q`` (whole counts of
+    ``resolution``, half to even) into ``measured``, and for every arm with simulated time
+    ``since`` its last sample (s, then zeroed) the backward difference into ``estimate``,
+    through the first-order low-pass ``filter_rad_s`` (rad/s; negative: none)."""
+    arms, dof = q.shape
+    for i in range(arms):
+        dt = since[i]
+        moved = dt > 0.0
+        alpha = -math.expm1(-filter_rad_s * dt) if moved and filter_rad_s >= 0.0 else 1.0
+        for j in range(dof):
+            angle = np.rint(q[i, j] / resolution[j]) * resolution[j]
+            if moved:
+                rate = (angle - measured[i, j]) / dt
+                if filter_rad_s >= 0.0:
+                    estimate[i, j] += (rate - estimate[i, j]) * alpha
+                else:
+                    estimate[i, j] = rate
+            measured[i, j] = angle
+        since[i] = 0.0
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:

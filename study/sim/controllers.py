@@ -95,6 +95,7 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from study.sim.controller import ControllerConfig
@@ -513,6 +514,78 @@ class _Model:
 # -- stages ---------------------------------------------------------------------------------
 
 
+# -- the stages' arithmetic, trial by trial (compiled: a tick's numpy calls cost more than the
+# arithmetic on a few trials) ---------------------------------------------------------------
+
+_DAMPING_SPACES = ("joint", "cartesian", "joint_at_handle")
+
+
+@njit(cache=True)
+def _add_torque(values, gain, tau, part):
+    """``gain values`` (per trial) into the command's torques and into one of their parts."""
+    for i in range(values.shape[0]):
+        for c in range(values.shape[1]):
+            t = values[i, c] * gain[i]
+            tau[i, c] += t
+            part[i, c] += t
+
+
+@njit(cache=True)
+def _estimate_acceleration(qd, previous, acc, keep, scale, primed):
+    """The filtered backward difference of the velocity estimates (once two ticks were seen):
+    ``acc = keep acc + scale (qd - previous)``; ``previous`` becomes ``qd``."""
+    for i in range(qd.shape[0]):
+        for c in range(qd.shape[1]):
+            if primed:
+                acc[i, c] = acc[i, c] * keep[i] + (qd[i, c] - previous[i, c]) * scale[i]
+            previous[i, c] = qd[i, c]
+
+
+@njit(cache=True)
+def _add_damping(space, jac, mu, qd, v_h, tau, part):
+    """Viscous-friction compensation torques (Eq. 4's ``mu`` term) into the command and its
+    damping part: ``mu_i qd_i`` (``joint``), ``J^T (mu * v_h)`` (``cartesian``) or
+    ``mu_i |J_i|^2 qd_i`` (``joint_at_handle``, ``J_i`` the handle Jacobian's column i); ``space``
+    indexes :data:`_DAMPING_SPACES`."""
+    for i in range(jac.shape[0]):
+        for c in range(jac.shape[2]):
+            if space == 0:
+                t = mu[i, c] * qd[i, c]
+            elif space == 1:
+                t = 0.0
+                for r in range(3):
+                    t += jac[i, r, c] * (mu[i, r] * v_h[i, r])
+            else:
+                column = 0.0
+                for r in range(3):
+                    column += jac[i, r, c] * jac[i, r, c]
+                t = column * mu[i, c] * qd[i, c]
+            tau[i, c] += t
+            part[i, c] += t
+
+
+@njit(cache=True)
+def _add_coupling(x_h, v_h, x_o, v_o, k, b, f, part):
+    """The couplings' force on the handle, ``K (x_o - x_h) + B (v_o - v_h)``, into the port force
+    and its coupling part."""
+    for i in range(x_h.shape[0]):
+        for r in range(3):
+            fc = (v_o[i, r] - v_h[i, r]) * b[i] + (x_o[i, r] - x_h[i, r]) * k[i]
+            f[i, r] += fc
+            part[i, r] += fc
+
+
+@njit(cache=True)
+def _low_pass(u, y, a):
+    """One tick of first-order low-passes: ``y = a y + (1 - a) u = a (y - u) + u``, written into
+    ``y`` and ``u``."""
+    for i in range(u.shape[0]):
+        for c in range(u.shape[1]):
+            value = (y[i, c] - u[i, c]) * a[i] + u[i, c]
+            y[i, c] = value
+            u[i, c] = value
+
+
 class GravityCompensation(_Batched):
     """``tau = gain g(q)`` from the device model, at the measured angles.
 
@@ -528,8 +601,7 @@ class GravityCompensation(_Batched):
         configs, self._single = _as_batch(configs)
         self.config = configs[0]
         self._m = model
-        self._gain = _column([c.gain for c in configs])
-        self._unit = bool(np.all(self._gain == 1.0))
+        self._gain = np.array([c.gain for c in configs], dtype=float)
 
     def reset(self) -> None:
         """No state."""
@@ -540,10 +612,7 @@ class GravityCompensation(_Batched):
         g = m.rnea(m.pool, w.theta, m.zero, m.zero)
         if not m.identity:
             g = g @ m.s
-        if not self._unit:
-            g = g * self._gain
-        w.tau += g
-        w.tau_gravity += g
+        _add_torque(g, self._gain, w.tau, w.tau_gravity)
 
 
 class ModelBasedCompensation(_Batched):
@@ -590,8 +659,10 @@ class ModelBasedCompensation(_Batched):
         self._inertial = bool(np.any(self._gain > 0.0) or np.any(self._coriolis > 0.0))
         alpha = -np.expm1(-2.0 * math.pi * _column([c.acceleration_filter_hz for c in configs])
                           * period_s)
-        self._keep = 1.0 - alpha
-        self._scale = alpha / period_s
+        self._keep = (1.0 - alpha)[:, 0]
+        self._scale = (alpha / period_s)[:, 0]
+        self._ones = np.ones(len(configs))
+        self._space_code = _DAMPING_SPACES.index(config.space)
         trials = len(configs)
         self._acc = np.zeros((trials, n))
         self._previous = np.zeros((trials, n))
@@ -610,11 +681,8 @@ class ModelBasedCompensation(_Batched):
     def apply(self, w: _Tick) -> None:
         """Add this tick's compensation torques to the command."""
         qd, acc = w.qd, self._acc
-        if self._primed:
-            acc *= self._keep
-            acc += (qd - self._previous) * self._scale
+        _estimate_acceleration(qd, self._previous, acc, self._keep, self._scale, self._primed)
         self._primed = True
-        self._previous[...] = qd
         if self._inertial:
             m = self._m
             a = acc if self._unit_gain else acc * self._gain
@@ -623,19 +691,9 @@ class ModelBasedCompensation(_Batched):
                 t = m.rnea(m.kinetic_pool, w.theta, v, a)
             else:
                 t = m.rnea(m.kinetic_pool, w.theta, v, a @ m.s.T) @ m.s
-            w.tau += t
-            w.tau_inertia += t
+            _add_torque(t, self._ones, w.tau, w.tau_inertia)
         if self._damping:
-            mu = self._mu
-            if self._space == "cartesian":
-                values = np.einsum("nij,ni->nj", w.jac, mu * w.v_h)
-            elif self._space == "joint":
-                values = mu * qd
-            else:  # joint_at_handle: mu_i |J_i|^2 qd_i
-                jac = w.jac
-                values = np.add.reduce(jac * jac, axis=1) * mu * qd
-            w.tau += values
-            w.tau_damping += values
+            _add_damping(self._space_code, w.jac, self._mu, qd, w.v_h, w.tau, w.tau_damping)
 
 
 class _Coupling(_Batched):
@@ -660,24 +718,22 @@ class _Coupling(_Batched):
     def reset(self) -> None:
         """No state."""
 
-    def _force(self, x_h: np.ndarray, v_h: np.ndarray, x_o: np.ndarray,
-               v_o: np.ndarray) -> np.ndarray:
-        return (v_o - v_h) * self._b + (x_o - x_h) * self._k
-
     def force(self, x_h: Any, v_h: Any, x_o: Any, v_o: Any) -> np.ndarray:
         """Force on the handle, ``K (x_o - x_h) + B (v_o - v_h)``, N; the object receives its
         opposite."""
-        return self._view(self._force(_rows(x_h, 3), _rows(v_h, 3), _rows(x_o, 3),
-                                      _rows(v_o, 3)))
+        x_h = _rows(x_h, 3)
+        force = np.zeros(x_h.shape)
+        _add_coupling(x_h, _rows(v_h, 3), _rows(x_o, 3), _rows(v_o, 3), self._k[:, 0],
+                      self._b[:, 0], force, np.zeros(x_h.shape))
+        return self._view(force)
 
     def apply(self, w: _Tick) -> None:
         """Add the coupling force to the port."""
         if not w.has_object:
             raise ValueError(f"{type(self).__name__} needs the virtual object's position and "
                              "velocity")
-        fc = self._force(w.x_h, w.v_h, w.x_o, w.v_o)
-        w.f += fc
-        w.force_coupling += fc
+        _add_coupling(w.x_h, w.v_h, w.x_o, w.v_o, self._k[:, 0], self._b[:, 0], w.f,
+                      w.force_coupling)
 
 
 class PDCoupling(_Coupling):
@@ -824,23 +880,23 @@ class PassivityController(_Batched):
         _same(configs, *_SHAPING_FIELDS["passivity_controller"])
         config = self.config = configs[0]
         trials = len(configs)
-        self._stiffness = _column(np.broadcast_to(np.asarray(coupling_stiffness, float), trials))
+        self._stiffness = np.broadcast_to(np.asarray(coupling_stiffness, float), trials).copy()
         self._period = float(period_s)
         self._per_axis = config.mode == "per_axis"
         self._enabled = np.array([c.enabled for c in configs], dtype=bool)
         self._any_enabled = bool(self._enabled.any())
-        self._enabled_column = self._enabled[:, None]
         self.observes_coupling = config.observe == "coupling"
         self._k = k = 3 if self._per_axis else 1
-        self._floor2 = _column([c.velocity_floor for c in configs]) ** 2
-        self._cap = _column([c.max_damping for c in configs])
+        self._floor2 = np.array([c.velocity_floor for c in configs], dtype=float) ** 2
+        self._cap = np.array([c.max_damping for c in configs], dtype=float)
         tau = np.array([math.inf if c.forgetting_time_s is None else c.forgetting_time_s
                         for c in configs])
-        self._forget = np.exp(-period_s / tau).reshape(-1, 1) if np.isfinite(tau).any() else None
-        self._window = (max(1, round(config.window_s / period_s))
-                        if config.window_s is not None else None)
-        self._ring = (np.zeros((self._window, trials, k)) if self._window is not None else None)
+        # (the kernels read an empty array as "none")
+        self._forget = np.exp(-period_s / tau) if np.isfinite(tau).any() else np.zeros(0)
+        window = max(1, round(config.window_s / period_s)) if config.window_s is not None else 0
+        self._ring = np.zeros((window, trials, k))
         self._e = np.zeros((trials, k))
+        self._w = np.zeros((trials, k))  # the energy after the coming tick, before correction
         self._alpha = np.zeros((trials, k))
         self._d = np.zeros((trials, 3))
         self._storage = np.zeros((trials, k))  # coupling port: the springs' energy after the tick
@@ -854,6 +910,7 @@ class PassivityController(_Batched):
         self._correcting = False  # whether alpha and the correction are nonzero
         self._wrote = False  # whether the tick's force_passivity holds a correction
         self._held = np.zeros((4, trials, 3))
+        self._no_velocity = np.zeros((trials, 3))  # the port velocity's other end, device port
         self._holding = False
         self._started = False
 
@@ -875,41 +932,23 @@ class PassivityController(_Batched):
         self._correcting = False
         self._wrote = True  # the chain's force_passivity is cleared at the next tick
         self._storage.fill(0.0)
-        if self._ring is not None:
-            self._ring.fill(0.0)
+        self._ring.fill(0.0)
         self._head = 0
         self._holding = False
         self._started = False
 
-    def _correct(self, f: np.ndarray, v: np.ndarray) -> bool:
-        """Set ``alpha`` and ``self._d = -alpha v`` for the port force ``f`` (not applied; zero
-        where the controller is disabled or the energy suffices); False when no trial needs a
-        correction (``alpha`` and ``self._d`` are then zero)."""
-        dt = self._period
-        # the energy the port would hold after the tick (less the springs' storage on the
-        # coupling's port; on the device's it is zero)
-        power = f * v if self._per_axis else np.add.reduce(f * v, axis=1, keepdims=True)
-        if self.observes_coupling:
-            w = self._e - self._storage
-            w -= dt * power
-        else:
-            w = self._e - dt * power
-        if self._ring is not None:
-            w -= self._ring[self._head]
-        short = (w < 0.0) & self._enabled_column
-        if not np.count_nonzero(short):
-            if self._correcting:
-                self._alpha.fill(0.0)
-                self._d.fill(0.0)
-                self._correcting = False
-            return False
-        v2 = v * v if self._per_axis else np.add.reduce(v * v, axis=1, keepdims=True)
-        alpha = np.minimum(-w / (dt * np.maximum(v2, self._floor2)), self._cap)
-        np.copyto(self._alpha, np.where(short, alpha, 0.0))
-        np.multiply(self._alpha, v, out=self._d)
-        np.negative(self._d, out=self._d)
-        self._correcting = True
-        return True
+    def _correct(self, f: np.ndarray, v_h: np.ndarray, v_o: np.ndarray, f_out: np.ndarray,
+                 force_passivity: np.ndarray) -> bool:
+        """Set ``alpha`` and ``self._d = -alpha v`` (``v = v_h - v_o``) for the port force ``f``
+        and, when a trial needs it, add the correction to ``f_out`` and write it into
+        ``force_passivity``; False when no trial needs one (``alpha`` and ``self._d`` are then
+        zero)."""
+        correcting = _passivity_correct(f, v_h, v_o, self._e, self._storage, self._ring,
+                                        self._head, self._period, self._per_axis, self._enabled,
+                                        self._floor2, self._cap, self._w, self._alpha, self._d,
+                                        f_out, force_passivity)
+        self._correcting = correcting
+        return correcting
 
     def control(self, force: Any, velocity: Any) -> np.ndarray:
         """Force to render at the port this tick (the observer is not updated: see
@@ -929,9 +968,10 @@ class PassivityController(_Batched):
             ``force - alpha v``, N.
         """
         f = _rows(force, 3)
-        if self._any_enabled and self._correct(f, _rows(velocity, 3)):
-            f = f + self._d
-        return self._view(f)
+        out = f.copy()
+        if self._any_enabled:
+            self._correct(f, _rows(velocity, 3), self._no_velocity, out, np.zeros(f.shape))
+        return self._view(out)
 
     def commit(self, force: Any, velocity: Any) -> None:
         """Book the energy ``-T f . v`` of the force actually delivered this tick (device port).
@@ -946,9 +986,8 @@ class PassivityController(_Batched):
         self._commit(_rows(force, 3), _rows(velocity, 3))
 
     def _commit(self, f: np.ndarray, v: np.ndarray) -> None:
-        p = f * v
-        self._book(p * -self._period if self._per_axis
-                   else -self._period * np.add.reduce(p, axis=1, keepdims=True))
+        self._head = _passivity_commit(f, v, self._period, self._per_axis, self._e, self._ring,
+                                       self._head, self._forget)
 
     def hold(self, force_handle: Any, force_object: Any, handle_position: Any,
              object_position: Any) -> None:
@@ -963,9 +1002,8 @@ class PassivityController(_Batched):
         handle_position, object_position : array_like
             Measured positions of the handle and of the object's grasp point, m.
         """
-        for held, values in zip(self._held, (force_handle, force_object, handle_position,
-                                             object_position)):
-            held[:] = _rows(values, 3)
+        _passivity_hold(self._held, _rows(force_handle, 3), _rows(force_object, 3),
+                        _rows(handle_position, 3), _rows(object_position, 3))
         self._holding = True
 
     def observe(self, handle_position: Any, object_position: Any) -> None:
@@ -974,37 +1012,12 @@ class PassivityController(_Batched):
         after a reset books the energy the couplings' springs hold."""
         self._observe(_rows(handle_position, 3), _rows(object_position, 3))
 
-    def _sum(self, values: np.ndarray) -> np.ndarray:
-        """Per-axis values as the observer's samples: as they are, or summed over the axes."""
-        return values if self._per_axis else np.add.reduce(values, axis=1, keepdims=True)
-
     def _observe(self, x_h: np.ndarray, x_o: np.ndarray) -> None:
-        if not self._started:
-            self._started = True
-            r = x_o - x_h
-            self._book(self._sum(0.5 * self._stiffness * (r * r)))
-        if not self._holding:
-            return
-        f_h, f_o, x_h0, x_o0 = self._held
-        self._book(-self._sum(f_h * (x_h - x_h0) + f_o * (x_o - x_o0)))
+        self._head = _passivity_observe(x_h, x_o, self._held, self._stiffness, not self._started,
+                                        self._holding, self._per_axis, self._e, self._ring,
+                                        self._head, self._forget)
+        self._started = True
         self._holding = False
-
-    def _predict_storage(self, x_h: np.ndarray, x_o: np.ndarray, v: np.ndarray) -> None:
-        """Energy the couplings' springs will hold after the coming tick, ``1/2 K |r - T v|^2``
-        with ``r = x_o - x_h`` (``r`` changes at ``-v``), J."""
-        r = x_o - x_h - self._period * v
-        np.copyto(self._storage, self._sum(r * r) * (0.5 * self._stiffness))
-
-    def _book(self, sample: np.ndarray) -> None:
-        """Add one tick's energy to the observer, through the window or the forgetting."""
-        e = self._e
-        if self._ring is not None:
-            e -= self._ring[self._head]
-            self._ring[self._head] = sample
-            self._head = (self._head + 1) % self._window
-        e += sample
-        if self._forget is not None:
-            np.copyto(e, np.where(e > 0.0, e * self._forget, e))
 
     def apply(self, w: _Tick) -> None:
         """Book the last tick's work (coupling port) and add the controller's damping force to
@@ -1014,13 +1027,13 @@ class PassivityController(_Batched):
                 raise ValueError("passivity_controller with observe: coupling needs the virtual "
                                  "object's state")
             self._observe(w.x_h, w.x_o)
-            v = w.v_h - w.v_o
-            self._predict_storage(w.x_h, w.x_o, v)
+            v_o = w.v_o
+            _passivity_storage(w.x_h, w.x_o, w.v_h, v_o, self._period, self._stiffness,
+                               self._per_axis, self._storage)
         else:
-            v = w.v_h
-        if self._any_enabled and self._correct(w.f, v):
-            w.f += self._d
-            w.force_passivity[...] = self._d  # a chain has one passivity controller
+            v_o = self._no_velocity
+        # (a chain has one passivity controller: force_passivity is its own)
+        if self._any_enabled and self._correct(w.f, w.v_h, v_o, w.f, w.force_passivity):
             self._wrote = True
         elif self._wrote:
             w.force_passivity.fill(0.0)
@@ -1033,8 +1046,146 @@ class PassivityController(_Batched):
         else:
             self._commit(w.f, w.v_h)
         if self._per_axis:  # (on the port, the totals are views of the observer's arrays)
-            np.add.reduce(self._e, axis=1, out=self.energy_total)
-            np.maximum.reduce(self._alpha, axis=1, out=self.alpha_largest)
+            _passivity_totals(self._e, self._alpha, self.energy_total, self.alpha_largest)
+
+
+
+@njit(cache=True)
+def _passivity_book(e, i, j, sample, ring, head, forget):
+    """Add one tick's energy ``sample`` to observer ``e[i, j]``, through the window (``ring``,
+    its slot ``head``) or the forgetting (``forget``, per trial); empty arrays: neither."""
+    if ring.shape[0]:
+        e[i, j] -= ring[head, i, j]
+        ring[head, i, j] = sample
+    e[i, j] += sample
+    if forget.shape[0] and e[i, j] > 0.0:
+        e[i, j] *= forget[i]
+
+
+@njit(cache=True)
+def _passivity_commit(f, v, period, per_axis, e, ring, head, forget):
+    """Book ``-T f . v`` (per axis: ``-T f_i v_i``) of the delivered force; returns the window's
+    next slot."""
+    for i in range(f.shape[0]):
+        if per_axis:
+            for j in range(3):
+                _passivity_book(e, i, j, f[i, j] * v[i, j] * -period, ring, head, forget)
+        else:
+            power = f[i, 0] * v[i, 0] + f[i, 1] * v[i, 1] + f[i, 2] * v[i, 2]
+            _passivity_book(e, i, 0, -period * power, ring, head, forget)
+    return (head + 1) % ring.shape[0] if ring.shape[0] else 0
+
+
+@njit(cache=True)
+def _passivity_observe(x_h, x_o, held, stiffness, start, holding, per_axis, e, ring, head,
+                       forget):
+    """Coupling port: at the ``start``, book the energy the couplings' springs hold,
+    ``1/2 K |x_o - x_h|^2``; if ``holding``, book the work of the forces held over the last
+    tick, ``-(f_h . (x_h - x_h0) + f_o . (x_o - x_o0))``. Returns the window's next slot."""
+    slots = ring.shape[0]
+    for booking in range(2):
+        if (booking == 0 and not start) or (booking == 1 and not holding):
+            continue
+        for i in range(x_h.shape[0]):
+            total = 0.0
+            for j in range(3):
+                if booking == 0:
+                    r = x_o[i, j] - x_h[i, j]
+                    value = 0.5 * stiffness[i] * (r * r)
+                else:
+                    value = (held[0, i, j] * (x_h[i, j] - held[2, i, j])
+                             + held[1, i, j] * (x_o[i, j] - held[3, i, j]))
+                    value = -value if per_axis else value
+                if per_axis:
+                    _passivity_book(e, i, j, value, ring, head, forget)
+                else:
+                    total += value
+            if not per_axis:
+                _passivity_book(e, i, 0, total if booking == 0 else -total, ring, head, forget)
+        head = (head + 1) % slots if slots else 0
+    return head
+
+
+@njit(cache=True)
+def _passivity_storage(x_h, x_o, v_h, v_o, period, stiffness, per_axis, storage):
+    """Energy the couplings' springs will hold after the coming tick, ``1/2 K |r - T v|^2``
+    with ``r = x_o - x_h`` and ``v = v_h - v_o``, J (per axis, or summed)."""
+    for i in range(x_h.shape[0]):
+        total = 0.0
+        for j in range(3):
+            r = x_o[i, j] - x_h[i, j] - period * (v_h[i, j] - v_o[i, j])
+            if per_axis:
+                storage[i, j] = r * r * (0.5 * stiffness[i])
+            else:
+                total += r * r
+        if not per_axis:
+            storage[i, 0] = total * (0.5 * stiffness[i])
+
+
+@njit(cache=True)
+def _passivity_correct(f, v_h, v_o, e, storage, ring, head, period, per_axis, enabled, floor2,
+                       cap, w, alpha, d, f_out, force_passivity):
+    """The controller's damping for the tick (:class:`PassivityController`): the energy ``w``
+    the port would hold after it, ``E - storage - T f . v`` (less the window's oldest slot), and
+    where it is negative in an enabled trial ``alpha = min(-w / (T max(|v|^2, v_floor^2)),
+    cap)`` and ``d = -alpha v``, added to ``f_out`` and written into ``force_passivity``. Returns
+    whether any trial needed it (else ``alpha`` and ``d`` are zero and the outputs untouched)."""
+    trials, k = w.shape
+    short = False
+    for i in range(trials):
+        for j in range(k):
+            if per_axis:
+                power = f[i, j] * (v_h[i, j] - v_o[i, j])
+            else:
+                power = 0.0
+                for r in range(3):
+                    power += f[i, r] * (v_h[i, r] - v_o[i, r])
+            value = e[i, j] - storage[i, j]
+            value -= period * power
+            if ring.shape[0]:
+                value -= ring[head, i, j]
+            w[i, j] = value
+            short = short or (value < 0.0 and enabled[i])
+    if not short:
+        alpha[...] = 0.0
+        d[...] = 0.0
+        return False
+    for i in range(trials):
+        for j in range(k):
+            if per_axis:
+                v = v_h[i, j] - v_o[i, j]
+                v2 = v * v
+            else:
+                v2 = 0.0
+                for r in range(3):
+                    v = v_h[i, r] - v_o[i, r]
+                    v2 += v * v
+            a = np.minimum(-w[i, j] / (period * np.maximum(v2, floor2[i])), cap[i])
+            alpha[i, j] = a if w[i, j] < 0.0 and enabled[i] else 0.0
+        for r in range(3):
+            d[i, r] = -(alpha[i, r if per_axis else 0] * (v_h[i, r] - v_o[i, r]))
+            f_out[i, r] += d[i, r]
+            force_passivity[i, r] = d[i, r]
+    return True
+
+
+@njit(cache=True)
+def _passivity_hold(held, force_handle, force_object, handle_position, object_position):
+    """Coupling port: remember the tick's delivered forces and where both ends are."""
+    for i in range(force_handle.shape[0]):
+        for j in range(3):
+            held[0, i, j] = force_handle[i, j]
+            held[1, i, j] = force_object[i, j]
+            held[2, i, j] = handle_position[i, j]
+            held[3, i, j] = object_position[i, j]
+
+
+@njit(cache=True)
+def _passivity_totals(e, alpha, energy_total, alpha_largest):
+    """Per-axis observers' energy summed over the axes and their largest damping, per trial."""
+    for i in range(e.shape[0]):
+        energy_total[i] = e[i, 0] + e[i, 1] + e[i, 2]
+        alpha_largest[i] = np.maximum(np.maximum(alpha[i, 0], alpha[i, 1]), alpha[i, 2])
 
 
 class LowPass(_Batched):
@@ -1078,12 +1229,8 @@ class LowPass(_Batched):
         self._y.fill(0.0)
 
     def _filter(self, u: np.ndarray, y: np.ndarray) -> None:
-        """Advance the channels ``y`` with input ``u`` and write the output into ``u``:
-        ``y = a y + (1 - a) u = a (y - u) + u``."""
-        y -= u
-        y *= self._a
-        y += u
-        u[...] = y
+        """Advance the channels ``y`` with input ``u`` and write the output into ``u``."""
+        _low_pass(u, y, self._a[:, 0])
 
     def filter(self, u: Any) -> np.ndarray:
         """Advance one tick with input ``u`` (all channels) and return the output."""
@@ -1170,8 +1317,9 @@ class ControllerChain:
     batch of trials on copies of it.
 
     A batch runs many trials (the trials of one participant, say) in lockstep: one tick of all of
-    them is one numpy operation per step of the computation and one batched Pinocchio call
-    (``pin.rneaInParallel``) per model term, so the interpreter's cost per operation is shared.
+    them is one batched Pinocchio call (``pin.rneaInParallel``) per model term, the handle
+    Jacobians trial by trial, and one compiled kernel (numba) per stage that loops over the
+    trials, so the interpreter's cost per call is shared.
     The trials' configurations must have the same :func:`chain_structure`; their parameters may
     differ.
 
@@ -1205,6 +1353,13 @@ class ControllerChain:
                  guide: HandleGuide | None = None) -> None:
         configs, single = _as_batch(config)
         self._guide = guide
+        # the guide's terms for the command kernel: -K n, -B n, -K offset, n (zero: no guide)
+        self._guide_terms = np.zeros(10)
+        if guide is not None:
+            self._guide_terms[:3] = guide._k_normal
+            self._guide_terms[3:6] = guide._b_normal
+            self._guide_terms[6] = guide._k_offset
+            self._guide_terms[7:] = guide.normal
         structure = chain_structure(configs[0])
         for trial, other in enumerate(configs[1:], start=2):
             if chain_structure(other) != structure:
@@ -1322,62 +1477,114 @@ class ControllerChain:
         for apply in self._apply:
             apply(w)
 
-        # Command tau + J^T (f_port + f_guide), saturated joint by joint.
-        f = w.f
-        tau_req = w.tau_requested
-        guide = self._guide
-        if guide is None:
-            np.matmul(f[:, None, :], jac, out=tau_req[:, None, :])
-        else:
-            guide.force(w.x_h, w.v_h, out=w.force_guide)
-            np.matmul((f + w.force_guide)[:, None, :], jac, out=tau_req[:, None, :])
-        tau_req += w.tau
-        p = self._force_map()
-        tau_sent = w.tau_sent
-        np.maximum(tau_req, -self._limit, out=tau_sent)
-        np.minimum(tau_sent, self._limit, out=tau_sent)
-        np.not_equal(tau_sent, tau_req, out=w.tau_requested_cut)
-        np.logical_or.reduce(w.tau_requested_cut, axis=1, out=w.saturated)
-        if np.count_nonzero(w.saturated):
-            # What saturation cut is taken off the port force: the observer books what is sent.
-            f += (p @ (tau_sent - tau_req)[:, :, None])[:, :, 0]
-        np.matmul(w.tau_parts.transpose(0, 2, 1), p.transpose(0, 2, 1), out=w.force_parts)
-        fc, fp = w.force_coupling, w.force_passivity
+        # Command tau + J^T (f_port + f_guide), saturated joint by joint; the handle forces.
         pc = self._passivity
-        if pc is not None and pc.observes_coupling:
-            # the controller's damping is inside the coupling: the object feels it too
-            np.add(fc, fp, out=w.force_object)
-            np.negative(w.force_object, out=w.force_object)
-        else:
-            np.negative(fc, out=w.force_object)
+        _command(w.f, w.x_h, w.v_h, self._guide_terms, w.jac, w.tau, self._limit,
+                 w.tau_parts, w.tau_requested, w.tau_requested_cut, w.saturated, w.p,
+                 w.force_parts, w.force_guide, w.force_coupling, w.force_passivity,
+                 w.force_object, pc is not None and pc.observes_coupling)
         if pc is not None:
             pc.deliver(w)
         return self.output
 
-    def _force_map(self) -> np.ndarray:
-        """``P = (J J^T)^-1 J``, the handle force of a joint torque: ``J^-T`` by cofactors for
-        three joints, the cofactor inverse of ``J J^T`` otherwise; least squares at a singular
-        posture."""
-        w = self._w
-        jac, p = w.jac, w.p
-        if w.n == 3:
-            cof = _cofactors(jac)  # rows j1 x j2, j2 x j0, j0 x j1: det(J) J^-T
-            det = np.add.reduce(jac[:, 0] * cof[:, 0], axis=1)
+
+@njit(cache=True)
+def _cofactors3(a: np.ndarray, out: np.ndarray) -> float:
+    """Cofactor matrix of the 3 x 3 ``a`` into ``out`` (row ``r``: the cross product of rows
+    ``r + 1`` and ``r + 2``, cyclic, so ``a @ out.T = det(a) I``); returns ``det(a)``."""
+    for r in range(3):
+        r1, r2 = (r + 1) % 3, (r + 2) % 3
+        for c in range(3):
+            c1, c2 = (c + 1) % 3, (c + 2) % 3
+            out[r, c] = a[r1, c1] * a[r2, c2] - a[r1, c2] * a[r2, c1]
+    return a[0, 0] * out[0, 0] + a[0, 1] * out[0, 1] + a[0, 2] * out[0, 2]
+
+
+@njit(cache=True)
+def _command(f, x_h, v_h, guide, jac, tau, limit, tau_parts, tau_req, cut, saturated, p,
+             force_parts, force_guide, force_coupling, force_passivity, force_object,
+             observes_coupling):
+    """The end of a tick of :meth:`ControllerChain.compute`, trial by trial: the guide's force,
+    the command ``tau + J^T (f_port + f_guide)``, the force map ``P = (J J^T)^-1 J`` (``J^-T``
+    for three joints; least squares at a singular posture), saturation joint by joint (its cut
+    taken off the port force ``f``), the handle forces of the torque parts and the force on the
+    object."""
+    trials, _, n = jac.shape
+    a = np.empty((3, 3))
+    cof = np.empty((3, 3))
+    for i in range(trials):
+        j = jac[i]
+        # the guide: -(K (n . x - offset) + B n . v) n
+        push = (x_h[i, 0] * guide[0] + x_h[i, 1] * guide[1] + x_h[i, 2] * guide[2]
+                + (v_h[i, 0] * guide[3] + v_h[i, 1] * guide[4] + v_h[i, 2] * guide[5]))
+        push -= guide[6]
+        for r in range(3):
+            force_guide[i, r] = push * guide[7 + r]
+        for c in range(n):
+            s = 0.0
+            for r in range(3):
+                s += (f[i, r] + force_guide[i, r]) * j[r, c]
+            tau_req[i, c] = s + tau[i, c]
+        # the force map
+        if n == 3:
+            det = _cofactors3(j, cof)  # det(J) J^-T
+            squares = 0.0
+            for r in range(3):
+                for c in range(3):
+                    squares += j[r, c] * j[r, c]
             # det(J J^T) = det(J)^2 against (|J|_F^2 / 3)^3: a posture-relative threshold
-            squares = np.add.reduce((jac * jac).reshape(-1, 9), axis=1)
             regular = det * det * 27e12 > squares * squares * squares
-            np.divide(cof, det[:, None, None], out=p)
+            for r in range(3):
+                for c in range(3):
+                    p[i, r, c] = cof[r, c] / det
         else:
-            a = jac @ jac.transpose(0, 2, 1)
-            cof = _cofactors(a)  # symmetric: det(A) A^-1
-            det = np.add.reduce(a[:, 0] * cof[:, 0], axis=1)
-            scale = np.trace(a, axis1=1, axis2=2) / 3.0
+            for r in range(3):
+                for c in range(3):
+                    s = 0.0
+                    for k in range(n):
+                        s += j[r, k] * j[c, k]
+                    a[r, c] = s
+            det = _cofactors3(a, cof)  # symmetric: det(A) A^-1
+            scale = (a[0, 0] + a[1, 1] + a[2, 2]) / 3.0
             regular = det > 1e-12 * scale * scale * scale
-            np.matmul(cof / det[:, None, None], jac, out=p)
-        if np.count_nonzero(regular) < w.trials:  # a singular posture (rare): least squares
-            for i in np.flatnonzero(~regular):
-                p[i] = np.linalg.pinv(jac[i].T)
-        return p
+            for r in range(3):
+                for k in range(n):
+                    s = 0.0
+                    for c in range(3):
+                        s += cof[r, c] / det * j[c, k]
+                    p[i, r, k] = s
+        if not regular:  # a singular posture (rare): least squares
+            p[i] = np.linalg.pinv(np.ascontiguousarray(j.T))
+        # saturation (a nan passes through, and counts as cut)
+        any_cut = False
+        for c in range(n):
+            requested = tau_req[i, c]
+            sent = requested
+            if sent < -limit[c]:
+                sent = -limit[c]
+            if sent > limit[c]:
+                sent = limit[c]
+            tau_parts[i, c, 3] = sent
+            cut[i, c] = sent != requested
+            any_cut = any_cut or sent != requested
+        saturated[i] = any_cut
+        if any_cut:  # the cut comes off the port force: the observer books what is sent
+            for r in range(3):
+                s = 0.0
+                for c in range(n):
+                    s += p[i, r, c] * (tau_parts[i, c, 3] - tau_req[i, c])
+                f[i, r] += s
+        for part in range(4):
+            for r in range(3):
+                s = 0.0
+                for c in range(n):
+                    s += tau_parts[i, c, part] * p[i, r, c]
+                force_parts[i, part, r] = s
+        for r in range(3):
+            if observes_coupling:  # the controller's damping is inside the coupling
+                force_object[i, r] = -(force_coupling[i, r] + force_passivity[i, r])
+            else:
+                force_object[i, r] = -force_coupling[i, r]
 
 
 def _cofactors(a: np.ndarray) -> np.ndarray:

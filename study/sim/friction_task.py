@@ -96,6 +96,7 @@ import math
 from typing import Literal
 
 import numpy as np
+from numba import njit
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -507,10 +508,6 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     awaiting_hand_force = active.copy()  # the trials whose last row awaits its hand force
     running = trials  # how many are active
     out = chain.output
-    # the chain's outputs the table takes in one piece each (damping then inertia, coupling then
-    # passivity: side by side in both, see FRICTION_STATE_FIELDS)
-    damping_inertia = chain.force_parts[:, 1:3].reshape(trials, 6)
-    coupling_passivity = chain.port_parts.reshape(trials, 6)
     for k in range(n_max):
         qm, qde = arms.sample()
         x_o, v_o = grasp_points()
@@ -539,31 +536,10 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
         previous_v = vh
         if substeps > 1:
             f_sum *= 1.0 / substeps  # the mean muscle force over the tick
-        row[:, _OX:_OX + 2] = objects[:, 0:2]
-        row[:, _TX:_TX + 3] = hands.targets[k * substeps]
-        f_hi = row[:, _FT:_FT + 3]
-        np.subtract(out.force_total, out.force_gravity, out=f_hi)
-        f_hi -= out.force_guide
-        row[:, _FD:_FD + 6] = damping_inertia  # the chain's damping and inertia parts
-        row[:, _FO:_FO + 6] = coupling_passivity  # and its couplings' and controller's forces
-        row[:, _FG:_FG + 3] = out.force_gravity
-        row[:, _FGD:_FGD + 3] = out.force_guide
-        row[:, _FC:_FC + 3] = out.force_total
-        row[:, _ALPHA] = out.passivity_alpha
-        d = xh - origins
-        v_obj = objects[:, 3:5]
-        stable = (alive & (np.add.reduce(d * d, axis=1) < travel2)
-                  & (np.add.reduce(vh * vh, axis=1) < speed2)
-                  & (np.add.reduce(v_obj * v_obj, axis=1) < speed2)
-                  & np.isfinite(np.add.reduce(objects[:, 0:2], axis=1)
-                                + np.add.reduce(out.force_total, axis=1)))
-        blown = active & ~stable
-        if np.count_nonzero(blown):
-            unstable |= blown
-            length[blown] = k + 1
-        awaiting_hand_force = active.copy()  # this tick's rows, finished at the next tick
-        active &= stable & (k + 1 < length)
-        still = np.count_nonzero(active)
+        still = _record_tick(row, objects, hands.targets[k * substeps], chain.force_parts,
+                             chain.port_parts, out.force_guide, out.passivity_alpha, origins,
+                             alive, travel2, speed2, k, length, unstable, active,
+                             awaiting_hand_force)
         if still < running:
             for i in np.flatnonzero(awaiting_hand_force & ~active).tolist():
                 scene.freeze(i)  # its object's state stays as the trial ended
@@ -583,6 +559,55 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
         placed = status != "unstable" and _placed(scene, i, env)
         results.append((status, rows, placed, int(saturated_ticks[i])))
     return results
+
+
+
+@njit(cache=True)
+def _record_tick(rows, objects, targets, force_parts, port_parts, force_guide, alpha, origins,
+                 alive, travel2, speed2, tick, length, unstable, active,
+                 awaiting):
+    """The rest of tick ``tick``'s rows (trials x fields; the handle's state is in) from the
+    scene and the chain's outputs, and the trials' stability: a trial whose arm diverged, whose
+    handle left the workspace (``travel2``, m^2, from its origin), whose handle or object moved
+    faster than ``sqrt(speed2)`` m/s or whose object or command is not finite is unstable and
+    ends at this tick. Updates ``unstable``, ``length`` (rows each trial ends with),
+    ``awaiting`` (the trials this tick's rows belong to: their hand force comes at the next
+    tick) and ``active``; returns how many trials remain active."""
+    still = 0
+    for i in range(rows.shape[0]):
+        row = rows[i]
+        row[_OX] = objects[i, 0]
+        row[_OX + 1] = objects[i, 1]
+        for a in range(3):
+            total, gravity, guide = force_parts[i, 3, a], force_parts[i, 0, a], force_guide[i, a]
+            row[_TX + a] = targets[i, a]
+            row[_FT + a] = total - gravity - guide  # F_HI
+            row[_FD + a] = force_parts[i, 1, a]
+            row[_FI + a] = force_parts[i, 2, a]
+            row[_FO + a] = port_parts[i, 0, a]
+            row[_FP + a] = port_parts[i, 1, a]
+            row[_FG + a] = gravity
+            row[_FGD + a] = guide
+            row[_FC + a] = total
+        row[_ALPHA] = alpha[i]
+        travel = speed = 0.0
+        for a in range(3):
+            d = row[_HX + a] - origins[i, a]
+            travel += d * d
+            speed += row[_HV + a] * row[_HV + a]
+        object_speed = objects[i, 3] * objects[i, 3] + objects[i, 4] * objects[i, 4]
+        finite = np.isfinite(objects[i, 0] + objects[i, 1]
+                             + (force_parts[i, 3, 0] + force_parts[i, 3, 1] + force_parts[i, 3, 2]))
+        stable = (alive[i] and travel < travel2 and speed < speed2 and object_speed < speed2
+                  and finite)
+        was_active = active[i]
+        awaiting[i] = was_active
+        if was_active and not stable:
+            unstable[i] = True
+            length[i] = tick + 1
+        active[i] = was_active and stable and tick + 1 < length[i]
+        still += active[i]
+    return still
 
 
 def _finish_hand_force(rows: np.ndarray, velocity: np.ndarray, muscle: np.ndarray,
