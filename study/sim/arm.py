@@ -589,33 +589,28 @@ class ArmBatch:
         self._stage_flat = self._stage.reshape(2, n * dof)
         self._new = np.zeros((2, n, dof))        # the state after the sub-step
         self._new_flat = self._new.reshape(2, n * dof)
-        # A stage's joint torques, per arm: input [f_hand (3), 0 (3), q_s, qd_s, 1] times the map
+        # A stage's joint torques, per arm: [f_hand (3), 0 (3), q_s, qd_s, 1] times the map
         # [J (6 rows, LOCAL_WORLD_ALIGNED as Pinocchio returns it; zero for a remapped arm,
-        # whose hand force acts in Pinocchio's coordinates); -K; -B; tau + K q_rest].
+        # whose hand force acts in Pinocchio's coordinates); -K; -B; tau + K q_rest]
+        # (_joint_torques).
         width = 7 + 2 * dof
-        self._torque_input = np.zeros((n, 1, width))
-        self._torque_input[:, 0, -1] = 1.0
-        self._force = self._torque_input[:, 0, :3]
-        # (2, n, dof) view of the input's (q_s, qd_s), to copy a stage state into in one call.
-        self._input_state = self._torque_input[:, 0, 6:6 + 2 * dof].reshape(n, 2, dof)
-        self._input_state = self._input_state.transpose(1, 0, 2)
+        self._force = np.zeros((n, 3))
         self._torque_map = np.zeros((n, width, dof))
         self._torque_map[:, 6:6 + dof] = np.diag(-device._k)
         self._torque_map[:, 6 + dof:6 + 2 * dof] = np.diag(device._neg_b)
         self._jac = self._torque_map[:, :6]
         self._jac_linear = self._torque_map[:, :3]
         self._tau_const = self._torque_map[:, -1]
-        self._tau = np.zeros((n, 1, dof))
-        self._tau_rows = self._tau[:, 0]
+        self._tau_rows = np.zeros((n, dof))
         # Handle motion.
         self._position = np.zeros((n, 3))
         self._velocity = np.zeros((n, 3))
-        # Where a stage's dynamics are evaluated: (q and qd as (2, n, dof), their (dof, n)
-        # transposes, each arm's angles, the arms' index in the batch) at the state and at a
-        # later stage's state; step narrows the last two to the arms it integrates.
-        self._at_state = (self._rows[:2], self._rows[0].T, self._rows[1].T,
+        # Where a stage's dynamics are evaluated: (q and qd (n, dof), their (dof, n) transposes,
+        # each arm's angles, the arms' index in the batch) at the state and at a later stage's
+        # state; step narrows the last two to the arms it integrates.
+        self._at_state = (self._rows[0], self._rows[1], self._rows[0].T, self._rows[1].T,
                           list(self._rows[0]), slice(None))
-        self._at_stage = (self._stage, self._stage[0].T, self._stage[1].T,
+        self._at_stage = (self._stage[0], self._stage[1], self._stage[0].T, self._stage[1].T,
                           list(self._stage[0]), slice(None))
         self._bind_model(device.model.copy())
 
@@ -765,7 +760,7 @@ class ArmBatch:
         jacobian, translation = pin.computeFrameJacobian, self._translation
         if self._identity:
             jacobians = []
-            for q, p in zip(self._at_state[3], self._position):
+            for q, p in zip(self._at_state[4], self._position):
                 jacobians.append(jacobian(model, data, q, frame, world))
                 p[...] = translation
             self._jac[...] = jacobians
@@ -821,17 +816,15 @@ class ArmBatch:
         at_state, at_stage = self._at_state, self._at_stage
         if not every:  # the Jacobians and, arm by arm, the dynamics of the live arms only
             arms = np.flatnonzero(live).tolist()
-            at_state = at_state[:3] + ([at_state[3][i] for i in arms], arms)
-            at_stage = at_stage[:3] + ([at_stage[3][i] for i in arms], arms)
-        acceleration, new = self._acceleration, self._new
-        with np.errstate(invalid="ignore", over="ignore"):
-            # The first stage is at the state, where handle_motion may have taken the Jacobians.
-            acceleration(2, at_state, push and not self._jacobian_at_state)
-            for row, coefficients, known in self._tableau:
-                np.dot(coefficients, known, out=self._stage_flat)
-                acceleration(row, at_stage, push)
-            np.dot(self._final, self._known[6], out=self._new_flat)
-            finite = math.isfinite(np.add.reduce(self._new_flat, axis=None))
+            at_state = at_state[:4] + ([at_state[4][i] for i in arms], arms)
+            at_stage = at_stage[:4] + ([at_stage[4][i] for i in arms], arms)
+        acceleration, new, stage = self._acceleration, self._new, self._stage_flat
+        # The first stage is at the state, where handle_motion may have taken the Jacobians.
+        acceleration(2, at_state, push and not self._jacobian_at_state)
+        for row, coefficients, known in self._tableau:
+            _rk4_combine(coefficients, known, stage)
+            acceleration(row, at_stage, push)
+        finite = _rk4_combine(self._final, self._known[6], self._new_flat)
         self._jacobian_at_state = False
         rows = self._rows
         if every and finite:
@@ -876,8 +869,7 @@ class ArmBatch:
         # Row 5 (the last stage's acceleration) is scratch between steps; the torque map's
         # Jacobians are no longer those of the state.
         self._jacobian_at_state = False
-        with np.errstate(invalid="ignore", over="ignore"):
-            self._acceleration(5, self._at_stage, push)
+        self._acceleration(5, self._at_stage, push)
         return self._rows[5].copy()
 
     def _hold_inputs(self, tau: Any, f_hand: Any) -> bool:
@@ -904,23 +896,21 @@ class ArmBatch:
         arms ``at`` lists) if ``jacobian`` (else the torque map holds them). A closure over the
         Pinocchio objects and buffers (at a few microseconds a stage, attribute lookups count):
         the Jacobians go into the map in one assignment of the list Pinocchio returns (cheaper
-        than one numpy write per arm), then one stacked product gives every arm's joint torques
-        and one ``pin.abaInParallel`` the accelerations."""
+        than one numpy write per arm), then one kernel gives every arm's joint torques and one
+        ``pin.abaInParallel`` the accelerations."""
         model, data, frame, world = self.model, self.data, self._frame, pin.LOCAL_WORLD_ALIGNED
         pool, threads = self._pool, self._THREADS
-        jac, torque_input, torque_map = self._jac, self._torque_input, self._torque_map
-        input_state, tau, tau_t = self._input_state, self._tau, self._tau_rows.T
+        jac, torque_map, force = self._jac, self._torque_map, self._force
+        tau, tau_t = self._tau_rows, self._tau_rows.T
         # (dof, n) transposes of the C-ordered (n, dof) rows: column-major, as Pinocchio reads.
         rows_t = [row.T for row in self._rows]
-        jacobian, aba, copyto, matmul = (pin.computeFrameJacobian, pin.abaInParallel, np.copyto,
-                                         np.matmul)
+        jacobian, aba, torques = pin.computeFrameJacobian, pin.abaInParallel, _joint_torques
 
         def acceleration(row: int, at: tuple, take_jacobian: bool) -> None:
-            state, q_t, qd_t, q_arms, arms = at
+            q, qd, q_t, qd_t, q_arms, arms = at
             if take_jacobian:
                 jac[arms] = [jacobian(model, data, q_arm, frame, world) for q_arm in q_arms]
-            copyto(input_state, state)
-            matmul(torque_input, torque_map, out=tau)
+            torques(q, qd, force, torque_map, tau)
             aba(threads, pool, q_t, qd_t, tau_t, rows_t[row])
 
         return acceleration
@@ -930,26 +920,56 @@ class ArmBatch:
         ``at`` lists): in Pinocchio's coordinates ``theta = S q``, the device joints' torques on
         the motor joints, the hand's torque ``J(theta)^T f`` there (``jacobian``: whether there
         is a hand force), and on a closed chain the loop as the constraint ``C theta_dd = 0``."""
-        state, _, _, _, arms = at
-        np.copyto(self._input_state, state)
-        np.matmul(self._torque_input, self._torque_map, out=self._tau)  # J rows zero: no hand
+        q, qd, _, _, _, arms = at
+        # (the map's J rows are zero: the hand's torque is added below)
+        _joint_torques(q, qd, self._force, self._torque_map, self._tau_rows)
         model, data, frame = self.model, self.data, self._frame
         s, place, dev_idx = self._joint_map, self._place, self._dev_idx
         constraint, drift = self._constraint, self._constraint_drift
         closed = constraint.shape[0] > 0
-        q, qd = state
         tau, out, force = self._tau_rows, self._rows[row], self._force
-        for i in range(self.n) if isinstance(arms, slice) else arms:
-            theta = s @ q[i]
-            t = place @ tau[i]
-            if jacobian:
-                jac = pin.computeFrameJacobian(model, data, theta, frame, pin.LOCAL_WORLD_ALIGNED)
-                t += jac[:3].T @ force[i]
-            if closed:
-                acc = pin.forwardDynamics(model, data, theta, s @ qd[i], t, constraint, drift)
-            else:
-                acc = pin.aba(model, data, theta, s @ qd[i], t)
-            out[i] = acc[dev_idx]
+        with np.errstate(invalid="ignore", over="ignore"):  # a diverging arm's state is inf/nan
+            for i in range(self.n) if isinstance(arms, slice) else arms:
+                theta = s @ q[i]
+                t = place @ tau[i]
+                if jacobian:
+                    jac = pin.computeFrameJacobian(model, data, theta, frame,
+                                                   pin.LOCAL_WORLD_ALIGNED)
+                    t += jac[:3].T @ force[i]
+                if closed:
+                    acc = pin.forwardDynamics(model, data, theta, s @ qd[i], t, constraint, drift)
+                else:
+                    acc = pin.aba(model, data, theta, s @ qd[i], t)
+                out[i] = acc[dev_idx]
+
+
+@njit(cache=True)
+def _joint_torques(q, qd, force, torque_map, tau):
+    """Joint torques of a stage, arm by arm: ``[f_hand, 0, q, qd, 1]`` times the arm's torque
+    map ``[J (6 rows); -K; -B; tau + K q_rest]`` (:class:`ArmBatch`), N m."""
+    arms, dof = q.shape
+    for i in range(arms):
+        m = torque_map[i]
+        for c in range(dof):
+            t = force[i, 0] * m[0, c] + force[i, 1] * m[1, c] + force[i, 2] * m[2, c]
+            for j in range(dof):
+                t += q[i, j] * m[6 + j, c] + qd[i, j] * m[6 + dof + j, c]
+            tau[i, c] = t + m[6 + 2 * dof, c]
+
+
+@njit(cache=True)
+def _rk4_combine(coefficients, known, out):
+    """``out = coefficients @ known`` (RK4 rows, :func:`_rk4_tableau`); whether it is all
+    finite."""
+    finite = True
+    for a in range(coefficients.shape[0]):
+        for m in range(known.shape[1]):
+            value = 0.0
+            for k in range(known.shape[0]):
+                value += coefficients[a, k] * known[k, m]
+            out[a, m] = value
+            finite = finite and np.isfinite(value)
+    return finite
 
 
 @njit(cache=True)

@@ -471,11 +471,6 @@ class _Tick:
         self.passivity_energy = np.zeros(trials)
         self.passivity_alpha = np.zeros(trials)
 
-    def clear(self) -> None:
-        """Empty the accumulators for a new tick."""
-        self.command.fill(0.0)
-        self.tau_parts.fill(0.0)
-        self.force_coupling.fill(0.0)  # (the passivity controller writes its own)
 
 
 class _Model:
@@ -584,6 +579,21 @@ def _low_pass(u, y, a):
             value = (y[i, c] - u[i, c]) * a[i] + u[i, c]
             y[i, c] = value
             u[i, c] = value
+
+
+@njit(cache=True)
+def _begin_tick(jac, qd, v_h, command, tau_parts, force_coupling):
+    """The handle velocities ``J qd`` (m/s), and the tick's accumulators emptied (the passivity
+    controller writes its own force)."""
+    for i in range(jac.shape[0]):
+        for r in range(3):
+            v = 0.0
+            for c in range(jac.shape[2]):
+                v += jac[i, r, c] * qd[i, c]
+            v_h[i, r] = v
+            force_coupling[i, r] = 0.0
+    command[...] = 0.0
+    tau_parts[...] = 0.0
 
 
 class GravityCompensation(_Batched):
@@ -1465,15 +1475,13 @@ class ControllerChain:
             for i, theta in enumerate(w.theta_rows):
                 jac[i] = jacobian(model, data, theta, frame, world)[:3] @ m.s
                 x_h[i] = translation
-        np.matmul(jac, w.qd[:, :, None], out=w.v_h[:, :, None])
         if object_position is not None and object_velocity is not None:
             w.x_o[...] = object_position
             w.v_o[...] = object_velocity
             w.has_object = True
         else:
             w.has_object = False
-
-        w.clear()
+        _begin_tick(jac, w.qd, w.v_h, w.command, w.tau_parts, w.force_coupling)
         for apply in self._apply:
             apply(w)
 

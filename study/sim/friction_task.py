@@ -408,11 +408,8 @@ class _Hands:
     def update(self, substep: int, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """Muscle forces at sub-step ``substep`` of the trial (the index into the paths) for the
         handles' true states: :attr:`force`, N."""
-        f = self.force
-        np.multiply(position, -self.k, out=f)
-        f -= velocity * self.b
-        f += self._planned[substep]
-        return f
+        _muscle_force(position, velocity, self.k, self.b, self._planned[substep], self.force)
+        return self.force
 
 
 def _settle_ticks(ctrl: ControllerChainConfig) -> int:
@@ -483,12 +480,13 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     per_tick = 1.0 / period
     objects = np.zeros((trials, 5))  # x, y, angle, vx, vy of each object (scene)
 
+    x_o, v_o = np.zeros((trials, 3)), np.zeros((trials, 3))
+
     def grasp_points() -> tuple[np.ndarray, np.ndarray]:
         """Grasp points' positions (m) and velocities (m/s), world, after the last scene
-        step."""
-        objects[...] = scene.sample[:, :5]  # a frozen trial's row keeps its last values
-        return (objects[:, 0:2] @ scene_axes + grasp_offset,
-                objects[:, 3:5] @ scene_axes)
+        step (a frozen trial's object keeps its last values)."""
+        _grasp_points(scene.sample, scene_axes, grasp_offset, objects, x_o, v_o)
+        return x_o, v_o
 
     # The participant grasps the handle before the movement: the controller runs on the arm at
     # rest until its low-pass has settled (the arm does not move; the observer books nothing).
@@ -610,17 +608,37 @@ def _record_tick(rows, objects, targets, force_parts, port_parts, force_guide, a
     return still
 
 
-def _finish_hand_force(rows: np.ndarray, velocity: np.ndarray, muscle: np.ndarray,
-                       velocity_next: np.ndarray, m_h: float, hand_weight: np.ndarray,
-                       per_tick: float, which: np.ndarray) -> None:
+@njit(cache=True)
+def _finish_hand_force(rows, velocity, muscle, velocity_next, m_h, hand_weight, per_tick, which):
     """Mean force of the hand on the handle over a tick, from the hand's momentum balance:
     ``mean muscle force + hand weight - m_h (v(k+1) - v(k)) / T``, into ``rows`` (trials x
     fields) for the trials in ``which``."""
-    force = muscle + hand_weight - (velocity_next - velocity) * (m_h * per_tick)
-    if np.count_nonzero(which) == len(which):
-        rows[:, _FH:_FH + 3] = force
-    else:
-        rows[which, _FH:_FH + 3] = force[which]
+    for i in range(rows.shape[0]):
+        if which[i]:
+            for a in range(3):
+                rows[i, _FH + a] = (muscle[i, a] + hand_weight[a]
+                                    - (velocity_next[i, a] - velocity[i, a]) * (m_h * per_tick))
+
+
+@njit(cache=True)
+def _muscle_force(position, velocity, k, b, planned, out):
+    """The hand's muscle forces ``planned - (K x + B v)`` (:class:`_Hands`) into ``out``, N."""
+    for i in range(position.shape[0]):
+        for a in range(3):
+            out[i, a] = position[i, a] * -k - velocity[i, a] * b + planned[i, a]
+
+
+@njit(cache=True)
+def _grasp_points(sample, axes, offset, objects, position, velocity):
+    """The objects' states (the scene's sample rows: x, y, angle, vx, vy) into ``objects``, and
+    their grasp points' positions and velocities in world axes (``axes``: scene x, y as world
+    rows; ``offset``: the grasp point's world offset)."""
+    for i in range(sample.shape[0]):
+        for c in range(5):
+            objects[i, c] = sample[i, c]
+        for a in range(3):
+            position[i, a] = sample[i, 0] * axes[0, a] + sample[i, 1] * axes[1, a] + offset[a]
+            velocity[i, a] = sample[i, 3] * axes[0, a] + sample[i, 4] * axes[1, a]
 
 
 def _placed(scene: PickPlaceScene, trial: int, env: PickPlaceConfig) -> bool:

@@ -389,6 +389,29 @@ def test_saturation_is_booked_on_the_port():
                                out.tau, rtol=1e-10, atol=1e-10)
 
 
+
+@pytest.mark.parametrize("name, q", [
+    ("virtuose_6d_positioning", [0.1, 0.2, 0.3]),
+    ("virtuose_6d_positioning", [0.1, 0.3, math.pi / 2]),  # elbow straight: J has rank 2
+    ("redundant_7dof", None),
+])
+def test_force_map_is_the_pseudo_inverse_of_the_jacobian_transpose(name, q):
+    """Reference: numpy's SVD pseudo-inverse: the chain's force map ``P`` (the handle force of a
+    joint torque) is ``pinv(J^T)`` at a regular posture of the three-joint arm (``J^-T``), at its
+    singular posture (least squares) and on the seven-joint arm (``(J J^T)^-1 J``), with ``J``
+    the device's own handle Jacobian; the gravity torques' handle force is ``P tau_g``."""
+    dev = _device(name)
+    q = np.asarray(dev.config.home if q is None else q, dtype=float) + 0.0
+    if name == "redundant_7dof":
+        q = q + np.linspace(0.1, 0.4, q.size)
+    jac = dev.handle_jacobian(q)
+    out = _chain(dev, {"stage": "gravity_compensation"}).compute(q, np.zeros(q.size))
+    expected = np.linalg.pinv(jac.T)
+    np.testing.assert_allclose(out.force_map, expected, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(out.force_gravity, expected @ out.tau_gravity, rtol=1e-9,
+                               atol=1e-9)
+
+
 # -- passivity observer and controller -------------------------------------------------------
 
 
