@@ -468,6 +468,7 @@ class _Tick:
         self.theta_rows = list(self.theta)
         """Row views of ``theta``, one per trial (for the per-trial Jacobians)."""
         self.saturated = np.zeros(trials, dtype=bool)
+        self.scratch = np.zeros((2, 3, 3))  # the command kernel's J J^T and cofactors
         self.passivity_energy = np.zeros(trials)
         self.passivity_alpha = np.zeros(trials)
 
@@ -1490,7 +1491,7 @@ class ControllerChain:
         _command(w.f, w.x_h, w.v_h, self._guide_terms, w.jac, w.tau, self._limit,
                  w.tau_parts, w.tau_requested, w.tau_requested_cut, w.saturated, w.p,
                  w.force_parts, w.force_guide, w.force_coupling, w.force_passivity,
-                 w.force_object, pc is not None and pc.observes_coupling)
+                 w.force_object, pc is not None and pc.observes_coupling, w.scratch)
         if pc is not None:
             pc.deliver(w)
         return self.output
@@ -1511,15 +1512,14 @@ def _cofactors3(a: np.ndarray, out: np.ndarray) -> float:
 @njit(cache=True)
 def _command(f, x_h, v_h, guide, jac, tau, limit, tau_parts, tau_req, cut, saturated, p,
              force_parts, force_guide, force_coupling, force_passivity, force_object,
-             observes_coupling):
+             observes_coupling, scratch):
     """The end of a tick of :meth:`ControllerChain.compute`, trial by trial: the guide's force,
     the command ``tau + J^T (f_port + f_guide)``, the force map ``P = (J J^T)^-1 J`` (``J^-T``
     for three joints; least squares at a singular posture), saturation joint by joint (its cut
     taken off the port force ``f``), the handle forces of the torque parts and the force on the
     object."""
     trials, _, n = jac.shape
-    a = np.empty((3, 3))
-    cof = np.empty((3, 3))
+    a, cof = scratch[0], scratch[1]
     for i in range(trials):
         j = jac[i]
         # the guide: -(K (n . x - offset) + B n . v) n

@@ -60,6 +60,7 @@ from typing import Annotated, Any, Literal, NamedTuple
 import numpy as np
 import pymunk
 import pymunk.batch
+from numba import njit
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 __all__ = [
@@ -273,25 +274,27 @@ _STATE_COLUMNS = np.array(_columns(pymunk.batch.get_body_layout(_STATE_FIELDS), 
     (_B.ANGULAR_VELOCITY, 0))))
 
 
-def _runs(columns: Any) -> list[tuple[slice, slice]]:
-    """``(sample slice, record slice)`` pairs that copy record ``columns[i]`` to sample field
-    ``i``, consecutive columns as one slice."""
-    pairs: list[tuple[slice, slice]] = []
-    start = 0
-    for i in range(1, len(columns) + 1):
-        if i == len(columns) or columns[i] != columns[i - 1] + 1:
-            pairs.append((slice(start, i), slice(int(columns[start]), int(columns[i - 1]) + 1)))
-            start = i
-    return pairs
-
-
-_STATE_RUNS = _runs(_STATE_COLUMNS)
 _FORCE_LAYOUT = pymunk.batch.get_body_layout(_FORCE_FIELDS)
 _FORCE_COLUMNS = np.array(_columns(_FORCE_LAYOUT, ((_B.FORCE, 0), (_B.FORCE, 1),
                                                    (_B.TORQUE, 0))))
 _FORCE_XY = (slice(int(_FORCE_COLUMNS[0]), int(_FORCE_COLUMNS[0]) + 2)
              if _FORCE_COLUMNS[1] == _FORCE_COLUMNS[0] + 1 else _FORCE_COLUMNS[0:2])
 _TORQUE = int(_FORCE_COLUMNS[2])
+
+
+@njit(cache=True)
+def _write_states(records, rows, columns, impulses, per_s, active, sample):
+    """The active trials' sample rows (:data:`SAMPLE_FIELDS`): the body states from the batch
+    API's float ``records`` (trial ``i``'s at record ``rows[i]``, field ``f`` in column
+    ``columns[f]``) and the mean contact forces ``impulses * per_s`` (the impulses are zero after
+    a tick without contact)."""
+    for i in range(sample.shape[0]):
+        if active[i]:
+            record = records[rows[i]]
+            for f in range(columns.shape[0]):
+                sample[i, f] = record[columns[f]]
+            for c in range(4):
+                sample[i, _TFX + c] = impulses[i, c] * per_s
 
 
 class PickPlaceScene:
@@ -336,7 +339,6 @@ class PickPlaceScene:
         if n < 1:
             raise ValueError(f"a scene needs at least one trial, got {trials}")
         self._sample = np.zeros((n, len(SAMPLE_FIELDS)))
-        self._target = np.zeros((n, len(SAMPLE_FIELDS)))  # the rows of a partly frozen batch
         self.sample = self._sample[0] if self._single else self._sample
         self.table_force = self.sample[..., _TFX:_TFY + 1]
         self.cylinder_force = self.sample[..., _CFX:_CFY + 1]
@@ -346,7 +348,6 @@ class PickPlaceScene:
         # a tick (written by the contact callbacks)
         self._impulses = np.zeros((n, 6))
         self._touched = [False, False]  # any contact this tick, any with the cylinder
-        self._touched_before = False  # any contact in the tick before (its forces to clear)
         self._active = np.ones(n, dtype=bool)
         self._picked_up = np.zeros(n, dtype=bool)
         self._over_cylinder = np.zeros(n, dtype=bool)
@@ -443,6 +444,7 @@ class PickPlaceScene:
         # The trials' records, as a slice when they are in order (the usual case) or by index.
         in_order = np.array_equal(of_trial, np.arange(first, first + self.trials))
         self._trial_records: Any = slice(first, first + self.trials) if in_order else of_trial
+        self._trial_rows = of_trial.astype(np.int64)
         self._force_buffer = pymunk.batch.Buffer()
         self._force_records = np.zeros((self._records, _FORCE_LAYOUT.float_stride))
         self._torqued = False  # whether a torque was set (else the records hold zero)
@@ -477,7 +479,6 @@ class PickPlaceScene:
         self.time = 0.0
         self._impulses.fill(0.0)
         self._touched[:] = (False, False)
-        self._touched_before = True  # the sample's contact forces start at zero
         self._active.fill(True)
         self._picked_up.fill(False)
         self._over_cylinder.fill(False)
@@ -545,18 +546,9 @@ class PickPlaceScene:
         buffer.clear()
         pymunk.batch.get_space_bodies(self.space, _STATE_FIELDS, buffer)
         records = np.frombuffer(buffer.float_buf()).reshape(self._records, -1)
-        records = records[self._trial_records]
         sample, active, n = self._sample, self._active, self.trials
-        every = np.count_nonzero(active) == n
-        target = sample if every else self._target
-        for field, column in _STATE_RUNS:  # SAMPLE_FIELDS order, by trial
-            target[:, field] = records[:, column]
-        if self._touched[0] or self._touched_before:  # contact forces (zero without contact)
-            np.multiply(self._impulses[:, 0:4], per_s, out=target[:, _TFX:])
-        elif not every:
-            target[:, _TFX:] = 0.0
-        if not every:
-            np.copyto(sample, target, where=active[:, None])
+        _write_states(records, self._trial_rows, _STATE_COLUMNS, self._impulses, per_s, active,
+                      sample)
         if not self._flags_set:
             x, y = sample[:, _X], sample[:, _Y]
             half_w, half_h = self._extents(sample[:, _ANGLE])
@@ -568,7 +560,6 @@ class PickPlaceScene:
                                                | ~active) == n
         if self._touched[1]:
             self._cylinder_touched |= active & (self._impulses[:, 5] > 0)
-        self._touched_before = self._touched[0]
 
     def _extents(self, angle: Any) -> tuple[Any, Any]:
         """Half width and half height of the object's axis-aligned bounding box at ``angle``
