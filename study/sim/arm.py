@@ -50,8 +50,8 @@ simulated time since the previous reading.
 Batches and devices. The integrator and the sensing are implemented once, in :class:`ArmBatch`:
 ``n`` copies of one device stepped in lockstep, one trial each, on ``(n, joints)`` arrays, one RK4
 sub-step per :meth:`ArmBatch.step`. A stage is one ``pin.abaInParallel`` over all arms (arm by
-arm for a closed chain), the handle Jacobians arm by arm, and a few numpy calls whose cost the
-arms share. Arms can be paused (an ``active`` mask), and a diverging arm (non-finite state) stops
+arm for a closed chain), the handle Jacobians arm by arm, and compiled kernels (numba) for the
+arithmetic between them, which loop over the arms. Arms can be paused (an ``active`` mask), and a diverging arm (non-finite state) stops
 integrating and is frozen at its last finite state while the others go on. :class:`ArmDevice`
 holds the model and its Pinocchio terms for controllers (mass matrix, gravity, Jacobians,
 energies) and is one arm of a batch of its own: its :meth:`~ArmDevice.reset`,
@@ -513,12 +513,11 @@ class ArmBatch:
     Each arm has its own state and follows the plant of the module docstring: one classical RK4
     sub-step per :meth:`step` with the inputs held, the hand force's torque ``J(q)^T f``
     re-evaluated at every stage, and the sensing of :meth:`sample`. A serial arm's stage is one
-    ``pin.abaInParallel`` over all arms and three numpy calls on stacked arrays: the stage state
-    by one product of the RK4 coefficients with the rows ``(q, qd, a1, a2, a3, a4)`` known so far
-    (the nested stage expressions written out, :func:`_rk4_tableau`, which reorders
-    floating-point arithmetic only), copied into the torque input, and the joint torques by one
-    stacked product ``[f, 0, q_s, qd_s, 1] [J; -K; -B; tau + K q_rest]`` per arm. Only the handle
-    Jacobians, which Pinocchio does not batch, are taken arm by arm. A closed chain
+    ``pin.abaInParallel`` over all arms and two kernels: the stage state as the product of the
+    RK4 coefficients with the rows ``(q, qd, a1, a2, a3, a4)`` known so far (the nested stage
+    expressions written out, :func:`_rk4_tableau`, which reorders floating-point arithmetic
+    only), and the joint torques ``[f, 0, q_s, qd_s, 1] [J; -K; -B; tau + K q_rest]`` per arm.
+    Only the handle Jacobians, which Pinocchio does not batch, are taken arm by arm. A closed chain
     (``coupled_joints``) or remapped arm is stepped arm by arm in Pinocchio's coordinates
     ``theta = S q``, with the constrained forward dynamics (``pin.forwardDynamics``) on a closed
     chain and ``pin.aba`` otherwise.

@@ -77,12 +77,13 @@ virtual environment, which the light object carries and the device's port hardly
 held forces at both ends, the springs' stored energy known) and its damping inside the coupling.
 See the class for both variants.
 
-Batches. The loop runs at 1 kHz in Python, where a numpy call costs about a microsecond
-whether it works on three numbers or on fifty, as much as a Pinocchio call. A chain therefore
-runs a batch of trials in lockstep: every array has a leading trial axis, each step of the
-computation is one numpy operation for all trials, and the model terms are one batched
-Pinocchio call (``pin.rneaInParallel``), so a trial's share of the interpreter's cost falls with
-the batch's size. The trials of a batch may differ in every parameter (the conditions of a study)
+Batches. The loop runs at 1 kHz in Python, where a call costs about a microsecond whether it
+works on three numbers or on fifty, as much as a Pinocchio call. A chain therefore runs a batch
+of trials in lockstep: every array has a leading trial axis, the model terms are one batched
+Pinocchio call (``pin.rneaInParallel``), and each stage's arithmetic is one compiled kernel
+(numba, ``cache=True``) that loops over the trials, so a trial's share of the interpreter's cost
+falls with the batch's size. The kernels keep the order of the floating-point operations the
+formulas are written in; ``NUMBA_DISABLE_JIT=1`` runs them as plain Python (for a debugger). The trials of a batch may differ in every parameter (the conditions of a study)
 but not in the stages or their kinds (:func:`chain_structure`). One configuration is a batch of
 one whose arrays are seen without the trial axis. No configuration object or dict is built per
 tick; the arrays are allocated once per chain.
@@ -473,7 +474,6 @@ class _Tick:
         self.passivity_alpha = np.zeros(trials)
 
 
-
 class _Model:
     """The device's Pinocchio model seen in device coordinates ``q`` (``theta = S q``), with
     pools for batched inverse dynamics (one thread: trials are parallel across processes)."""
@@ -510,8 +510,8 @@ class _Model:
 # -- stages ---------------------------------------------------------------------------------
 
 
-# -- the stages' arithmetic, trial by trial (compiled: a tick's numpy calls cost more than the
-# arithmetic on a few trials) ---------------------------------------------------------------
+# -- the stages' arithmetic, trial by trial (compiled: a tick's numpy calls would cost more than
+# their arithmetic on a few trials) ---------------------------------------------------------
 
 _DAMPING_SPACES = ("joint", "cartesian", "joint_at_handle")
 
@@ -1060,7 +1060,6 @@ class PassivityController(_Batched):
             _passivity_totals(self._e, self._alpha, self.energy_total, self.alpha_largest)
 
 
-
 @njit(cache=True)
 def _passivity_book(e, i, j, sample, ring, head, forget):
     """Add one tick's energy ``sample`` to observer ``e[i, j]``, through the window (``ring``,
@@ -1295,7 +1294,6 @@ class HandleGuide:
 
 
 # -- the chain ------------------------------------------------------------------------------
-
 
 
 def chain_structure(config: ControllerChainConfig) -> tuple:

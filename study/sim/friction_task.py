@@ -479,8 +479,7 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     m_h = hands.m
     per_tick = 1.0 / period
     objects = np.zeros((trials, 5))  # x, y, angle, vx, vy of each object (scene)
-
-    x_o, v_o = np.zeros((trials, 3)), np.zeros((trials, 3))
+    x_o, v_o = np.zeros((trials, 3)), np.zeros((trials, 3))  # their grasp points, world
 
     def grasp_points() -> tuple[np.ndarray, np.ndarray]:
         """Grasp points' positions (m) and velocities (m/s), world, after the last scene
@@ -559,11 +558,9 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     return results
 
 
-
 @njit(cache=True)
 def _record_tick(rows, objects, targets, force_parts, port_parts, force_guide, alpha, origins,
-                 alive, travel2, speed2, tick, length, unstable, active,
-                 awaiting):
+                 alive, travel2, speed2, tick, length, unstable, active, awaiting):
     """The rest of tick ``tick``'s rows (trials x fields; the handle's state is in) from the
     scene and the chain's outputs, and the trials' stability: a trial whose arm diverged, whose
     handle left the workspace (``travel2``, m^2, from its origin), whose handle or object moved
