@@ -50,9 +50,10 @@ simulated time since the previous reading.
 Batches and devices. The integrator and the sensing are implemented once, in :class:`ArmBatch`:
 ``n`` copies of one device stepped in lockstep, one trial each, on ``(n, joints)`` arrays, one RK4
 sub-step per :meth:`ArmBatch.step`. A stage is one ``pin.abaInParallel`` over all arms (arm by
-arm for a closed chain), the handle Jacobians arm by arm, and compiled kernels (numba) for the
-arithmetic between them, which loop over the arms. Arms can be paused (an ``active`` mask), and a diverging arm (non-finite state) stops
-integrating and is frozen at its last finite state while the others go on. :class:`ArmDevice`
+arm for a closed chain), the handle Jacobians arm by arm, and compiled kernels
+(:mod:`study.sim.kernels`) for the arithmetic between them, which loop over the arms. Arms can be
+paused (an ``active`` mask), and a diverging arm (non-finite state) stops integrating and is
+frozen at its last finite state while the others go on. :class:`ArmDevice`
 holds the model and its Pinocchio terms for controllers (mass matrix, gravity, Jacobians,
 energies) and is one arm of a batch of its own: its :meth:`~ArmDevice.reset`,
 :meth:`~ArmDevice.sample` and :meth:`~ArmDevice.step` (its ``substeps`` sub-steps, each one
@@ -68,9 +69,10 @@ from typing import Annotated, Any, Callable, Literal
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from study.sim.kernels import kernel
 
 __all__ = ["DEVICE_MODEL_DIR", "ArmDeviceConfig", "ArmDevice", "ArmBatch", "load_arm_config"]
 
@@ -942,7 +944,7 @@ class ArmBatch:
                 out[i] = acc[dev_idx]
 
 
-@njit(cache=True)
+@kernel
 def _joint_torques(q, qd, force, torque_map, tau):
     """Joint torques of a stage, arm by arm: ``[f_hand, 0, q, qd, 1]`` times the arm's torque
     map ``[J (6 rows); -K; -B; tau + K q_rest]`` (:class:`ArmBatch`), N m."""
@@ -956,7 +958,7 @@ def _joint_torques(q, qd, force, torque_map, tau):
             tau[i, c] = t + m[6 + 2 * dof, c]
 
 
-@njit(cache=True)
+@kernel
 def _rk4_combine(coefficients, known, out):
     """``out = coefficients @ known`` (RK4 rows, :func:`_rk4_tableau`); whether it is all
     finite."""
@@ -971,7 +973,7 @@ def _rk4_combine(coefficients, known, out):
     return finite
 
 
-@njit(cache=True)
+@kernel
 def _sample(q, resolution, since, filter_rad_s, measured, estimate):
     """:meth:`ArmBatch.sample` arm by arm: the encoder angles of ``q`` (whole counts of
     ``resolution``, half to even) into ``measured``, and for every arm with simulated time

@@ -80,13 +80,13 @@ See the class for both variants.
 Batches. The loop runs at 1 kHz in Python, where a call costs about a microsecond whether it
 works on three numbers or on fifty, as much as a Pinocchio call. A chain therefore runs a batch
 of trials in lockstep: every array has a leading trial axis, the model terms are one batched
-Pinocchio call (``pin.rneaInParallel``), and each stage's arithmetic is one compiled kernel
-(numba, ``cache=True``) that loops over the trials, so a trial's share of the interpreter's cost
-falls with the batch's size. The kernels keep the order of the floating-point operations the
-formulas are written in; ``NUMBA_DISABLE_JIT=1`` runs them as plain Python (for a debugger). The trials of a batch may differ in every parameter (the conditions of a study)
-but not in the stages or their kinds (:func:`chain_structure`). One configuration is a batch of
-one whose arrays are seen without the trial axis. No configuration object or dict is built per
-tick; the arrays are allocated once per chain.
+Pinocchio call (``pin.rneaInParallel``), and each stage's arithmetic is one compiled kernel that
+loops over the trials, so a trial's share of the interpreter's cost falls with the batch's size.
+The kernels keep the order of the floating-point operations the formulas are written in
+(:mod:`study.sim.kernels`). The trials of a batch may differ in every parameter (the conditions
+of a study) but not in the stages or their kinds (:func:`chain_structure`). One configuration is
+a batch of one whose arrays are seen without the trial axis. No configuration object or dict is
+built per tick; the arrays are allocated once per chain.
 """
 
 from __future__ import annotations
@@ -96,10 +96,10 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from study.sim.controller import ControllerConfig
+from study.sim.kernels import kernel
 
 __all__ = [
     "ChainOutput",
@@ -322,6 +322,12 @@ def _rows(values: Any, n: int) -> np.ndarray:
     return np.asarray(values, dtype=float).reshape(-1, n)
 
 
+def _trial_rows(values: Any, trials: int) -> np.ndarray:
+    """Vectors (one for every trial, or one per trial) as a (trials, 3) array (a read-only
+    broadcast view); other shapes are refused."""
+    return np.broadcast_to(_rows(values, 3), (trials, 3))
+
+
 class _Batched:
     """Common shape handling: arrays are (N, ...) inside; a stage built from one configuration
     (``single``) takes and returns them without the batch axis."""
@@ -516,7 +522,7 @@ class _Model:
 _DAMPING_SPACES = ("joint", "cartesian", "joint_at_handle")
 
 
-@njit(cache=True)
+@kernel
 def _add_torque(values, gain, tau, part):
     """``gain values`` (per trial) into the command's torques and into one of their parts."""
     for i in range(values.shape[0]):
@@ -526,7 +532,7 @@ def _add_torque(values, gain, tau, part):
             part[i, c] += t
 
 
-@njit(cache=True)
+@kernel
 def _estimate_acceleration(qd, previous, acc, keep, scale, primed):
     """The filtered backward difference of the velocity estimates (once two ticks were seen):
     ``acc = keep acc + scale (qd - previous)``; ``previous`` becomes ``qd``."""
@@ -537,7 +543,7 @@ def _estimate_acceleration(qd, previous, acc, keep, scale, primed):
             previous[i, c] = qd[i, c]
 
 
-@njit(cache=True)
+@kernel
 def _add_damping(space, jac, mu, qd, v_h, tau, part):
     """Viscous-friction compensation torques (Eq. 4's ``mu`` term) into the command and its
     damping part: ``mu_i qd_i`` (``joint``), ``J^T (mu * v_h)`` (``cartesian``) or
@@ -560,7 +566,7 @@ def _add_damping(space, jac, mu, qd, v_h, tau, part):
             part[i, c] += t
 
 
-@njit(cache=True)
+@kernel
 def _add_coupling(x_h, v_h, x_o, v_o, k, b, f, part):
     """The couplings' force on the handle, ``K (x_o - x_h) + B (v_o - v_h)``, into the port force
     and its coupling part."""
@@ -571,7 +577,7 @@ def _add_coupling(x_h, v_h, x_o, v_o, k, b, f, part):
             part[i, r] += fc
 
 
-@njit(cache=True)
+@kernel
 def _low_pass(u, y, a):
     """One tick of first-order low-passes: ``y = a y + (1 - a) u = a (y - u) + u``, written into
     ``y`` and ``u``."""
@@ -582,7 +588,7 @@ def _low_pass(u, y, a):
             u[i, c] = value
 
 
-@njit(cache=True)
+@kernel
 def _begin_tick(jac, qd, v_h, command, tau_parts, force_coupling):
     """The handle velocities ``J qd`` (m/s), and the tick's accumulators emptied (the passivity
     controller writes its own force)."""
@@ -732,10 +738,10 @@ class _Coupling(_Batched):
     def force(self, x_h: Any, v_h: Any, x_o: Any, v_o: Any) -> np.ndarray:
         """Force on the handle, ``K (x_o - x_h) + B (v_o - v_h)``, N; the object receives its
         opposite."""
-        x_h = _rows(x_h, 3)
-        force = np.zeros(x_h.shape)
-        _add_coupling(x_h, _rows(v_h, 3), _rows(x_o, 3), _rows(v_o, 3), self._k[:, 0],
-                      self._b[:, 0], force, np.zeros(x_h.shape))
+        trials = self._k.shape[0]
+        force = np.zeros((trials, 3))
+        _add_coupling(*(_trial_rows(a, trials) for a in (x_h, v_h, x_o, v_o)), self._k[:, 0],
+                      self._b[:, 0], force, np.zeros((trials, 3)))
         return self._view(force)
 
     def apply(self, w: _Tick) -> None:
@@ -978,10 +984,12 @@ class PassivityController(_Batched):
         numpy.ndarray
             ``force - alpha v``, N.
         """
-        f = _rows(force, 3)
+        trials = self._e.shape[0]
+        f = _trial_rows(force, trials)
         out = f.copy()
         if self._any_enabled:
-            self._correct(f, _rows(velocity, 3), self._no_velocity, out, np.zeros(f.shape))
+            self._correct(f, _trial_rows(velocity, trials), self._no_velocity, out,
+                          np.zeros((trials, 3)))
         return self._view(out)
 
     def commit(self, force: Any, velocity: Any) -> None:
@@ -994,7 +1002,8 @@ class PassivityController(_Batched):
         velocity : array_like
             Handle velocity of the tick, m/s.
         """
-        self._commit(_rows(force, 3), _rows(velocity, 3))
+        trials = self._e.shape[0]
+        self._commit(_trial_rows(force, trials), _trial_rows(velocity, trials))
 
     def _commit(self, f: np.ndarray, v: np.ndarray) -> None:
         self._head = _passivity_commit(f, v, self._period, self._per_axis, self._e, self._ring,
@@ -1013,15 +1022,17 @@ class PassivityController(_Batched):
         handle_position, object_position : array_like
             Measured positions of the handle and of the object's grasp point, m.
         """
-        _passivity_hold(self._held, _rows(force_handle, 3), _rows(force_object, 3),
-                        _rows(handle_position, 3), _rows(object_position, 3))
+        trials = self._e.shape[0]
+        _passivity_hold(self._held, *(_trial_rows(a, trials) for a in (
+            force_handle, force_object, handle_position, object_position)))
         self._holding = True
 
     def observe(self, handle_position: Any, object_position: Any) -> None:
         """Book the work the forces of the last :meth:`hold` did over the displacements since
         (coupling port): ``-(f_h . (x_h - x_h0) + f_o . (x_o - x_o0))``, J. The first call
         after a reset books the energy the couplings' springs hold."""
-        self._observe(_rows(handle_position, 3), _rows(object_position, 3))
+        trials = self._e.shape[0]
+        self._observe(_trial_rows(handle_position, trials), _trial_rows(object_position, trials))
 
     def _observe(self, x_h: np.ndarray, x_o: np.ndarray) -> None:
         self._head = _passivity_observe(x_h, x_o, self._held, self._stiffness, not self._started,
@@ -1060,7 +1071,7 @@ class PassivityController(_Batched):
             _passivity_totals(self._e, self._alpha, self.energy_total, self.alpha_largest)
 
 
-@njit(cache=True)
+@kernel
 def _passivity_book(e, i, j, sample, ring, head, forget):
     """Add one tick's energy ``sample`` to observer ``e[i, j]``, through the window (``ring``,
     its slot ``head``) or the forgetting (``forget``, per trial); empty arrays: neither."""
@@ -1072,7 +1083,7 @@ def _passivity_book(e, i, j, sample, ring, head, forget):
         e[i, j] *= forget[i]
 
 
-@njit(cache=True)
+@kernel
 def _passivity_commit(f, v, period, per_axis, e, ring, head, forget):
     """Book ``-T f . v`` (per axis: ``-T f_i v_i``) of the delivered force; returns the window's
     next slot."""
@@ -1086,7 +1097,7 @@ def _passivity_commit(f, v, period, per_axis, e, ring, head, forget):
     return (head + 1) % ring.shape[0] if ring.shape[0] else 0
 
 
-@njit(cache=True)
+@kernel
 def _passivity_observe(x_h, x_o, held, stiffness, start, holding, per_axis, e, ring, head,
                        forget):
     """Coupling port: at the ``start``, book the energy the couplings' springs hold,
@@ -1116,7 +1127,7 @@ def _passivity_observe(x_h, x_o, held, stiffness, start, holding, per_axis, e, r
     return head
 
 
-@njit(cache=True)
+@kernel
 def _passivity_storage(x_h, x_o, v_h, v_o, period, stiffness, per_axis, storage):
     """Energy the couplings' springs will hold after the coming tick, ``1/2 K |r - T v|^2``
     with ``r = x_o - x_h`` and ``v = v_h - v_o``, J (per axis, or summed)."""
@@ -1132,7 +1143,7 @@ def _passivity_storage(x_h, x_o, v_h, v_o, period, stiffness, per_axis, storage)
             storage[i, 0] = total * (0.5 * stiffness[i])
 
 
-@njit(cache=True)
+@kernel
 def _passivity_correct(f, v_h, v_o, e, storage, ring, head, period, per_axis, enabled, floor2,
                        cap, w, alpha, d, f_out, force_passivity):
     """The controller's damping for the tick (:class:`PassivityController`): the energy ``w``
@@ -1179,7 +1190,7 @@ def _passivity_correct(f, v_h, v_o, e, storage, ring, head, period, per_axis, en
     return True
 
 
-@njit(cache=True)
+@kernel
 def _passivity_hold(held, force_handle, force_object, handle_position, object_position):
     """Coupling port: remember the tick's delivered forces and where both ends are."""
     for i in range(force_handle.shape[0]):
@@ -1190,7 +1201,7 @@ def _passivity_hold(held, force_handle, force_object, handle_position, object_po
             held[3, i, j] = object_position[i, j]
 
 
-@njit(cache=True)
+@kernel
 def _passivity_totals(e, alpha, energy_total, alpha_largest):
     """Per-axis observers' energy summed over the axes and their largest damping, per trial."""
     for i in range(e.shape[0]):
@@ -1362,7 +1373,7 @@ class ControllerChain:
                  guide: HandleGuide | None = None) -> None:
         configs, single = _as_batch(config)
         self._guide = guide
-        # the guide's terms for the command kernel: -K n, -B n, -K offset, n (zero: no guide)
+        # the guide's terms for the command kernel: -K n, -B n, -K offset, n
         self._guide_terms = np.zeros(10)
         if guide is not None:
             self._guide_terms[:3] = guide._k_normal
@@ -1486,7 +1497,8 @@ class ControllerChain:
 
         # Command tau + J^T (f_port + f_guide), saturated joint by joint; the handle forces.
         pc = self._passivity
-        _command(w.f, w.x_h, w.v_h, self._guide_terms, w.jac, w.tau, self._limit,
+        _command(w.f, w.x_h, w.v_h, self._guide is not None, self._guide_terms, w.jac, w.tau,
+                 self._limit,
                  w.tau_parts, w.tau_requested, w.tau_requested_cut, w.saturated, w.p,
                  w.force_parts, w.force_guide, w.force_coupling, w.force_passivity,
                  w.force_object, pc is not None and pc.observes_coupling, w.scratch)
@@ -1495,7 +1507,7 @@ class ControllerChain:
         return self.output
 
 
-@njit(cache=True)
+@kernel
 def _cofactors3(a: np.ndarray, out: np.ndarray) -> float:
     """Cofactor matrix of the 3 x 3 ``a`` into ``out`` (row ``r``: the cross product of rows
     ``r + 1`` and ``r + 2``, cyclic, so ``a @ out.T = det(a) I``); returns ``det(a)``."""
@@ -1507,8 +1519,8 @@ def _cofactors3(a: np.ndarray, out: np.ndarray) -> float:
     return a[0, 0] * out[0, 0] + a[0, 1] * out[0, 1] + a[0, 2] * out[0, 2]
 
 
-@njit(cache=True)
-def _command(f, x_h, v_h, guide, jac, tau, limit, tau_parts, tau_req, cut, saturated, p,
+@kernel
+def _command(f, x_h, v_h, has_guide, guide, jac, tau, limit, tau_parts, tau_req, cut, saturated, p,
              force_parts, force_guide, force_coupling, force_passivity, force_object,
              observes_coupling, scratch):
     """The end of a tick of :meth:`ControllerChain.compute`, trial by trial: the guide's force,
@@ -1520,12 +1532,12 @@ def _command(f, x_h, v_h, guide, jac, tau, limit, tau_parts, tau_req, cut, satur
     a, cof = scratch[0], scratch[1]
     for i in range(trials):
         j = jac[i]
-        # the guide: -(K (n . x - offset) + B n . v) n
-        push = (x_h[i, 0] * guide[0] + x_h[i, 1] * guide[1] + x_h[i, 2] * guide[2]
-                + (v_h[i, 0] * guide[3] + v_h[i, 1] * guide[4] + v_h[i, 2] * guide[5]))
-        push -= guide[6]
-        for r in range(3):
-            force_guide[i, r] = push * guide[7 + r]
+        if has_guide:  # -(K (n . x - offset) + B n . v) n
+            push = (x_h[i, 0] * guide[0] + x_h[i, 1] * guide[1] + x_h[i, 2] * guide[2]
+                    + (v_h[i, 0] * guide[3] + v_h[i, 1] * guide[4] + v_h[i, 2] * guide[5]))
+            push -= guide[6]
+            for r in range(3):
+                force_guide[i, r] = push * guide[7 + r]
         for c in range(n):
             s = 0.0
             for r in range(3):
@@ -1540,9 +1552,10 @@ def _command(f, x_h, v_h, guide, jac, tau, limit, tau_parts, tau_req, cut, satur
                     squares += j[r, c] * j[r, c]
             # det(J J^T) = det(J)^2 against (|J|_F^2 / 3)^3: a posture-relative threshold
             regular = det * det * 27e12 > squares * squares * squares
-            for r in range(3):
-                for c in range(3):
-                    p[i, r, c] = cof[r, c] / det
+            if regular:
+                for r in range(3):
+                    for c in range(3):
+                        p[i, r, c] = cof[r, c] / det
         else:
             for r in range(3):
                 for c in range(3):
@@ -1553,12 +1566,13 @@ def _command(f, x_h, v_h, guide, jac, tau, limit, tau_parts, tau_req, cut, satur
             det = _cofactors3(a, cof)  # symmetric: det(A) A^-1
             scale = (a[0, 0] + a[1, 1] + a[2, 2]) / 3.0
             regular = det > 1e-12 * scale * scale * scale
-            for r in range(3):
-                for k in range(n):
-                    s = 0.0
-                    for c in range(3):
-                        s += cof[r, c] / det * j[c, k]
-                    p[i, r, k] = s
+            if regular:
+                for r in range(3):
+                    for k in range(n):
+                        s = 0.0
+                        for c in range(3):
+                            s += cof[r, c] / det * j[c, k]
+                        p[i, r, k] = s
         if not regular:  # a singular posture (rare): least squares
             p[i] = np.linalg.pinv(np.ascontiguousarray(j.T))
         # saturation (a nan passes through, and counts as cut)

@@ -96,7 +96,6 @@ import math
 from typing import Literal
 
 import numpy as np
-from numba import njit
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -121,6 +120,7 @@ from study.sim.controllers import (
     HandleGuide,
     chain_structure,
 )
+from study.sim.kernels import kernel
 from study.sim.pick_place import (
     PLANE_NORMAL,
     SCENE_X_AXIS,
@@ -558,7 +558,7 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     return results
 
 
-@njit(cache=True)
+@kernel
 def _record_tick(rows, objects, targets, force_parts, port_parts, force_guide, alpha, origins,
                  alive, travel2, speed2, tick, length, unstable, active, awaiting):
     """The rest of tick ``tick``'s rows (trials x fields; the handle's state is in) from the
@@ -605,7 +605,7 @@ def _record_tick(rows, objects, targets, force_parts, port_parts, force_guide, a
     return still
 
 
-@njit(cache=True)
+@kernel
 def _finish_hand_force(rows, velocity, muscle, velocity_next, m_h, hand_weight, per_tick, which):
     """Mean force of the hand on the handle over a tick, from the hand's momentum balance:
     ``mean muscle force + hand weight - m_h (v(k+1) - v(k)) / T``, into ``rows`` (trials x
@@ -617,7 +617,7 @@ def _finish_hand_force(rows, velocity, muscle, velocity_next, m_h, hand_weight, 
                                     - (velocity_next[i, a] - velocity[i, a]) * (m_h * per_tick))
 
 
-@njit(cache=True)
+@kernel
 def _muscle_force(position, velocity, k, b, planned, out):
     """The hand's muscle forces ``planned - (K x + B v)`` (:class:`_Hands`) into ``out``, N."""
     for i in range(position.shape[0]):
@@ -625,7 +625,7 @@ def _muscle_force(position, velocity, k, b, planned, out):
             out[i, a] = position[i, a] * -k - velocity[i, a] * b + planned[i, a]
 
 
-@njit(cache=True)
+@kernel
 def _grasp_points(sample, axes, offset, objects, position, velocity):
     """The objects' states (the scene's sample rows: x, y, angle, vx, vy) into ``objects``, and
     their grasp points' positions and velocities in world axes (``axes``: scene x, y as world

@@ -60,8 +60,9 @@ from typing import Annotated, Any, Literal, NamedTuple
 import numpy as np
 import pymunk
 import pymunk.batch
-from numba import njit
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from study.sim.kernels import kernel
 
 __all__ = [
     "PHASES",
@@ -282,7 +283,7 @@ _FORCE_XY = (slice(int(_FORCE_COLUMNS[0]), int(_FORCE_COLUMNS[0]) + 2)
 _TORQUE = int(_FORCE_COLUMNS[2])
 
 
-@njit(cache=True)
+@kernel
 def _write_states(records, rows, columns, impulses, per_s, active, sample):
     """The active trials' sample rows (:data:`SAMPLE_FIELDS`): the body states from the batch
     API's float ``records`` (trial ``i``'s at record ``rows[i]``, field ``f`` in column

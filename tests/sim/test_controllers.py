@@ -35,6 +35,8 @@ from study.sim.controllers import (
     PassivityControllerConfig,
     PDCoupling,
     PDCouplingConfig,
+    SpringDamperCoupling,
+    SpringDamperCouplingConfig,
     chain_structure,
 )
 
@@ -347,6 +349,41 @@ def test_damper_and_spring_damper_couplings():
         _chain(dev, {"stage": "damper_coupling", "damping": 1.0}).compute(q, qd)
 
 
+def test_standalone_stage_methods_broadcast_one_state_to_a_batch():
+    """Reference: the force laws by hand: a batch stage given one state (three values) applies
+    it to every trial with that trial's gains, and refuses states of another batch size."""
+    stiffness = [100.0, 200.0, 300.0]
+    coupling = SpringDamperCoupling([SpringDamperCouplingConfig(stiffness=k, damping=0.0)
+                                     for k in stiffness])
+    dx = np.array([0.01, -0.02, 0.0])
+    np.testing.assert_allclose(coupling.force(np.zeros(3), np.zeros(3), dx, np.zeros(3)),
+                               np.outer(stiffness, dx), rtol=1e-15)
+    with pytest.raises(ValueError):
+        coupling.force(np.zeros((2, 3)), np.zeros(3), dx, np.zeros(3))
+    observer = PassivityController([PassivityControllerConfig(max_damping=1e6)] * 3, PERIOD)
+    v = np.array([0.1, 0.0, 0.0])
+    observer.commit(np.array([[1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]), v)
+    np.testing.assert_allclose(observer.energy[:, 0], -PERIOD * np.array([0.1, 0.2, -0.1]),
+                               rtol=1e-15)
+    # a push along v takes 1e-4 J more: the first two trials would go negative and are damped
+    # (alpha = -W / (T |v|^2)), the third (1e-4 J in store) is left alone
+    f = observer.control(np.array([1.0, 0.0, 0.0]), v)
+    w = observer.energy[:2, 0] - PERIOD * 0.1
+    np.testing.assert_allclose(f[:2, 0], 1.0 - (-w / (PERIOD * 0.01)) * 0.1, rtol=1e-12)
+    np.testing.assert_array_equal(f[:, 1:], np.zeros((3, 2)))
+    assert f[2, 0] == 1.0
+
+
+def test_without_a_guide_the_guide_force_is_zero_whatever_the_state():
+    """Reference: no guide, no force: a non-finite handle velocity does not reach the guide's
+    force, nor the command through it."""
+    dev = _device()
+    out = _chain(dev, {"stage": "gravity_compensation"}).compute(
+        np.array([0.1, 0.2, 0.3]), np.array([np.inf, 0.0, 0.0]))
+    np.testing.assert_array_equal(out.force_guide, np.zeros(3))
+    assert np.isfinite(out.tau).all() and not out.saturated
+
+
 def test_table_2_components_add_up_to_the_total_effort():
     """Reference: linearity of J^T: with no low-pass and no saturation the handle forces of
     gravity, damping and inertia compensation, coupling and passivity controller add up to
@@ -389,11 +426,12 @@ def test_saturation_is_booked_on_the_port():
                                out.tau, rtol=1e-10, atol=1e-10)
 
 
-
 @pytest.mark.parametrize("name, q", [
     ("virtuose_6d_positioning", [0.1, 0.2, 0.3]),
     ("virtuose_6d_positioning", [0.1, 0.3, math.pi / 2]),  # elbow straight: J has rank 2
+    ("virtuose_6d_positioning", [0.0, 0.0, -math.pi / 2]),  # det(J) is exactly zero
     ("redundant_7dof", None),
+    ("redundant_7dof", [0.0] * 7),  # det(J J^T) is exactly zero
 ])
 def test_force_map_is_the_pseudo_inverse_of_the_jacobian_transpose(name, q):
     """Reference: numpy's SVD pseudo-inverse: the chain's force map ``P`` (the handle force of a
@@ -401,9 +439,9 @@ def test_force_map_is_the_pseudo_inverse_of_the_jacobian_transpose(name, q):
     singular posture (least squares) and on the seven-joint arm (``(J J^T)^-1 J``), with ``J``
     the device's own handle Jacobian; the gravity torques' handle force is ``P tau_g``."""
     dev = _device(name)
-    q = np.asarray(dev.config.home if q is None else q, dtype=float) + 0.0
-    if name == "redundant_7dof":
-        q = q + np.linspace(0.1, 0.4, q.size)
+    if q is None:
+        q = np.asarray(dev.config.home, dtype=float) + np.linspace(0.1, 0.4, dev.n)
+    q = np.asarray(q, dtype=float)
     jac = dev.handle_jacobian(q)
     out = _chain(dev, {"stage": "gravity_compensation"}).compute(q, np.zeros(q.size))
     expected = np.linalg.pinv(jac.T)

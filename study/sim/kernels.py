@@ -1,0 +1,32 @@
+"""How the simulation's per-tick arithmetic is compiled.
+
+A controller tick at 1 kHz in Python costs about a microsecond per call, whether the call works on
+three numbers or fifty. The arithmetic between the library calls of a tick (Pinocchio's
+dynamics, pymunk's step) therefore runs in small compiled functions that loop over the trials of
+a batch: :func:`kernel` compiles them with numba.
+
+* ``error_model="numpy"``: a division by zero gives inf or nan as numpy does (Python's error
+  model would raise ``ZeroDivisionError`` where the numpy code the kernels keep the formulas of
+  did not, e.g. at an exactly singular posture).
+* ``cache=True``: the machine code is cached next to the source (``__pycache__``, or the user's
+  cache directory where that is read-only; ``NUMBA_CACHE_DIR`` puts it elsewhere), so only the
+  first run after a change compiles.
+* ``NUMBA_DISABLE_JIT=1`` runs the kernels as plain Python, for a debugger or a coverage tool.
+
+The kernels keep the order of the floating-point operations their formulas are written in; they
+allocate nothing (their outputs and scratch arrays are the callers' preallocated buffers).
+"""
+
+from __future__ import annotations
+
+from typing import Callable, TypeVar
+
+from numba import njit
+
+_F = TypeVar("_F", bound=Callable)
+
+
+def kernel(function: _F) -> _F:
+    """Compile ``function`` (numba ``njit``, numpy error model, cached); see the module
+    docstring."""
+    return njit(cache=True, error_model="numpy")(function)
