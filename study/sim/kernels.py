@@ -10,7 +10,8 @@ a batch: :func:`kernel` compiles them with numba.
   did not, e.g. at an exactly singular posture).
 * ``cache=True``: the machine code is cached next to the source (``__pycache__``, or the user's
   cache directory where that is read-only; ``NUMBA_CACHE_DIR`` puts it elsewhere), so only the
-  first run after a change compiles.
+  first run after a change compiles. Where no such directory is writable the kernels are
+  compiled in every process, with one warning that says so.
 * ``NUMBA_DISABLE_JIT=1`` runs the kernels as plain Python, for a debugger or a coverage tool.
 
 The kernels keep the order of the floating-point operations their formulas are written in; they
@@ -19,14 +20,27 @@ allocate nothing (their outputs and scratch arrays are the callers' preallocated
 
 from __future__ import annotations
 
+import warnings
 from typing import Callable, TypeVar
 
 from numba import njit
 
 _F = TypeVar("_F", bound=Callable)
+_warned = False
 
 
 def kernel(function: _F) -> _F:
     """Compile ``function`` (numba ``njit``, numpy error model, cached); see the module
     docstring."""
-    return njit(cache=True, error_model="numpy")(function)
+    try:
+        return njit(cache=True, error_model="numpy")(function)
+    except RuntimeError as error:  # numba found no writable cache directory for the file
+        if "no locator available" not in str(error):
+            raise
+        global _warned
+        if not _warned:
+            _warned = True
+            warnings.warn("no writable directory to cache the simulation's compiled kernels in "
+                          "(set NUMBA_CACHE_DIR): they are compiled again in every run",
+                          RuntimeWarning, stacklevel=2)
+        return njit(error_model="numpy")(function)
