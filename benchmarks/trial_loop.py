@@ -39,7 +39,7 @@ import pinocchio as pin
 import pymunk
 
 from study.protocol import load_protocol, make_plan
-from study.session import draw_participant, run_planned_trial
+from study.session import draw_participant, run_real_trials
 from study.sim.arm import ArmDevice
 from study.sim.controllers import (
     ControllerChain,
@@ -96,14 +96,9 @@ def main() -> None:
     participant = draw_participant(protocol, 0)
     planned = make_plan(protocol).for_participant(0)
     # The session's real trials give each virtual trial its reference.
-    references, reference = [], None
-    for trial in planned:
-        if trial.kind == "real":
-            reference = dict(run_planned_trial(protocol, participant, questions, trial,
-                                               None).measures)
-        else:
-            references.append(reference)
-    virtual = [t for t in planned if t.kind == "virtual"]
+    _, pending = run_real_trials(protocol, participant, questions, planned, None)
+    virtual = [t for _, t, _ in pending]
+    references = [r for _, _, r in pending]
     batch_params = [protocol.trial_params(t.condition) for t in virtual]
 
     def batch():

@@ -24,8 +24,8 @@ from study.recording import SessionWriter, copy_messages
 from study.sim.trial import TrialResult
 
 __all__ = ["SessionJob", "recording_path", "trial_row", "draw_participant", "run_planned_trial",
-           "run_planned_trials", "simulate_trials", "run_session", "trial_columns",
-           "BATCH_TRIALS"]
+           "run_real_trials", "run_planned_trials", "simulate_trials", "run_session",
+           "trial_columns", "BATCH_TRIALS"]
 
 
 def trial_columns(protocol: Protocol) -> list[str]:
@@ -179,6 +179,34 @@ BATCH_TRIALS = 32
 waits between rows."""
 
 
+def run_real_trials(protocol: Protocol, participant: Any, questions: list,
+                    planned: list[PlannedTrial], reference: dict[str, float] | None
+                    ) -> tuple[list[TrialResult | None],
+                               list[tuple[int, PlannedTrial, dict[str, float] | None]]]:
+    """The real reference trials among ``planned`` simulated (arguments as for
+    :func:`run_planned_trials`), and the virtual ones still to run.
+
+    Returns
+    -------
+    results : list of TrialResult or None
+        In the order of ``planned``; None where a virtual trial goes.
+    virtual : list of (int, PlannedTrial, dict or None)
+        Each virtual trial with its index in ``planned`` and the measures of the real trial just
+        before it (None if there is none).
+    """
+    results: list[TrialResult | None] = [None] * len(planned)
+    virtual: list[tuple[int, PlannedTrial, dict[str, float] | None]] = []
+    for i, trial in enumerate(planned):
+        if trial.kind == "real":
+            result = run_planned_trial(protocol, participant, questions, trial, None)
+            results[i] = result
+            reference = dict(result.measures)
+        else:
+            virtual.append((i, trial, reference))
+            reference = None
+    return results, virtual
+
+
 def run_planned_trials(protocol: Protocol, participant: Any, questions: list,
                        planned: list[PlannedTrial],
                        reference: dict[str, float] | None) -> list[TrialResult]:
@@ -209,15 +237,7 @@ def run_planned_trials(protocol: Protocol, participant: Any, questions: list,
         In the order of ``planned``.
     """
     task = protocol.task
-    results: list[TrialResult | None] = [None] * len(planned)
-    virtual: list[tuple[int, PlannedTrial, dict[str, float] | None]] = []
-    for i, trial in enumerate(planned):
-        if trial.kind == "real":
-            results[i] = run_planned_trial(protocol, participant, questions, trial, None)
-            reference = dict(results[i].measures)
-        else:
-            virtual.append((i, trial, reference))
-            reference = None
+    results, virtual = run_real_trials(protocol, participant, questions, planned, reference)
     if task.run_batch is not None and virtual:
         done = task.run_batch([protocol.trial_params(t.condition) for _, t, _ in virtual],
                               participant, questions,

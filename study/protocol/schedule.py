@@ -17,6 +17,7 @@ how many participants or trials there are, or on what ran before.
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 import sys
 from typing import Sequence
@@ -205,10 +206,7 @@ def order_with_max_run(blocks: list[list[int]], limits: Sequence[tuple[int, np.n
     """
     seq = list(prefix)
     sizes = [len(b) for b in blocks]
-    remaining = [dict() for _ in blocks]
-    for i, block in enumerate(blocks):
-        for item in block:
-            remaining[i][item] = remaining[i].get(item, 0) + 1
+    remaining = [Counter(block) for block in blocks]  # items left in each block
     preferred = [list(dict.fromkeys(b)) for b in blocks]  # distinct items, first-seen order
     visited = 0
     exhausted = True
@@ -265,10 +263,7 @@ def order_with_max_run(blocks: list[list[int]], limits: Sequence[tuple[int, np.n
             # the items of the most crowded levels first, the greedy rule that solves a single
             # limit, with backtracking and a fresh budget.
             seq[:] = list(prefix)
-            for i, block in enumerate(blocks):
-                remaining[i].clear()
-                for item in block:
-                    remaining[i][item] = remaining[i].get(item, 0) + 1
+            remaining[:] = [Counter(block) for block in blocks]
             visited, exhausted, urgent = 0, True, True
             found = search(0, 0)
     finally:

@@ -77,8 +77,9 @@ virtual environment, which the light object carries and the device's port hardly
 held forces at both ends, the springs' stored energy known) and its damping inside the coupling.
 See the class for both variants.
 
-Batches. The loop runs at 1 kHz in Python, where a call costs about a microsecond whether it
-works on three numbers or on fifty, as much as a Pinocchio call. A chain therefore runs a batch
+Batches. The loop runs at 1 kHz in Python, where a call costs about as much whether it works on
+three numbers or on fifty, and as much as a Pinocchio call (``benchmarks/trial_loop.py`` prints
+the latter, 1 to 3 us). A chain therefore runs a batch
 of trials in lockstep: every array has a leading trial axis, the model terms are one batched
 Pinocchio call (``pin.rneaInParallel``), and each stage's arithmetic is one compiled kernel that
 loops over the trials, so a trial's share of the interpreter's cost falls with the batch's size.
@@ -86,7 +87,8 @@ The kernels keep the order of the floating-point operations the formulas are wri
 (:mod:`study.sim.kernels`). The trials of a batch may differ in every parameter (the conditions
 of a study) but not in the stages or their kinds (:func:`chain_structure`). One configuration is
 a batch of one whose arrays are seen without the trial axis. No configuration object or dict is
-built per tick; the arrays are allocated once per chain.
+built per tick; the chain's arrays are allocated once (Pinocchio returns each Jacobian as a new
+array).
 """
 
 from __future__ import annotations
@@ -437,7 +439,6 @@ class _Tick:
     """
 
     def __init__(self, trials: int, n: int, nv: int, identity: bool) -> None:
-        self.trials = trials
         self.n = n
         self.q = np.zeros((trials, n))
         self.qd = np.zeros((trials, n))
@@ -460,12 +461,11 @@ class _Tick:
         self.tau = self.command[:, :n]
         self.f = self.command[:, n:]
         self.tau_parts = np.zeros((trials, n, 4))
-        self.tau_gravity, self.tau_damping, self.tau_inertia, self.tau_sent = (
-            self.tau_parts[:, :, i] for i in range(4))
+        self.tau_gravity, self.tau_damping, self.tau_inertia = (
+            self.tau_parts[:, :, i] for i in range(3))
         self.force_parts = np.zeros((trials, 4, 3))
         """The handle forces of ``tau_parts``, one row of three per part (contiguous)."""
         self.tau_requested = np.zeros((trials, n))
-        self.tau_requested_cut = np.zeros((trials, n), dtype=bool)
         self.port_parts = np.zeros((trials, 2, 3))
         """The couplings' and the passivity controller's forces side by side (contiguous)."""
         self.force_coupling = self.port_parts[:, 0]
@@ -589,18 +589,17 @@ def _low_pass(u, y, a):
 
 
 @kernel
-def _begin_tick(jac, qd, v_h, command, tau_parts, force_coupling):
-    """The handle velocities ``J qd`` (m/s), and the tick's accumulators emptied (the passivity
-    controller writes its own force)."""
+def _begin_tick(jac, qd, v_h, command, tau_parts, port_parts):
+    """The handle velocities ``J qd`` (m/s), and the tick's accumulators emptied."""
     for i in range(jac.shape[0]):
         for r in range(3):
             v = 0.0
             for c in range(jac.shape[2]):
                 v += jac[i, r, c] * qd[i, c]
             v_h[i, r] = v
-            force_coupling[i, r] = 0.0
     command[...] = 0.0
     tau_parts[...] = 0.0
+    port_parts[...] = 0.0
 
 
 class GravityCompensation(_Batched):
@@ -668,7 +667,6 @@ class ModelBasedCompensation(_Batched):
         self._m = model
         self._mu = np.array([c.mu for c in configs], dtype=float)
         self._damping = bool(self._mu.any())
-        self._space = config.space
         self._gain = _column([c.inertia_gain for c in configs])
         self._unit_gain = bool(np.all(self._gain == 1.0))
         self._coriolis = _column([c.coriolis for c in configs])
@@ -719,18 +717,18 @@ class _Coupling(_Batched):
     def __init__(self, configs: list[Any], single: bool, stiffness: Any, damping: Any) -> None:
         self._single = single
         self.config = configs[0]
-        self._k = _column(stiffness)
-        self._b = _column(damping)
+        self._k = np.asarray(stiffness, dtype=float).reshape(-1)
+        self._b = np.asarray(damping, dtype=float).reshape(-1)
 
     @property
     def stiffness(self) -> Any:
         """Coupling stiffness K, N/m (one per trial in a batch)."""
-        return float(self._k[0, 0]) if self._single else self._k[:, 0]
+        return float(self._k[0]) if self._single else self._k
 
     @property
     def damping(self) -> Any:
         """Coupling damping B, N s/m (one per trial in a batch)."""
-        return float(self._b[0, 0]) if self._single else self._b[:, 0]
+        return float(self._b[0]) if self._single else self._b
 
     def reset(self) -> None:
         """No state."""
@@ -740,8 +738,8 @@ class _Coupling(_Batched):
         opposite."""
         trials = self._k.shape[0]
         force = np.zeros((trials, 3))
-        _add_coupling(*(_trial_rows(a, trials) for a in (x_h, v_h, x_o, v_o)), self._k[:, 0],
-                      self._b[:, 0], force, np.zeros((trials, 3)))
+        _add_coupling(*(_trial_rows(a, trials) for a in (x_h, v_h, x_o, v_o)), self._k,
+                      self._b, force, np.zeros((trials, 3)))
         return self._view(force)
 
     def apply(self, w: _Tick) -> None:
@@ -749,7 +747,7 @@ class _Coupling(_Batched):
         if not w.has_object:
             raise ValueError(f"{type(self).__name__} needs the virtual object's position and "
                              "velocity")
-        _add_coupling(w.x_h, w.v_h, w.x_o, w.v_o, self._k[:, 0], self._b[:, 0], w.f,
+        _add_coupling(w.x_h, w.v_h, w.x_o, w.v_o, self._k, self._b, w.f,
                       w.force_coupling)
 
 
@@ -915,17 +913,14 @@ class PassivityController(_Batched):
         self._e = np.zeros((trials, k))
         self._w = np.zeros((trials, k))  # the energy after the coming tick, before correction
         self._alpha = np.zeros((trials, k))
-        self._d = np.zeros((trials, 3))
         self._storage = np.zeros((trials, k))  # coupling port: the springs' energy after the tick
         self._head = 0
-        # coupling port: forces held over the last tick and the positions at its start
         # one value per trial: the energy held (summed over the axes) and the largest damping
         self.energy_total = np.zeros(trials) if self._per_axis else self._e[:, 0]
         """Observed energy of each trial after the last tick, J (summed over the axes)."""
         self.alpha_largest = np.zeros(trials) if self._per_axis else self._alpha[:, 0]
         """Damping added to each trial by the last correction, N s/m (its largest axis)."""
-        self._correcting = False  # whether alpha and the correction are nonzero
-        self._wrote = False  # whether the tick's force_passivity holds a correction
+        # coupling port: forces held over the last tick and the positions at its start
         self._held = np.zeros((4, trials, 3))
         self._no_velocity = np.zeros((trials, 3))  # the port velocity's other end, device port
         self._holding = False
@@ -945,9 +940,6 @@ class PassivityController(_Batched):
         """Empty the observer."""
         self._e.fill(0.0)
         self._alpha.fill(0.0)
-        self._d.fill(0.0)
-        self._correcting = False
-        self._wrote = True  # the chain's force_passivity is cleared at the next tick
         self._storage.fill(0.0)
         self._ring.fill(0.0)
         self._head = 0
@@ -956,16 +948,12 @@ class PassivityController(_Batched):
 
     def _correct(self, f: np.ndarray, v_h: np.ndarray, v_o: np.ndarray, f_out: np.ndarray,
                  force_passivity: np.ndarray) -> bool:
-        """Set ``alpha`` and ``self._d = -alpha v`` (``v = v_h - v_o``) for the port force ``f``
-        and, when a trial needs it, add the correction to ``f_out`` and write it into
-        ``force_passivity``; False when no trial needs one (``alpha`` and ``self._d`` are then
-        zero)."""
-        correcting = _passivity_correct(f, v_h, v_o, self._e, self._storage, self._ring,
-                                        self._head, self._period, self._per_axis, self._enabled,
-                                        self._floor2, self._cap, self._w, self._alpha, self._d,
-                                        f_out, force_passivity)
-        self._correcting = correcting
-        return correcting
+        """Set ``alpha`` for the port force ``f`` (port velocity ``v = v_h - v_o``) and, when a
+        trial needs it, add the correction ``-alpha v`` to ``f_out`` and write it into
+        ``force_passivity``; False when no trial needs one (``alpha`` is then zero)."""
+        return _passivity_correct(f, v_h, v_o, self._e, self._storage, self._ring, self._head,
+                                  self._period, self._per_axis, self._enabled, self._floor2,
+                                  self._cap, self._w, self._alpha, f_out, force_passivity)
 
     def control(self, force: Any, velocity: Any) -> np.ndarray:
         """Force to render at the port this tick (the observer is not updated: see
@@ -1054,12 +1042,10 @@ class PassivityController(_Batched):
                                self._per_axis, self._storage)
         else:
             v_o = self._no_velocity
-        # (a chain has one passivity controller: force_passivity is its own)
-        if self._any_enabled and self._correct(w.f, w.v_h, v_o, w.f, w.force_passivity):
-            self._wrote = True
-        elif self._wrote:
-            w.force_passivity.fill(0.0)
-            self._wrote = False
+        # (a chain has one passivity controller: force_passivity, zero at the tick's start, is
+        # its own)
+        if self._any_enabled:
+            self._correct(w.f, w.v_h, v_o, w.f, w.force_passivity)
 
     def deliver(self, w: _Tick) -> None:
         """Book (device port) or hold (coupling port) the forces delivered this tick."""
@@ -1104,25 +1090,31 @@ def _passivity_observe(x_h, x_o, held, stiffness, start, holding, per_axis, e, r
     ``1/2 K |x_o - x_h|^2``; if ``holding``, book the work of the forces held over the last
     tick, ``-(f_h . (x_h - x_h0) + f_o . (x_o - x_o0))``. Returns the window's next slot."""
     slots = ring.shape[0]
-    for booking in range(2):
-        if (booking == 0 and not start) or (booking == 1 and not holding):
-            continue
+    if start:
         for i in range(x_h.shape[0]):
             total = 0.0
             for j in range(3):
-                if booking == 0:
-                    r = x_o[i, j] - x_h[i, j]
-                    value = 0.5 * stiffness[i] * (r * r)
-                else:
-                    value = (held[0, i, j] * (x_h[i, j] - held[2, i, j])
-                             + held[1, i, j] * (x_o[i, j] - held[3, i, j]))
-                    value = -value if per_axis else value
+                r = x_o[i, j] - x_h[i, j]
+                value = 0.5 * stiffness[i] * (r * r)
                 if per_axis:
                     _passivity_book(e, i, j, value, ring, head, forget)
                 else:
                     total += value
             if not per_axis:
-                _passivity_book(e, i, 0, total if booking == 0 else -total, ring, head, forget)
+                _passivity_book(e, i, 0, total, ring, head, forget)
+        head = (head + 1) % slots if slots else 0
+    if holding:
+        for i in range(x_h.shape[0]):
+            total = 0.0
+            for j in range(3):
+                work = (held[0, i, j] * (x_h[i, j] - held[2, i, j])
+                        + held[1, i, j] * (x_o[i, j] - held[3, i, j]))
+                if per_axis:
+                    _passivity_book(e, i, j, -work, ring, head, forget)
+                else:
+                    total += work
+            if not per_axis:
+                _passivity_book(e, i, 0, -total, ring, head, forget)
         head = (head + 1) % slots if slots else 0
     return head
 
@@ -1145,12 +1137,13 @@ def _passivity_storage(x_h, x_o, v_h, v_o, period, stiffness, per_axis, storage)
 
 @kernel
 def _passivity_correct(f, v_h, v_o, e, storage, ring, head, period, per_axis, enabled, floor2,
-                       cap, w, alpha, d, f_out, force_passivity):
+                       cap, w, alpha, f_out, force_passivity):
     """The controller's damping for the tick (:class:`PassivityController`): the energy ``w``
     the port would hold after it, ``E - storage - T f . v`` (less the window's oldest slot), and
     where it is negative in an enabled trial ``alpha = min(-w / (T max(|v|^2, v_floor^2)),
-    cap)`` and ``d = -alpha v``, added to ``f_out`` and written into ``force_passivity``. Returns
-    whether any trial needed it (else ``alpha`` and ``d`` are zero and the outputs untouched)."""
+    cap)``; the damping force ``-alpha v`` is added to ``f_out`` and written into
+    ``force_passivity``. Returns whether any trial needed it (else ``alpha`` is zero and the
+    outputs untouched)."""
     trials, k = w.shape
     short = False
     for i in range(trials):
@@ -1169,7 +1162,6 @@ def _passivity_correct(f, v_h, v_o, e, storage, ring, head, period, per_axis, en
             short = short or (value < 0.0 and enabled[i])
     if not short:
         alpha[...] = 0.0
-        d[...] = 0.0
         return False
     for i in range(trials):
         for j in range(k):
@@ -1184,9 +1176,9 @@ def _passivity_correct(f, v_h, v_o, e, storage, ring, head, period, per_axis, en
             a = np.minimum(-w[i, j] / (period * np.maximum(v2, floor2[i])), cap[i])
             alpha[i, j] = a if w[i, j] < 0.0 and enabled[i] else 0.0
         for r in range(3):
-            d[i, r] = -(alpha[i, r if per_axis else 0] * (v_h[i, r] - v_o[i, r]))
-            f_out[i, r] += d[i, r]
-            force_passivity[i, r] = d[i, r]
+            damping = -(alpha[i, r if per_axis else 0] * (v_h[i, r] - v_o[i, r]))
+            f_out[i, r] += damping
+            force_passivity[i, r] = damping
     return True
 
 
@@ -1232,13 +1224,14 @@ class LowPass(_Batched):
     def __init__(self, configs: Any, period_s: float, size: int) -> None:
         configs, self._single = _as_batch(configs)
         self.config = configs[0]
-        self._a = np.exp(-2.0 * math.pi * _column([c.cutoff_hz for c in configs]) * period_s)
+        self._a = np.exp(-2.0 * math.pi * np.array([c.cutoff_hz for c in configs], dtype=float)
+                         * period_s)
         self._y = np.zeros((len(configs), size))
 
     @property
     def a(self) -> Any:
         """Pole of the discrete filter (one per trial in a batch)."""
-        return float(self._a[0, 0]) if self._single else self._a[:, 0]
+        return float(self._a[0]) if self._single else self._a
 
     @property
     def state(self) -> np.ndarray:
@@ -1249,20 +1242,16 @@ class LowPass(_Batched):
         """Set the filter state to zero."""
         self._y.fill(0.0)
 
-    def _filter(self, u: np.ndarray, y: np.ndarray) -> None:
-        """Advance the channels ``y`` with input ``u`` and write the output into ``u``."""
-        _low_pass(u, y, self._a[:, 0])
-
     def filter(self, u: Any) -> np.ndarray:
         """Advance one tick with input ``u`` (all channels) and return the output."""
         values = _rows(u, self._y.shape[1]).copy()
-        self._filter(values, self._y)
+        _low_pass(values, self._y, self._a)
         return self._view(values)
 
     def apply(self, w: _Tick) -> None:
         """Filter the joint torques and the port force accumulated so far, in place (the
         channels are the joints, then the port force's three axes)."""
-        self._filter(w.command, self._y)
+        _low_pass(w.command, self._y, self._a)
 
 
 class HandleGuide:
@@ -1290,18 +1279,10 @@ class HandleGuide:
         self.offset = float(offset)
         self.stiffness = float(stiffness)
         self.damping = float(damping)
-        self._k_normal = -self.stiffness * self.normal
-        self._b_normal = -self.damping * self.normal
-        self._k_offset = -self.stiffness * self.offset
-
-    def force(self, x_h: np.ndarray, v_h: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """The guide's force on each handle (N x 3 positions, m, and velocities, m/s), N, into
-        ``out``."""
-        push = x_h @ self._k_normal
-        push += v_h @ self._b_normal
-        push -= self._k_offset
-        np.multiply(push[:, None], self.normal, out=out)
-        return out
+        self.terms = np.concatenate((-self.stiffness * self.normal, -self.damping * self.normal,
+                                     [-self.stiffness * self.offset], self.normal))
+        """``-K n, -B n, -K offset, n`` (10 values): the guide as the chain's command kernel
+        evaluates it."""
 
 
 # -- the chain ------------------------------------------------------------------------------
@@ -1372,14 +1353,8 @@ class ControllerChain:
     def __init__(self, config: Any, device: Any, object_mass_kg: Any = None,
                  guide: HandleGuide | None = None) -> None:
         configs, single = _as_batch(config)
-        self._guide = guide
-        # the guide's terms for the command kernel: -K n, -B n, -K offset, n
-        self._guide_terms = np.zeros(10)
-        if guide is not None:
-            self._guide_terms[:3] = guide._k_normal
-            self._guide_terms[3:6] = guide._b_normal
-            self._guide_terms[6] = guide._k_offset
-            self._guide_terms[7:] = guide.normal
+        self._has_guide = guide is not None
+        self._guide_terms = guide.terms if guide is not None else np.zeros(10)
         structure = chain_structure(configs[0])
         for trial, other in enumerate(configs[1:], start=2):
             if chain_structure(other) != structure:
@@ -1435,9 +1410,12 @@ class ControllerChain:
                 raise TypeError(f"unknown stage {first!r}")
             if isinstance(stage, _Coupling):
                 self.needs_object = True
-                coupling_stiffness += stage._k[:, 0]
+                coupling_stiffness += stage._k
             self.stages.append(stage)
         self._apply = [stage.apply for stage in self.stages]
+        # the passivity controller's damping is inside the coupling: the object feels it too
+        self._object_feels_passivity = (self._passivity is not None
+                                        and self._passivity.observes_coupling)
         self.coupling_stiffness = coupling_stiffness
         """Total stiffness of the chain's couplings per trial, N/m (N values)."""
 
@@ -1468,8 +1446,8 @@ class ControllerChain:
         """
         w = self._w
         m = self._m
-        w.q[...] = _rows(q, w.n) if self._single else q
-        w.qd[...] = _rows(qd, w.n) if self._single else qd
+        w.q[...] = q  # (one trial's vector broadcasts into its row)
+        w.qd[...] = qd
         if not m.identity:
             np.matmul(w.q, m.s.T, out=w.theta)
             np.matmul(w.qd, m.s.T, out=w.theta_d)
@@ -1491,17 +1469,16 @@ class ControllerChain:
             w.has_object = True
         else:
             w.has_object = False
-        _begin_tick(jac, w.qd, w.v_h, w.command, w.tau_parts, w.force_coupling)
+        _begin_tick(jac, w.qd, w.v_h, w.command, w.tau_parts, w.port_parts)
         for apply in self._apply:
             apply(w)
 
         # Command tau + J^T (f_port + f_guide), saturated joint by joint; the handle forces.
+        _command(w.f, w.x_h, w.v_h, self._has_guide, self._guide_terms, w.jac, w.tau,
+                 self._limit, w.tau_parts, w.tau_requested, w.saturated, w.p, w.force_parts,
+                 w.force_guide, w.force_coupling, w.force_passivity, w.force_object,
+                 self._object_feels_passivity, w.scratch)
         pc = self._passivity
-        _command(w.f, w.x_h, w.v_h, self._guide is not None, self._guide_terms, w.jac, w.tau,
-                 self._limit,
-                 w.tau_parts, w.tau_requested, w.tau_requested_cut, w.saturated, w.p,
-                 w.force_parts, w.force_guide, w.force_coupling, w.force_passivity,
-                 w.force_object, pc is not None and pc.observes_coupling, w.scratch)
         if pc is not None:
             pc.deliver(w)
         return self.output
@@ -1520,9 +1497,9 @@ def _cofactors3(a: np.ndarray, out: np.ndarray) -> float:
 
 
 @kernel
-def _command(f, x_h, v_h, has_guide, guide, jac, tau, limit, tau_parts, tau_req, cut, saturated, p,
+def _command(f, x_h, v_h, has_guide, guide, jac, tau, limit, tau_parts, tau_req, saturated, p,
              force_parts, force_guide, force_coupling, force_passivity, force_object,
-             observes_coupling, scratch):
+             object_feels_passivity, scratch):
     """The end of a tick of :meth:`ControllerChain.compute`, trial by trial: the guide's force,
     the command ``tau + J^T (f_port + f_guide)``, the force map ``P = (J J^T)^-1 J`` (``J^-T``
     for three joints; least squares at a singular posture), saturation joint by joint (its cut
@@ -1585,7 +1562,6 @@ def _command(f, x_h, v_h, has_guide, guide, jac, tau, limit, tau_parts, tau_req,
             if sent > limit[c]:
                 sent = limit[c]
             tau_parts[i, c, 3] = sent
-            cut[i, c] = sent != requested
             any_cut = any_cut or sent != requested
         saturated[i] = any_cut
         if any_cut:  # the cut comes off the port force: the observer books what is sent
@@ -1601,15 +1577,8 @@ def _command(f, x_h, v_h, has_guide, guide, jac, tau, limit, tau_parts, tau_req,
                     s += tau_parts[i, c, part] * p[i, r, c]
                 force_parts[i, part, r] = s
         for r in range(3):
-            if observes_coupling:  # the controller's damping is inside the coupling
+            if object_feels_passivity:  # the controller's damping is inside the coupling
                 force_object[i, r] = -(force_coupling[i, r] + force_passivity[i, r])
             else:
                 force_object[i, r] = -force_coupling[i, r]
 
-
-def _cofactors(a: np.ndarray) -> np.ndarray:
-    """Cofactor matrices of a batch of 3 x 3 matrices (N x 3 x 3): row ``r`` is the cross
-    product of rows ``r + 1`` and ``r + 2`` (cyclic), so ``a @ cof.T = det(a) I``."""
-    d = np.concatenate((a, a), axis=1)
-    d = np.concatenate((d, d), axis=2)  # cyclic shifts of rows and columns are now slices
-    return d[:, 1:4, 1:4] * d[:, 2:5, 2:5] - d[:, 1:4, 2:5] * d[:, 2:5, 1:4]

@@ -480,17 +480,12 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     per_tick = 1.0 / period
     objects = np.zeros((trials, 5))  # x, y, angle, vx, vy of each object (scene)
     x_o, v_o = np.zeros((trials, 3)), np.zeros((trials, 3))  # their grasp points, world
-
-    def grasp_points() -> tuple[np.ndarray, np.ndarray]:
-        """Grasp points' positions (m) and velocities (m/s), world, after the last scene
-        step (a frozen trial's object keeps its last values)."""
-        _grasp_points(scene.sample, scene_axes, grasp_offset, objects, x_o, v_o)
-        return x_o, v_o
+    scene_force = np.zeros((trials, 2))  # the couplings' force on each object, scene x, y
 
     # The participant grasps the handle before the movement: the controller runs on the arm at
     # rest until its low-pass has settled (the arm does not move; the observer books nothing).
     q_rest, qd_rest = arms.sample()
-    x_o, v_o = grasp_points()
+    _grasp_points(scene.sample, scene_axes, grasp_offset, objects, x_o, v_o)
     for _ in range(_settle_ticks(ctrl)):
         chain.compute(q_rest, qd_rest, x_o, v_o)
 
@@ -503,19 +498,21 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     f_sum = np.zeros((trials, 3))  # the mean muscle force over the last tick
     previous_v = np.zeros((trials, 3))  # v(k) of the last tick: its hand force needs v(k+1)
     awaiting_hand_force = active.copy()  # the trials whose last row awaits its hand force
+    alive = np.ones(trials, dtype=bool)  # active in this tick and their arms not diverged
     running = trials  # how many are active
     out = chain.output
     for k in range(n_max):
         qm, qde = arms.sample()
-        x_o, v_o = grasp_points()
+        _grasp_points(scene.sample, scene_axes, grasp_offset, objects, x_o, v_o)
         chain.compute(qm, qde, x_o, v_o)
         tau_cmd = out.tau
         if np.count_nonzero(out.saturated):
             saturated_ticks += out.saturated & active
-        scene.step(out.force_object @ scene_axes.T, period)  # on the objects, scene x, y
+        np.matmul(out.force_object, scene_axes.T, out=scene_force)
+        scene.step(scene_force, period)
         row = table[k]
         xh, vh = row[:, _HX:_HX + 3], row[:, _HV:_HV + 3]  # the handle at the tick's start
-        alive = active.copy()
+        np.copyto(alive, active)
         for j in range(substeps):
             x_true, v_true = arms.handle_motion()
             f_hand = hands.update(k * substeps + j, x_true, v_true)
@@ -807,8 +804,8 @@ def run_pick_place_batch(params: list[FrictionTrialParams], participant: Carrier
     The trials are physically independent (each its own arm, scene and planned path); those
     with the same arm, scene, task and controller structure (:func:`_batch_key`) run as one
     batch, each with its own chain parameters. Every trial's result is what
-    :func:`run_pick_place` gives for it alone, to rounding (the batch reorders no arithmetic
-    within a trial but evaluates some of it through other numpy and Pinocchio routines).
+    :func:`run_pick_place` gives for it alone, to rounding (the batch evaluates some of a trial's
+    arithmetic through other routines: Pinocchio's batched dynamics).
 
     Parameters
     ----------

@@ -1,7 +1,8 @@
 """How the simulation's per-tick arithmetic is compiled.
 
-A controller tick at 1 kHz in Python costs about a microsecond per call, whether the call works on
-three numbers or fifty. The arithmetic between the library calls of a tick (Pinocchio's
+A controller tick at 1 kHz in Python costs about as much per call whether the call works on three
+numbers or fifty (a microsecond or two: ``benchmarks/trial_loop.py`` prints the library calls'
+cost). The arithmetic between the library calls of a tick (Pinocchio's
 dynamics, pymunk's step) therefore runs in small compiled functions that loop over the trials of
 a batch: :func:`kernel` compiles them with numba.
 
@@ -15,7 +16,8 @@ a batch: :func:`kernel` compiles them with numba.
 * ``NUMBA_DISABLE_JIT=1`` runs the kernels as plain Python, for a debugger or a coverage tool.
 
 The kernels keep the order of the floating-point operations their formulas are written in; they
-allocate nothing (their outputs and scratch arrays are the callers' preallocated buffers).
+allocate nothing (their outputs and scratch arrays are the callers' preallocated buffers) but
+the least-squares fallback at a singular posture.
 """
 
 from __future__ import annotations
