@@ -216,12 +216,13 @@ class ArmDevice:
         The Pinocchio model (armature and gravity set) and the workspace of the model terms
         (:meth:`mass_matrix`, :meth:`handle_jacobian`, ...).
 
+    joint_map : numpy.ndarray
+        ``S`` with Pinocchio's ``theta = S q`` (``model.nv`` x number of device joints).
+
     Notes
     -----
     The state, the sensing and the integrator are those of one arm of an :class:`ArmBatch` the
     device builds for itself (given the new model by :meth:`add_handle_mass`, keeping the state).
-    joint_map : numpy.ndarray
-        ``S`` with Pinocchio's ``theta = S q`` (``model.nv`` x number of device joints).
     """
 
     def __init__(self, config: ArmDeviceConfig, velocity_filter_hz: float | None,
@@ -556,7 +557,8 @@ class ArmBatch:
 
     ``pin.abaInParallel`` evaluates ABA in Pinocchio's WORLD convention, ``pin.aba`` in the LOCAL
     one (as Pinocchio's other algorithms, e.g. the RNEA of :meth:`ArmDevice.inverse_dynamics`);
-    the accelerations differ by rounding, about 1e-13 relative.
+    the accelerations differ by rounding (3e-15 relative on the Virtuose, 8e-14 on the 7-DOF arm
+    in a one-off comparison, which no test repeats).
     """
 
     _THREADS = 1
@@ -740,7 +742,7 @@ class ArmBatch:
         Both are read-only views of the batch's buffers, overwritten by the next :meth:`sample`
         or :meth:`reset`.
         """
-        # (the state is finite: a diverged arm keeps its last)
+        # (non-finite angles pass through; a diverged arm keeps its last finite state)
         _sample(self._rows[0], self._resolution, self._since_sample,
                 -1.0 if self._filter_rad_s is None else self._filter_rad_s,
                 self._q_measured, self._qd_estimated)
@@ -810,9 +812,10 @@ class ArmBatch:
             np.logical_not(diverged, out=live)
             if active is not None:
                 live &= active
-            if not np.count_nonzero(live):  # nothing to integrate
+            live_arms = np.count_nonzero(live)
+            if not live_arms:  # nothing to integrate
                 return self._alive_out
-            every = np.count_nonzero(live) == self.n
+            every = live_arms == self.n
         push = self._hold_inputs(tau, f_hand)
         at_state, at_stage = self._at_state, self._at_stage
         if not every:  # the Jacobians and, arm by arm, the dynamics of the live arms only

@@ -55,7 +55,7 @@ change), and :meth:`PickPlaceScene.reset` builds a fresh space, so no cached con
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal, NamedTuple
+from typing import Annotated, Any, Callable, Literal, NamedTuple
 
 import numpy as np
 import pymunk
@@ -104,7 +104,7 @@ PHASES: tuple[str, ...] = ("start", "lifted", "above_cylinder", "past_cylinder",
 
 _Finite = Annotated[float, Field(allow_inf_nan=False)]
 
-_OBJECT, _TABLE, _CYLINDER = 1, 2, 3  # collision types
+_TABLE, _CYLINDER, _OBJECT = 1, 2, 3  # collision types (trial i's object: _OBJECT + i)
 _TABLE_HALF_LENGTH_M = 1.0  # table extent either side of the cylinder
 _TABLE_RADIUS_M = 0.01  # half thickness of the table segment; its top is table_height
 _X, _Y, _ANGLE, _VX, _VY, _OMEGA, _TFX, _TFY, _CFX, _CFY = range(len(SAMPLE_FIELDS))
@@ -278,8 +278,9 @@ _STATE_COLUMNS = np.array(_columns(pymunk.batch.get_body_layout(_STATE_FIELDS), 
 _FORCE_LAYOUT = pymunk.batch.get_body_layout(_FORCE_FIELDS)
 _FORCE_COLUMNS = np.array(_columns(_FORCE_LAYOUT, ((_B.FORCE, 0), (_B.FORCE, 1),
                                                    (_B.TORQUE, 0))))
-_FORCE_XY = (slice(int(_FORCE_COLUMNS[0]), int(_FORCE_COLUMNS[0]) + 2)
-             if _FORCE_COLUMNS[1] == _FORCE_COLUMNS[0] + 1 else _FORCE_COLUMNS[0:2])
+if _FORCE_COLUMNS[1] != _FORCE_COLUMNS[0] + 1:
+    raise RuntimeError("pymunk's batch API no longer keeps a body's force as two adjacent floats")
+_FORCE_XY = slice(int(_FORCE_COLUMNS[0]), int(_FORCE_COLUMNS[0]) + 2)
 _TORQUE = int(_FORCE_COLUMNS[2])
 
 
@@ -345,9 +346,9 @@ class PickPlaceScene:
         self.cylinder_force = self.sample[..., _CFX:_CFY + 1]
         self.table_force.flags.writeable = False
         self.cylinder_force.flags.writeable = False
-        # per trial: table x, y, cylinder x, y impulses and table, cylinder contact counts, over
-        # a tick (written by the contact callbacks)
-        self._impulses = np.zeros((n, 6))
+        # per trial: table x, y and cylinder x, y impulses and the cylinder contacts over a tick
+        # (written by the contact callbacks)
+        self._impulses = np.zeros((n, 5))
         self._touched = [False, False]  # any contact this tick, any with the cylinder
         self._active = np.ones(n, dtype=bool)
         self._picked_up = np.zeros(n, dtype=bool)
@@ -402,36 +403,40 @@ class PickPlaceScene:
                   if cfg.object_rotates else math.inf)
         apart = pymunk.ShapeFilter(group=_OBJECTS_APART)
         bodies, boxes = [], []
-        for _ in range(self.trials):
+        for i in range(self.trials):
             body = pymunk.Body(cfg.object_mass, moment)
             box = pymunk.Poly.create_box(body, (cfg.object_width, cfg.object_height))
             box.friction = box.elasticity = 1.0
-            box.collision_type = _OBJECT
+            box.collision_type = _OBJECT + i  # its own contact handlers: no lookup per contact
             box.filter = apart
             space.add(body, box)
             bodies.append(body)
             boxes.append(box)
-        trial_of = {box: i for i, box in enumerate(boxes)}
-        impulses, touched = self._impulses, self._touched
+        touched = self._touched
 
-        def on_table(arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-            j = arbiter.total_impulse
-            row = impulses[trial_of[arbiter.shapes[0]]]
-            row[0] += j.x
-            row[1] += j.y
-            row[4] += 1
-            touched[0] = True
+        def contact_handlers(row: np.ndarray) -> tuple[Callable, Callable]:
+            """Post-solve callbacks of one trial's object on the table and on the cylinder,
+            adding the contact impulses into its ``row`` of :attr:`_impulses`."""
 
-        def on_cylinder(arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-            j = arbiter.total_impulse
-            row = impulses[trial_of[arbiter.shapes[0]]]
-            row[2] += j.x
-            row[3] += j.y
-            row[5] += 1
-            touched[0] = touched[1] = True
+            def on_table(arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+                j = arbiter.total_impulse
+                row[0] += j.x
+                row[1] += j.y
+                touched[0] = True
 
-        space.on_collision(_OBJECT, _TABLE, post_solve=on_table)
-        space.on_collision(_OBJECT, _CYLINDER, post_solve=on_cylinder)
+            def on_cylinder(arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+                j = arbiter.total_impulse
+                row[2] += j.x
+                row[3] += j.y
+                row[4] += 1
+                touched[0] = touched[1] = True
+
+            return on_table, on_cylinder
+
+        for i, row in enumerate(self._impulses):
+            on_table, on_cylinder = contact_handlers(row)
+            space.on_collision(_OBJECT + i, _TABLE, post_solve=on_table)
+            space.on_collision(_OBJECT + i, _CYLINDER, post_solve=on_cylinder)
         self.space, self.bodies, self.table_shape, self.cylinder_shape, self.object_shapes = (
             space, bodies, table, cylinder, boxes)
         # The batch API reads and writes the bodies in the space's own order.
@@ -440,14 +445,15 @@ class PickPlaceScene:
         native = list(memoryview(ids.int_buf()).cast("P"))  # the static body's too
         record = {body_id: r for r, body_id in enumerate(native)}
         self._records = len(native)
-        of_trial = np.array([record[body.id] for body in bodies])
-        first = int(of_trial[0])
-        # The trials' records, as a slice when they are in order (the usual case) or by index.
-        in_order = np.array_equal(of_trial, np.arange(first, first + self.trials))
-        self._trial_records: Any = slice(first, first + self.trials) if in_order else of_trial
-        self._trial_rows = of_trial.astype(np.int64)
+        self._trial_rows = np.array([record[body.id] for body in bodies], dtype=np.int64)
+        first = int(self._trial_rows[0])
+        if not np.array_equal(self._trial_rows, np.arange(first, first + self.trials)):
+            raise RuntimeError("pymunk's batch API lists the objects' bodies out of the order "
+                               "they were added in (pymunk is pinned at 7.4.0, which keeps it)")
         self._force_buffer = pymunk.batch.Buffer()
         self._force_records = np.zeros((self._records, _FORCE_LAYOUT.float_stride))
+        self._trial_forces = self._force_records[first:first + self.trials]
+        """The trials' rows of the force records (a view)."""
         self._torqued = False  # whether a torque was set (else the records hold zero)
         self._force_buffer.set_float_buf(self._force_records.reshape(-1))
 
@@ -518,13 +524,11 @@ class PickPlaceScene:
         """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be a positive period, got {dt}")
-        records = self._force_records[self._trial_records]  # a view for a slice
+        records = self._trial_forces
         records[:, _FORCE_XY] = force
         if torque is not None or self._torqued:
             records[:, _TORQUE] = 0.0 if torque is None else torque
             self._torqued = torque is not None
-        if not isinstance(self._trial_records, slice):
-            self._force_records[self._trial_records] = records
         n = self.config.substeps
         h = dt / n
         space, buffer, set_bodies = self.space, self._force_buffer, pymunk.batch.set_space_bodies
@@ -560,7 +564,7 @@ class PickPlaceScene:
             self._flags_set = np.count_nonzero((self._picked_up & self._over_cylinder)
                                                | ~active) == n
         if self._touched[1]:
-            self._cylinder_touched |= active & (self._impulses[:, 5] > 0)
+            self._cylinder_touched |= active & (self._impulses[:, 4] > 0)
 
     def _extents(self, angle: Any) -> tuple[Any, Any]:
         """Half width and half height of the object's axis-aligned bounding box at ``angle``

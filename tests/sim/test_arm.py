@@ -299,7 +299,10 @@ def test_batch_of_one_is_the_checked_path(name):
     """Reference: the checked public methods on a twin device. A batch of one arm built from the
     device (its sample, its handle_motion, whose Jacobian the next step reuses, and its step with
     the device's sub-steps) gives the states, encoder readings and handle motion of ``sample``,
-    ``handle_position``, ``handle_jacobian @ qd`` and ``step``."""
+    ``handle_position``, ``handle_jacobian @ qd`` and ``step``. The device's own state and step
+    are a batch of one too, so for those this checks the sub-stepping and the input checks of
+    ``ArmDevice.step``; the handle's position and velocity come from the device's separate
+    Pinocchio calls."""
     checked = _device(name, 50.0)
     batch = ArmBatch(checked, 1)
     _start(checked, 3)
