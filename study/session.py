@@ -220,12 +220,8 @@ def run_planned_trials(protocol: Protocol, participant: Any, questions: list,
 
     Parameters
     ----------
-    protocol : Protocol
-        The study.
-    participant : object
-        The participant model (:func:`draw_participant`).
-    questions : list
-        The protocol's questions.
+    protocol, participant, questions
+        As for :func:`run_planned_trial`.
     planned : list of PlannedTrial
         Consecutive trials of the participant's session, in order.
     reference : dict or None
