@@ -1,4 +1,4 @@
-"""What the first run on a machine pays to compile the simulation's kernels (study.sim.kernels).
+"""What the first run on a machine pays to compile the simulation's kernels (study.kernels).
 
 Runs one virtual trial of the friction study (condition C8, alone) in two fresh Python
 processes that share an empty numba cache directory (``NUMBA_CACHE_DIR``, which numba prefers to
@@ -28,8 +28,9 @@ from study.session import draw_participant
 protocol = load_protocol(Path({protocol!r}))
 params = protocol.trial_params(protocol.conditions[-1])
 participant = draw_participant(protocol, 0)
+simulate = protocol.task.simulator()
 start = time.perf_counter()
-protocol.task.run(params, participant, list(protocol.questions), np.random.default_rng(2))
+simulate(params, participant, np.random.default_rng(2))
 print(time.perf_counter() - start)
 """
 

@@ -38,15 +38,13 @@ import numpy as np
 import pinocchio as pin
 import pymunk
 
+from study.control.chain import ControllerChain
+from study.control.stage_configs import GravityCompensationConfig, ModelBasedCompensationConfig
+from study.devices.arm import ArmDevice
+from study.environments.pick_place import PickPlaceScene
+from study.environments.pick_place_config import SCENE_X_AXIS, SCENE_Y_AXIS
 from study.protocol import load_protocol, make_plan
 from study.session import draw_participant, run_real_trials
-from study.sim.arm import ArmDevice
-from study.sim.controllers import (
-    ControllerChain,
-    GravityCompensationConfig,
-    ModelBasedCompensationConfig,
-)
-from study.sim.pick_place import SCENE_X_AXIS, SCENE_Y_AXIS, PickPlaceScene
 from timing import best_of, per_call, recording_cost
 
 PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "friction_compensation.yaml"
@@ -100,9 +98,11 @@ def main() -> None:
     virtual = [t for _, t, _ in pending]
     references = [r for _, _, r in pending]
     batch_params = [protocol.trial_params(t.condition) for t in virtual]
+    # the physics (the answers, drawn after it from the same generators, are not timed)
+    simulate, simulate_batch = task.simulator(), task.batch_simulator()
 
     def batch():
-        return task.run_batch(batch_params, participant, questions,
+        return simulate_batch(batch_params, participant,
                               [np.random.default_rng(t.seed) for t in virtual], references)
 
     batch_results = batch()
@@ -114,8 +114,7 @@ def main() -> None:
     ctrl, env = params.controller, params.environment
 
     def trial():
-        return task.run(params, participant, questions, np.random.default_rng(2),
-                        reference=references[0])
+        return simulate(params, participant, np.random.default_rng(2), reference=references[0])
 
     result = trial()
     n = result.n_samples

@@ -13,7 +13,7 @@ import numpy as np
 
 from study.protocol import load_protocol
 from study.session import draw_participant
-from study.sim.virtual_wall import VirtualWall
+from study.environments.virtual_wall import VirtualWall
 from timing import best_of, recording_cost
 
 PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "virtual_wall.yaml"
@@ -24,12 +24,12 @@ def main() -> None:
     condition = protocol.conditions[-1]
     params = protocol.trial_params(condition)
     participant = draw_participant(protocol, 0)
-    questions = list(protocol.questions)
     task = protocol.task
-    result = task.run(params, participant, questions, np.random.default_rng(1))
+    simulate = task.simulator()  # the physics; the answers after it are not timed
+    result = simulate(params, participant, np.random.default_rng(1))
     n = result.n_samples
 
-    loop = best_of(lambda: task.run(params, participant, questions, np.random.default_rng(1)))
+    loop = best_of(lambda: simulate(params, participant, np.random.default_rng(1)))
     wall = VirtualWall(params.environment, params.controller.period_s)
     xs = np.linspace(-0.01, 0.01, n).tolist()
     query = best_of(lambda: [wall.penetration(x) for x in xs])

@@ -122,10 +122,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE.png", help="write the power curve (one per dv for "
                                                      "--protocol: FILE_dv.png)")
 
-    p = sub.add_parser("report", help="Tables 2 and 3 and Figs. 8 and 9 of the friction study "
-                                      "beside the paper's (writes DIR/report.md, figure8.png, "
-                                      "figure9.png)")
-    p.add_argument("folder", metavar="DIR", help="run folder of the friction study")
+    p = sub.add_parser("report", help="the run's study report (the protocol's report: key, its "
+                                      "study's or task's registered report, else the generic "
+                                      "one; writes DIR/report.md and its tables and figures)")
+    p.add_argument("folder", metavar="DIR", help="run folder")
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
     sub.add_parser("schema", help="print the JSON Schema of the protocol format")
@@ -278,7 +278,7 @@ def _cmd_posthoc(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    from study.stats.run_folder import analyze_run, posthoc_run
+    from study.analysis import analyze_run, posthoc_run
 
     folder = Path(args.folder)
     results = analyze_run(folder, drop_incomplete=args.drop_incomplete)
@@ -294,8 +294,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         _print_anova(results, False, single=False)
         _print_posthoc(followups)
     if args.plots:
-        from study.stats.figures import plot_run
-        from study.stats.publish import write_tables
+        from study.reports.figures import plot_run
+        from study.reports.tables import write_tables
 
         formats = ("png", "svg") if args.svg else ("png",)
         written = write_tables(results, folder, correction=args.correction)
@@ -307,7 +307,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def _cmd_power(args: argparse.Namespace) -> int:
-    from study.stats.power import design_power, power_curve, power_table
+    from study.reports.power_curve import power_curve
+    from study.stats.power import design_power, power_table
 
     if args.design is not None:
         missing = [flag for flag, value in (("--mu", args.mu), ("--sd", args.sd), ("--r", args.r))
@@ -345,17 +346,25 @@ def _cmd_power(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from study.stats.report import build_report, write_report
+    from study.errors import RunFolderError
+    from study.plugins import resolve
+    from study.protocol.load import load_spec
+    from study.reports.registry import report_for
+    from study.run_folder import PROTOCOL_FILE
 
     folder = Path(args.folder)
-    report = build_report(folder)
+    protocol_file = folder / PROTOCOL_FILE
+    if not protocol_file.is_file():
+        raise RunFolderError(f"{folder}: no {PROTOCOL_FILE} (is it a run folder?)")
+    spec, _ = load_spec(protocol_file)
+    chosen = report_for(spec.report, spec.study, str(spec.task.get("type")))
+    report = resolve(chosen.write)(folder)
     _warn(report.results)
-    written = write_report(folder, report=report)
     if args.json:
         print(json.dumps(report.to_dict(), indent=2))
     else:
         _out.print(report.render())
-    _err.print(f"wrote {', '.join(map(str, written))}", markup=False)
+    _err.print(f"{chosen.name} report; wrote {', '.join(map(str, report.files))}", markup=False)
     return 0
 
 

@@ -13,6 +13,7 @@ __all__ = [
     "DataError",
     "RunFolderError",
     "RecordingError",
+    "PluginError",
 ]
 
 
@@ -61,3 +62,8 @@ class RunFolderError(StudyError, FileExistsError):
 
 class RecordingError(StudyError, OSError):
     """A recording file cannot be read or repaired."""
+
+
+class PluginError(StudyError, ImportError):
+    """A plug-in (an entry point of another distribution) cannot be loaded or breaks its
+    contract."""

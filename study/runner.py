@@ -15,8 +15,6 @@ trial's recording is on disk. When the run ends the file is rewritten in plan or
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import multiprocessing
 import os
@@ -37,9 +35,11 @@ from study.protocol.load import Protocol
 from study.protocol.plan import plan_csv
 from study.protocol.schedule import Plan
 from study.recording import is_complete
-from study.session import SessionJob, recording_path, run_session, trial_columns
+from study.run_folder import (MANIFEST_FILE, PLAN_FILE, PROTOCOL_FILE, TRIALS_FILE, atomic_write,
+                              csv_line, read_trial_rows, recording_path, trial_columns)
+from study.session import SessionJob, run_session
 
-__all__ = ["RunSummary", "run_study", "read_trial_rows"]
+__all__ = ["RunSummary", "run_study"]
 
 _PACKAGES = ("numpy", "scipy", "pandas", "statsmodels", "pymunk", "pin", "mcap", "pydantic")
 
@@ -60,15 +60,6 @@ class RunSummary:
     """Trials of the whole run whose simulation diverged."""
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", encoding="utf-8", newline="") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
 def _versions() -> dict[str, str]:
     out = {"study": __version__, "python": platform.python_version()}
     for name in _PACKAGES:
@@ -83,31 +74,6 @@ def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
-def read_trial_rows(path: Path, columns: list[str]) -> list[dict[str, str]]:
-    """Rows of a ``trials.csv``, dropping a last line cut short by a crash.
-
-    Raises
-    ------
-    RunFolderError
-        If the header is not ``columns``.
-    """
-    text = path.read_text(encoding="utf-8")
-    if text and not text.endswith("\n"):
-        text = text[: text.rfind("\n") + 1]
-        _atomic_write(path, text)
-    reader = csv.DictReader(io.StringIO(text))
-    if reader.fieldnames is not None and list(reader.fieldnames) != columns:
-        raise RunFolderError(f"{path}: its columns are not those of this protocol; it belongs "
-                             "to another run")
-    return list(reader)
-
-
-def _csv_line(row: dict[str, str], columns: list[str]) -> str:
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow([row[c] for c in columns])
-    return buf.getvalue()
-
-
 def _prepare(folder: Path, protocol: Protocol, plan: Plan, resume: bool, force: bool,
              columns: list[str]) -> tuple[list[dict[str, str]], dict[str, Any]]:
     """Make ``folder`` ready; returns the rows already done and the manifest to update."""
@@ -116,7 +82,7 @@ def _prepare(folder: Path, protocol: Protocol, plan: Plan, resume: bool, force: 
     occupied = folder.exists() and any(folder.iterdir())
     if folder.exists() and not folder.is_dir():
         raise RunFolderError(f"{folder}: exists and is not a folder")
-    manifest_path = folder / "manifest.json"
+    manifest_path = folder / MANIFEST_FILE
     if occupied and not (resume or force):
         raise RunFolderError(f"{folder}: the folder is not empty; use --resume to finish the run "
                              "in it or --force to replace it")
@@ -136,18 +102,18 @@ def _prepare(folder: Path, protocol: Protocol, plan: Plan, resume: bool, force: 
         "trials_planned": len(plan.trials), "versions": _versions(), "status": "running",
         "runs": [],
     }
-    _atomic_write(folder / "protocol.yaml", protocol.text)
-    _atomic_write(folder / "plan.csv", plan_csv(plan))
-    _atomic_write(folder / "trials.csv", _csv_line({c: c for c in columns}, columns))
+    atomic_write(folder / PROTOCOL_FILE, protocol.text)
+    atomic_write(folder / PLAN_FILE, plan_csv(plan))
+    atomic_write(folder / TRIALS_FILE, csv_line({c: c for c in columns}, columns))
     return [], manifest
 
 
 def _check_resumable(folder: Path, protocol: Protocol, plan: Plan,
                      columns: list[str]) -> tuple[list[dict[str, str]], dict[str, Any]]:
     try:
-        manifest = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
-        copied = (folder / "protocol.yaml").read_text(encoding="utf-8")
-        planned = (folder / "plan.csv").read_text(encoding="utf-8")
+        manifest = json.loads((folder / MANIFEST_FILE).read_text(encoding="utf-8"))
+        copied = (folder / PROTOCOL_FILE).read_text(encoding="utf-8")
+        planned = (folder / PLAN_FILE).read_text(encoding="utf-8")
     except (OSError, ValueError) as exc:
         raise RunFolderError(f"{folder}: not a resumable run folder ({exc})") from None
     if copied != protocol.text:
@@ -158,10 +124,10 @@ def _check_resumable(folder: Path, protocol: Protocol, plan: Plan,
                              "these options (--participants, --seed, --set must be as before: "
                              f"{manifest.get('participants')} participants, seed "
                              f"{manifest.get('seed')}, overrides {manifest.get('overrides')})")
-    trials = folder / "trials.csv"
+    trials = folder / TRIALS_FILE
     rows = read_trial_rows(trials, columns) if trials.exists() else []
     if not trials.exists():
-        _atomic_write(trials, _csv_line({c: c for c in columns}, columns))
+        atomic_write(trials, csv_line({c: c for c in columns}, columns))
     return rows, manifest
 
 
@@ -233,18 +199,18 @@ def run_study(protocol: Protocol, plan: Plan, folder: str | Path, *, resume: boo
     run_record = {"started_utc": _now(), "resumed": bool(rows) or resume, "jobs": jobs}
     manifest["status"] = "running"
     manifest["runs"].append(run_record)
-    _atomic_write(folder / "manifest.json", json.dumps(manifest, indent=2) + "\n")
+    atomic_write(folder / MANIFEST_FILE, json.dumps(manifest, indent=2) + "\n")
 
     finished = already
     total = len(plan.trials)
     all_rows = list(rows)
     if progress is not None:
         progress(finished, total)
-    trials_csv = open(folder / "trials.csv", "a", encoding="utf-8", newline="")
+    trials_csv = open(folder / TRIALS_FILE, "a", encoding="utf-8", newline="")
 
     def record(row: dict[str, str]) -> None:
         nonlocal finished
-        trials_csv.write(_csv_line(row, columns))
+        trials_csv.write(csv_line(row, columns))
         trials_csv.flush()
         os.fsync(trials_csv.fileno())
         all_rows.append(row)
@@ -264,20 +230,20 @@ def run_study(protocol: Protocol, plan: Plan, folder: str | Path, *, resume: boo
         trials_csv.close()
         manifest["status"] = "interrupted"
         run_record["stopped_utc"] = _now()
-        _atomic_write(folder / "manifest.json", json.dumps(manifest, indent=2) + "\n")
+        atomic_write(folder / MANIFEST_FILE, json.dumps(manifest, indent=2) + "\n")
         raise
     trials_csv.close()
 
     order = {(t.participant, str(t.session), str(t.trial)): i for i, t in enumerate(plan.trials)}
     all_rows.sort(key=lambda r: order[(r["participant"], r["session"], r["trial"])])
-    text = _csv_line({c: c for c in columns}, columns) + "".join(_csv_line(r, columns) for r in all_rows)
-    _atomic_write(folder / "trials.csv", text)
+    text = csv_line({c: c for c in columns}, columns) + "".join(csv_line(r, columns) for r in all_rows)
+    atomic_write(folder / TRIALS_FILE, text)
     unstable = sum(r["status"] == "unstable" for r in all_rows)
     manifest["status"] = "complete"
     manifest["trials_finished"] = len(all_rows)
     manifest["trials_unstable"] = unstable
     run_record["finished_utc"] = _now()
-    _atomic_write(folder / "manifest.json", json.dumps(manifest, indent=2) + "\n")
+    atomic_write(folder / MANIFEST_FILE, json.dumps(manifest, indent=2) + "\n")
     return RunSummary(folder, total, already, finished - already, unstable)
 
 

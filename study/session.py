@@ -21,19 +21,12 @@ from study.protocol.load import Protocol
 from study.protocol.plan import condition_label
 from study.protocol.schedule import TRAITS_STREAM, PlannedTrial, seed_sequence
 from study.recording import SessionWriter, copy_messages
-from study.sim.trial import TrialResult
+from study.run_folder import recording_path
+from study.tasks.result import TrialRecord, TrialResult, answer_trial
 
-__all__ = ["SessionJob", "recording_path", "trial_row", "draw_participant", "run_planned_trial",
+__all__ = ["SessionJob", "trial_row", "draw_participant", "answer", "run_planned_trial",
            "run_real_trials", "run_planned_trials", "simulate_trials", "run_session",
-           "trial_columns", "BATCH_TRIALS"]
-
-
-def trial_columns(protocol: Protocol) -> list[str]:
-    """Columns of ``trials.csv`` for ``protocol``, in order."""
-    kind = ["kind"] if protocol.spec.trial.reference != "none" else []
-    return ["participant", "session", "block", "trial", "repetition", "condition", *kind,
-            *protocol.factors, "seed", "status", "duration_s",
-            *(q.name for q in protocol.questions), *protocol.measures, "samples"]
+           "BATCH_TRIALS"]
 
 
 @dataclass(frozen=True)
@@ -55,18 +48,12 @@ class SessionJob:
     rated against it)."""
 
 
-def recording_path(folder: Path, trial: PlannedTrial) -> Path:
-    """``DIR/sub-01/sub-01_ses-01.mcap``."""
-    name = f"{trial.participant}_ses-{trial.session:02d}.mcap"
-    return folder / trial.participant / name
-
-
 def draw_participant(protocol: Protocol, index: int) -> Any:
     """Participant ``index`` of the protocol's population (its own generator), an instance of
     the task's participant model."""
     rng = np.random.default_rng(seed_sequence(protocol.spec.seed, index, TRAITS_STREAM))
-    return protocol.task.participant.draw(protocol.spec.participants.population,
-                                          list(protocol.questions), rng)
+    return protocol.participant_model.model.draw(protocol.spec.participants.population,
+                                                 list(protocol.questions), rng)
 
 
 def _number(value: float) -> str:
@@ -144,6 +131,13 @@ def _event(planned: PlannedTrial, kind: str, protocol: Protocol, result: TrialRe
     }
 
 
+def answer(participant: Any, questions: list, planned: PlannedTrial, record: TrialRecord,
+           rng: np.random.Generator) -> TrialResult:
+    """The planned trial with the participant's answers (:func:`~study.tasks.result.answer_trial`):
+    none for a real reference trial or an unstable one."""
+    return answer_trial(participant, questions, planned.kind, record, rng)
+
+
 def run_planned_trial(protocol: Protocol, participant: Any, questions: list,
                       planned: PlannedTrial,
                       reference: dict[str, float] | None) -> TrialResult:
@@ -164,13 +158,16 @@ def run_planned_trial(protocol: Protocol, participant: Any, questions: list,
         Measures of the real trial just before a virtual one (for tasks with reference trials).
     """
     task = protocol.task
+    simulate = task.simulator()
     rng = np.random.default_rng(planned.seed)
     if planned.kind == "real":
-        return task.run(protocol.reference_params(), participant, questions, rng, kind="real")
-    if task.reference_trials:
-        return task.run(protocol.trial_params(planned.condition), participant, questions, rng,
-                        reference=reference)
-    return task.run(protocol.trial_params(planned.condition), participant, questions, rng)
+        record = simulate(protocol.reference_params(), participant, rng, kind="real")
+    elif task.reference_trials:
+        record = simulate(protocol.trial_params(planned.condition), participant, rng,
+                          reference=reference)
+    else:
+        record = simulate(protocol.trial_params(planned.condition), participant, rng)
+    return answer(participant, questions, planned, record, rng)
 
 
 BATCH_TRIALS = 32
@@ -214,7 +211,7 @@ def run_planned_trials(protocol: Protocol, participant: Any, questions: list,
     :func:`run_planned_trial` gives it in session order.
 
     Real reference trials are simulated first (they need no device), then the virtual trials,
-    each rated against the real trial just before it, through the task's ``run_batch`` when it
+    each rated against the real trial just before it, through the task's ``simulate_batch`` when it
     has one (the trials are physically independent: each has its own generator, device and
     scene).
 
@@ -234,11 +231,14 @@ def run_planned_trials(protocol: Protocol, participant: Any, questions: list,
     """
     task = protocol.task
     results, virtual = run_real_trials(protocol, participant, questions, planned, reference)
-    if task.run_batch is not None and virtual:
-        done = task.run_batch([protocol.trial_params(t.condition) for _, t, _ in virtual],
-                              participant, questions,
-                              [np.random.default_rng(t.seed) for _, t, _ in virtual],
-                              [r if task.reference_trials else None for _, _, r in virtual])
+    simulate_batch = task.batch_simulator()
+    if simulate_batch is not None and virtual:
+        rngs = [np.random.default_rng(t.seed) for _, t, _ in virtual]
+        records = simulate_batch([protocol.trial_params(t.condition) for _, t, _ in virtual],
+                                 participant, rngs,
+                                 [r if task.reference_trials else None for _, _, r in virtual])
+        done = [answer(participant, questions, t, record, rng)
+                for (_, t, _), record, rng in zip(virtual, records, rngs)]
     else:
         done = [run_planned_trial(protocol, participant, questions, t, r) for _, t, r in virtual]
     for (i, _, _), result in zip(virtual, done):

@@ -180,8 +180,9 @@ def twin_study_p_values(pool: ParticipantPool, dv: str, n: int, sims: int,
     if question is not None:
         traits = {k: v[chosen][..., None] for k, v in pool.traits.items()}
         measures = {k: v[chosen] for k, v in pool.measures.items()}
-        values = protocol.task.rate_many(question, measures, traits,
-                                         pool.biases[dv][chosen][..., None], rng).astype(float)
+        model = protocol.participant_model.model
+        values = model.rate_many(question, measures, traits, pool.biases[dv][chosen][..., None],
+                                 rng).astype(float)
     elif dv in pool.measures:
         values = pool.measures[dv][chosen]
     else:

@@ -1,55 +1,17 @@
-"""Shared fixtures: a tiny protocol that runs in a few seconds."""
+"""Shared fixtures: a tiny protocol that runs in a few seconds, and the shipped 1-DOF device.
+
+What the tests import by name lives in :mod:`tests.helpers`.
+"""
 
 from __future__ import annotations
 
-import textwrap
 from pathlib import Path
+from typing import Callable
 
 import pytest
 
-TINY_PROTOCOL = textwrap.dedent("""\
-    study: tiny-wall
-    description: two stiffnesses x two couplings, three participants
-    seed: 7
-    participants:
-      count: 3
-    device:
-      model: one_dof
-    controller:
-      rate_hz: 1000.0
-    environment:
-      type: virtual_wall
-      stiffness: 1000.0
-      damping: 1.0
-      coupling: null
-    task:
-      type: wall_reach
-      hold_s: 0.3
-      time_limit_s: 2.0
-    factors:
-      wall:
-        path: environment.stiffness
-        levels: {soft: 500.0, hard: 2000.0}
-      coupling:
-        path: environment.coupling
-        levels:
-          direct: null
-          coupled: {stiffness: 1500.0, damping: 5.0}
-    conditions: full_factorial
-    repetitions: 2
-    order:
-      within_participant: shuffle_within_repetition
-    trial:
-      questions:
-        stiffness:
-          text: How stiff did the wall feel?
-          scale: [1, 7]
-          feature: felt_stiffness
-    analysis:
-      dvs: [stiffness]
-      within: [wall, coupling]
-      aggregate: mean
-    """)
+from study.devices.one_dof_config import OneDofDeviceConfig
+from tests.helpers import TINY_PROTOCOL, one_dof_device_config
 
 
 @pytest.fixture
@@ -68,3 +30,15 @@ def write_protocol(tmp_path: Path):
         path.write_text(text)
         return path
     return write
+
+
+@pytest.fixture(scope="session")
+def make_device_config() -> Callable[..., OneDofDeviceConfig]:
+    """Build the device of ``device_models/one_dof.yaml``, with field overrides."""
+    return one_dof_device_config
+
+
+@pytest.fixture(scope="session")
+def device_config() -> OneDofDeviceConfig:
+    """The default device of ``device_models/one_dof.yaml`` (frozen, so shared)."""
+    return one_dof_device_config()

@@ -12,7 +12,7 @@ import pytest
 from statsmodels.stats.anova import AnovaRM
 
 from study.cli import main
-from tests.conftest import TINY_PROTOCOL
+from tests.helpers import TINY_PROTOCOL
 
 
 def _study(*args, cwd=None):

@@ -12,33 +12,41 @@ import dataclasses
 import pandas as pd
 import pytest
 
+from study.analysis import analyze_run
 from study.protocol import load_protocol, make_plan
 from study.runner import run_study
-from study.sim import tasks
-from study.sim.trial import TrialResult, run_trial
-from study.stats.run_folder import analyze_run
-from tests.conftest import TINY_PROTOCOL
+from study.tasks import registry
+from study.tasks.registry import task_spec
+from study.tasks.wall_reach.loop import simulate
+from tests.helpers import TINY_PROTOCOL
 
 REFERENCE_PROTOCOL = TINY_PROTOCOL.replace("  questions:", "  reference: real\n  questions:")
+
+_REFERENCES: list = []
+"""The references the virtual trials of :func:`simulate_with_references` got, in order."""
+
+
+def simulate_with_references(params, participant, rng, *, kind="virtual", reference=None):
+    """The wall task's simulate as a task with reference trials: a "real" trial is simulated
+    like any other (the session gives it no answers), and each virtual trial's reference is
+    noted."""
+    record = simulate(params, participant, rng)
+    if kind != "real":
+        _REFERENCES.append(reference)
+    return record
 
 
 @pytest.fixture
 def seen(monkeypatch):
     """Register the wall task with reference trials; returns the references the virtual
     trials were rated against, in the order they ran."""
-    references: list = []
-
-    def run(params, participant, questions, rng, *, kind="virtual", reference=None):
-        result = run_trial(params, participant, questions, rng)
-        if kind == "real":
-            return TrialResult(result.status, result.period_ns, result.samples, result.measures,
-                               {q.name: None for q in questions})
-        references.append(reference)
-        return result
-
-    spec = dataclasses.replace(tasks.TASKS["wall_reach"], reference_trials=True, run=run)
-    monkeypatch.setitem(tasks.TASKS, "wall_reach", spec)
-    return references
+    _REFERENCES.clear()
+    spec = dataclasses.replace(task_spec("wall_reach"), reference_trials=True,
+                               simulate=f"{__name__}:simulate_with_references")
+    # the registry's own table (task_spec and the protocol loader read it)
+    monkeypatch.setitem(registry.REGISTRY._records, "wall_reach", spec)
+    yield _REFERENCES
+    _REFERENCES.clear()
 
 
 def test_wall_task_refuses_reference_trials(write_protocol):

@@ -42,7 +42,7 @@ def _assert_same_recordings(a: Path, b: Path) -> None:
 @pytest.fixture(scope="module")
 def reference_run(tmp_path_factory):
     """One uninterrupted run of the tiny protocol, shared by the comparisons below."""
-    from tests.conftest import TINY_PROTOCOL
+    from tests.helpers import TINY_PROTOCOL
 
     base = tmp_path_factory.mktemp("reference")
     protocol = base / "tiny.yaml"

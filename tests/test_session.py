@@ -51,7 +51,7 @@ def friction():
     return protocol, participant, trials, _one_by_one(protocol, participant, trials)
 
 
-def test_batched_trials_equal_trials_run_one_by_one(friction):
+def test_non_interference_batched_trials_equal_trials_run_one_by_one(friction):
     protocol, participant, trials, alone = friction
     assert [t.kind for t in trials] == ["real", "virtual"] * 3
     assert len({t.condition.name for t in trials if t.kind == "virtual"}) > 1  # a real batch

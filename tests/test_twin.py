@@ -14,7 +14,7 @@ from study.twin import simulate_pool, twin_power, twin_study_p_values
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
-    from tests.conftest import TINY_PROTOCOL
+    from tests.helpers import TINY_PROTOCOL
 
     folder = tmp_path_factory.mktemp("twin")
     path = folder / "tiny.yaml"
@@ -48,10 +48,10 @@ def test_twin_ratings_follow_the_participant_model(tiny, pool):
     protocol, _ = tiny
     participant = draw_participant(protocol, 0)
     trial = make_plan(protocol).for_participant(0)[0]
-    from study.sim.trial import run_trial
+    from study.tasks.wall_reach.loop import simulate
 
-    result = run_trial(protocol.trial_params(trial.condition), participant, list(protocol.questions),
-                       np.random.default_rng(trial.seed))
+    result = simulate(protocol.trial_params(trial.condition), participant,
+                      np.random.default_rng(trial.seed))
     direct = [participant.rate(result.measures, list(protocol.questions), np.random.default_rng(s))["stiffness"]
               for s in range(3000)]
     from study.participants.ordinal import draw_ratings

@@ -82,9 +82,11 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
+from study.participants.minimum_jerk import minimum_jerk_profile
 from study.participants.ordinal import draw_ratings
 from study.participants.population import DrawnParticipant, TraitDistribution
-from study.participants.synthetic import DEFAULT_POPULATION, Question
+from study.participants.contract import Question
+from study.participants.synthetic import DEFAULT_POPULATION
 
 __all__ = [
     "CARRIER_FEATURES",
@@ -139,17 +141,6 @@ FORCE_FLOOR_N = 0.05
 felt at the hand; it only guards the division)."""
 
 
-def _min_jerk(s: float) -> tuple[float, float, float]:
-    """Normalised minimum-jerk position, velocity and acceleration at ``s`` in [0, 1]."""
-    if s <= 0.0:
-        return 0.0, 0.0, 0.0
-    if s >= 1.0:
-        return 1.0, 0.0, 0.0
-    s2 = s * s
-    return (s2 * s * (10.0 - 15.0 * s + 6.0 * s2), s2 * (30.0 - 60.0 * s + 30.0 * s2),
-            s * (60.0 - 180.0 * s + 120.0 * s2))
-
-
 @dataclass(frozen=True)
 class ViaPointReach:
     """A planned transfer in the vertical plane: minimum-jerk per axis through an apex.
@@ -182,14 +173,14 @@ class ViaPointReach:
         """
         (x0, y0), (x1, y1) = self.start, self.end
         d, tv = self.duration, self.via_time
-        p, dp, ddp = _min_jerk(t / d)
+        p, dp, ddp = minimum_jerk_profile(t / d)
         amplitude = x1 - x0
         x, vx, ax = x0 + amplitude * p, amplitude * dp / d, amplitude * ddp / (d * d)
         if t < tv:
             rise, seg, t_seg, base = self.apex - y0, tv, t, y0
         else:
             rise, seg, t_seg, base = y1 - self.apex, d - tv, t - tv, self.apex
-        p, dp, ddp = _min_jerk(t_seg / seg)
+        p, dp, ddp = minimum_jerk_profile(t_seg / seg)
         return (x, base + rise * p, vx, rise * dp / seg, ax, rise * ddp / (seg * seg))
 
     def sample(self, t_s: ArrayLike) -> np.ndarray:
@@ -200,7 +191,7 @@ class ViaPointReach:
         (x0, y0), (x1, y1) = self.start, self.end
         d, tv = self.duration, self.via_time
         out = np.empty((t.size, 6))
-        p, dp, ddp = _min_jerk_array(t / d)
+        p, dp, ddp = minimum_jerk_profile(t / d)
         amplitude = x1 - x0
         out[:, 0] = x0 + amplitude * p
         out[:, 2] = amplitude * dp / d
@@ -209,22 +200,11 @@ class ViaPointReach:
         rise = np.where(rising, self.apex - y0, y1 - self.apex)
         seg = np.where(rising, tv, d - tv)
         base = np.where(rising, y0, self.apex)
-        p, dp, ddp = _min_jerk_array(np.where(rising, t, t - tv) / seg)
+        p, dp, ddp = minimum_jerk_profile(np.where(rising, t, t - tv) / seg)
         out[:, 1] = base + rise * p
         out[:, 3] = rise * dp / seg
         out[:, 5] = rise * ddp / (seg * seg)
         return out
-
-
-def _min_jerk_array(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_min_jerk` on an array of ``s``, element by element with the same arithmetic."""
-    s2 = s * s
-    before, after = s <= 0.0, s >= 1.0
-    rest = before | after
-    p = np.where(rest, np.where(after, 1.0, 0.0), s2 * s * (10.0 - 15.0 * s + 6.0 * s2))
-    dp = np.where(rest, 0.0, s2 * (30.0 - 60.0 * s + 30.0 * s2))
-    ddp = np.where(rest, 0.0, s * (60.0 - 180.0 * s + 120.0 * s2))
-    return p, dp, ddp
 
 
 def _crossing_time(start: float, end: float, via: float, duration: float) -> float:
@@ -235,7 +215,7 @@ def _crossing_time(start: float, end: float, via: float, duration: float) -> flo
     lo, hi = 0.0, 1.0
     for _ in range(60):  # bisection of the monotone 10 s^3 - 15 s^4 + 6 s^5 to 1e-18
         mid = 0.5 * (lo + hi)
-        if _min_jerk(mid)[0] < fraction:
+        if minimum_jerk_profile(mid)[0] < fraction:
             lo = mid
         else:
             hi = mid
@@ -280,6 +260,7 @@ class CarrierParticipant(DrawnParticipant):
     behaviour per trial is drawn from the trial's generator."""
 
     population: ClassVar[Mapping[str, TraitDistribution]] = DEFAULT_CARRIER_POPULATION
+    features: ClassVar[tuple[str, ...]] = CARRIER_FEATURES
 
     def reach(self, start: tuple[float, float], via: tuple[float, float],
               end: tuple[float, float], rng: np.random.Generator,
@@ -332,6 +313,13 @@ class CarrierParticipant(DrawnParticipant):
         values = {"effort_ratio": np.array([ratio]), "profile_mismatch": np.array([mismatch])}
         return {q.name: int(rate_many(q, values, self.traits, self.biases[q.name], rng)[0])
                 for q in questions}
+
+    @staticmethod
+    def rate_many(question: Question, measures: Mapping[str, np.ndarray],
+                  traits: Mapping[str, ArrayLike], bias: ArrayLike,
+                  rng: np.random.Generator) -> np.ndarray:
+        """Answers to one question for many trials at once: :func:`rate_many`."""
+        return rate_many(question, measures, traits, bias, rng)
 
 
 def rate_many(question: Question, measures: Mapping[str, np.ndarray],

@@ -7,9 +7,36 @@ the movement time ``D``.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-__all__ = ["minimum_jerk"]
+__all__ = ["minimum_jerk", "minimum_jerk_profile"]
+
+
+def minimum_jerk_profile(s: Any) -> tuple[Any, Any, Any]:
+    """The normalised minimum-jerk profile ``p(s) = 10 s^3 - 15 s^4 + 6 s^5`` and its first two
+    derivatives, at ``s`` clipped to [0, 1] (at rest before and after the movement).
+
+    Parameters
+    ----------
+    s : float or numpy.ndarray
+        Normalised time ``t / D``; a float gives floats (for loops at the controller rate), an
+        array gives arrays with the same arithmetic, element by element.
+
+    Returns
+    -------
+    p, dp, ddp
+        ``p(s)``, ``dp/ds`` and ``d2p/ds2`` (multiply by the amplitude and by ``1 / D``,
+        ``1 / D^2`` for position, velocity and acceleration).
+    """
+    if isinstance(s, np.ndarray):
+        s = np.clip(s, 0.0, 1.0)
+    else:
+        s = min(max(s, 0.0), 1.0)
+    s2 = s * s  # products only: a float and an array element give the same bits
+    return (s2 * s * (10.0 - 15.0 * s + 6.0 * s2), s2 * (30.0 - 60.0 * s + 30.0 * s2),
+            s * (60.0 - 180.0 * s + 120.0 * s2))
 
 
 def minimum_jerk(t_s: np.ndarray, start_m: float, end_m: float,
@@ -30,6 +57,8 @@ def minimum_jerk(t_s: np.ndarray, start_m: float, end_m: float,
     position_m, velocity_m_s : numpy.ndarray
         Same shape as ``t_s``; before onset the start, after ``D`` the end, at rest.
     """
+    # The polynomial of minimum_jerk_profile, evaluated here in power form on arrays: the
+    # wall-reach results were produced with it (the product form differs in the last bits).
     s = np.clip(np.asarray(t_s, dtype=float) / duration_s, 0.0, 1.0)
     amplitude = end_m - start_m
     position = start_m + amplitude * (10 * s**3 - 15 * s**4 + 6 * s**5)

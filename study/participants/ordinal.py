@@ -9,7 +9,6 @@ A participant's answer to an item is the category of a latent judgement
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import ndtr
 
 __all__ = ["even_cutpoints", "category_probabilities", "draw_rating", "draw_ratings"]
 
@@ -31,6 +30,8 @@ def category_probabilities(eta: float, cutpoints: np.ndarray) -> np.ndarray:
     numpy.ndarray
         ``len(cutpoints) + 1`` probabilities summing to 1.
     """
+    from scipy.special import ndtr  # loaded when an answer is drawn, not to validate
+
     cdf = ndtr(np.concatenate(([-np.inf], cutpoints, [np.inf])) - eta)
     return np.diff(cdf)
 

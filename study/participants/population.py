@@ -13,7 +13,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
-from scipy.special import ndtr, ndtri
 
 __all__ = ["TraitDistribution", "draw_trait", "draw_participant_traits", "BIAS_TRAIT",
            "DrawnParticipant"]
@@ -45,6 +44,8 @@ def draw_trait(dist: TraitDistribution, rng: np.random.Generator) -> float:
     if dist.sd == 0.0:
         return float(dist.mean)
     # Inverse-CDF sampling: one uniform draw per trait, whatever the truncation.
+    from scipy.special import ndtr, ndtri  # loaded when a participant is drawn, not to validate
+
     lo = ndtr((dist.min - dist.mean) / dist.sd)
     hi = ndtr((dist.max - dist.mean) / dist.sd)
     value = dist.mean + dist.sd * float(ndtri(lo + (hi - lo) * rng.random()))

@@ -45,11 +45,12 @@ from typing import ClassVar, Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
+from study.participants.contract import Question
 from study.participants.minimum_jerk import minimum_jerk
 from study.participants.ordinal import draw_ratings
 from study.participants.population import DrawnParticipant, TraitDistribution
 
-__all__ = ["DEFAULT_POPULATION", "FEATURES", "Question", "SyntheticParticipant", "judgement",
+__all__ = ["DEFAULT_POPULATION", "FEATURES", "SyntheticParticipant", "judgement",
            "rate_many", "RATED_MEASURES"]
 
 DEFAULT_POPULATION: dict[str, TraitDistribution] = {
@@ -73,23 +74,12 @@ _STIFFNESS_FLOOR_N_PER_M = 1.0  # a wall never felt is judged as the softest
 
 
 @dataclass(frozen=True)
-class Question:
-    """A Likert item as the participant sees it."""
-
-    name: str
-    """Item name (the ``trials.csv`` column)."""
-    scale: tuple[int, int]
-    """Lowest and highest answer."""
-    feature: str
-    """One of :data:`FEATURES`."""
-
-
-@dataclass(frozen=True)
 class SyntheticParticipant(DrawnParticipant):
     """One participant's traits (:class:`~study.participants.population.DrawnParticipant`);
     behaviour per trial is drawn from the trial's generator."""
 
     population: ClassVar[Mapping[str, TraitDistribution]] = DEFAULT_POPULATION
+    features: ClassVar[tuple[str, ...]] = FEATURES
 
     def reach(self, t_s: np.ndarray, start_m: float, target_m: float,
               rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
@@ -120,6 +110,13 @@ class SyntheticParticipant(DrawnParticipant):
         values = {name: np.array([measures[name]]) for name in RATED_MEASURES}
         return {q.name: int(rate_many(q, values, self.traits, self.biases[q.name], rng)[0])
                 for q in questions}
+
+    @staticmethod
+    def rate_many(question: Question, measures: Mapping[str, np.ndarray],
+                  traits: Mapping[str, ArrayLike], bias: ArrayLike,
+                  rng: np.random.Generator) -> np.ndarray:
+        """Answers to one question for many trials at once: :func:`rate_many`."""
+        return rate_many(question, measures, traits, bias, rng)
 
 
 RATED_MEASURES = ("felt_stiffness_n_per_m", "vibration_rms_n")

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import hashlib
 import itertools
-import os
 import re
 import typing
 from dataclasses import dataclass
@@ -19,15 +18,18 @@ from typing import Any
 import pydantic
 from pydantic import BaseModel, TypeAdapter
 
+from study.devices.models import device_model_dirs, find_device_model
 from study.errors import ProtocolError
-from study.participants.synthetic import Question
+from study.participants.contract import ParticipantSpec, Question
+from study.participants.registry import participant_spec, participant_specs
 from study.protocol.model import (NAME_PATTERN, RESERVED_COLUMNS, ExplicitCondition, ProtocolSpec)
 from study.protocol.params import get_path, parse_path, with_values
 from study.protocol.schedule import Condition
 from study.protocol.yaml_source import SourceMap, dotted, load_yaml
-from study.sim.tasks import TASKS, TaskSpec, task_spec
+from study.tasks.contract import TaskSpec
+from study.tasks.registry import task_spec, task_specs
 
-__all__ = ["Protocol", "load_protocol", "load_spec", "device_model_dirs"]
+__all__ = ["Protocol", "load_protocol", "load_spec"]
 
 _SECTIONS = ("device", "controller", "environment", "task")
 
@@ -62,6 +64,12 @@ class Protocol:
         return task_spec(self.parameters["task"]["type"])
 
     @property
+    def participant_model(self) -> ParticipantSpec:
+        """The participant model that performs the trials (``participants.model`` for the
+        protocol's task)."""
+        return participant_spec(self.spec.participants.model, self.task.name)
+
+    @property
     def measures(self) -> tuple[str, ...]:
         """Summary measures of a trial (``trials.csv`` columns after the ratings)."""
         return self.task.measures
@@ -86,20 +94,6 @@ class Protocol:
         values = [(self.factor_paths[f], self.spec.factors[f].levels[label])
                   for f, label in condition.levels]
         return self.task.params.model_validate(with_values(self.parameters, values))
-
-
-def device_model_dirs(protocol_file: Path) -> list[Path]:
-    """Folders searched for ``device_models/NAME.yaml``, in order.
-
-    ``$STUDY_DEVICE_MODELS`` (``os.pathsep``-separated), then ``device_models/`` beside the
-    protocol and one level up (a project with ``protocols/`` and ``device_models/``), then the
-    models shipped with this package's source tree.
-    """
-    dirs = [Path(p) for p in os.environ.get("STUDY_DEVICE_MODELS", "").split(os.pathsep) if p]
-    here = protocol_file.resolve().parent
-    dirs += [here / "device_models", here.parent / "device_models",
-             Path(__file__).resolve().parents[2] / "device_models"]
-    return dirs
 
 
 def _read(path: str | Path) -> tuple[str, Any, SourceMap]:
@@ -171,6 +165,7 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
     _check_condition_params(protocol)
     _check_order(spec, source)
     _check_analysis(spec, conditions, source, task)
+    _check_report(spec, source)
     return protocol
 
 
@@ -252,10 +247,21 @@ def _pydantic_message(err: Any) -> str:
 
 def _task(spec: ProtocolSpec, source: SourceMap) -> TaskSpec:
     name = spec.task.get("type")
-    if name not in TASKS:
+    tasks = task_specs()
+    if name not in tasks:
         where = "task.type" if "type" in spec.task else "task"
-        raise source.error(where, f"{name!r} is not a task (tasks: {', '.join(TASKS)})")
-    return TASKS[name]
+        raise source.error(where, f"{name!r} is not a task (tasks: {', '.join(tasks)})")
+    return tasks[name]
+
+
+def _participant_model(spec: ProtocolSpec, source: SourceMap, task: TaskSpec) -> Any:
+    """The participant model class the protocol names for its task."""
+    name = spec.participants.model
+    known = sorted(s.name for s in participant_specs() if s.task == task.name)
+    if name not in known:
+        raise source.error("participants.model", f"{name!r} is not a participant model of task "
+                                                 f"{task.name} (models: {', '.join(known) or 'none'})")
+    return participant_spec(name, task.name).model
 
 
 def _check_names(spec: ProtocolSpec, source: SourceMap, task: TaskSpec) -> None:
@@ -272,10 +278,11 @@ def _check_names(spec: ProtocolSpec, source: SourceMap, task: TaskSpec) -> None:
             if name in taken:
                 raise source.error(where, f"{name!r} is already the name of {taken[name]}")
             taken[name] = where
-    unknown = sorted(set(spec.participants.population) - set(task.population))
+    model = _participant_model(spec, source, task)
+    unknown = sorted(set(spec.participants.population) - set(model.population))
     if unknown:
         raise source.error(f"participants.population.{unknown[0]}",
-                           "unknown trait (allowed: " + ", ".join(task.population) + ")")
+                           "unknown trait (allowed: " + ", ".join(model.population) + ")")
     if spec.trial.reference != "none" and not task.reference_trials:
         raise source.error("trial.reference", f"task {task.name} has no reference trials "
                                               "(allowed: none)")
@@ -283,20 +290,30 @@ def _check_names(spec: ProtocolSpec, source: SourceMap, task: TaskSpec) -> None:
         raise source.error("trial", f"task {task.name} answers its questions by comparing each "
                                     "trial with a real one: add reference: real")
     for name, question in spec.trial.questions.items():
-        if question.feature not in task.features:
+        if question.feature not in model.features:
             raise source.error(f"trial.questions.{name}.feature",
                                f"{question.feature!r} is not a feature of task {task.name} "
-                               f"(features: {', '.join(task.features)})")
+                               f"(features: {', '.join(model.features)})")
+
+
+def _check_report(spec: ProtocolSpec, source: SourceMap) -> None:
+    if spec.report is None:
+        return
+    from study.reports.registry import report_specs
+
+    reports = report_specs()
+    if spec.report not in reports:
+        raise source.error("report", f"{spec.report!r} is not a report (reports: "
+                                     f"{', '.join(reports)})")
 
 
 def _find_device_model(name: str, source: SourceMap, protocol_file: Path) -> Path:
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
         raise source.error("device.model", f"{name!r} is not a device model name")
+    found = find_device_model(name, protocol_file)
+    if found is not None:
+        return found
     dirs = device_model_dirs(protocol_file)
-    for folder in dirs:
-        candidate = folder / f"{name}.yaml"
-        if candidate.is_file():
-            return candidate
     known = sorted({p.stem for d in dirs if d.is_dir() for p in d.glob("*.yaml")})
     raise source.error("device.model", f"no device model {name!r} (available: "
                                        f"{', '.join(known) or 'none'})")

@@ -13,6 +13,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from study.participants.population import TraitDistribution
+from study.run_folder import RESERVED_COLUMNS
 
 __all__ = [
     "Factor",
@@ -31,10 +32,6 @@ __all__ = [
 
 NAME_PATTERN = r"^[A-Za-z][A-Za-z0-9_]*$"
 """Factor and question names: usable as column names and in R/pandas formulas."""
-
-RESERVED_COLUMNS = ("participant", "session", "block", "trial", "repetition", "condition", "seed",
-                    "status", "duration_s", "samples", "kind")
-"""Columns of ``trials.csv`` that factor and question names may not take."""
 
 
 class _Strict(BaseModel):
@@ -69,7 +66,9 @@ class Participants(_Strict):
     """Who takes part."""
 
     count: int = Field(ge=1, le=10_000, description="Number of participants.")
-    model: Literal["synthetic"] = Field("synthetic", description="Participant model.")
+    model: str = Field("synthetic", pattern=r"^[A-Za-z][A-Za-z0-9_]*$", description=(
+        "Participant model, registered for the protocol's task (synthetic: the task's synthetic "
+        "participant; plug-ins add others)."))
     population: dict[str, TraitDistribution] = Field(
         default_factory=dict, description="Trait -> distribution; missing traits take the "
                                           "model's literature defaults.")
@@ -164,16 +163,19 @@ class ProtocolSpec(_Strict):
     order: Order = Field(default_factory=Order)
     trial: TrialSection
     analysis: AnalysisSection | None = None
+    report: str | None = Field(None, pattern=r"^[A-Za-z][A-Za-z0-9_]*$", description=(
+        "Report of 'study report' (a registered report's name); null: the one registered for "
+        "the study's name or its task, else the generic report."))
 
 
 def protocol_json_schema() -> dict[str, Any]:
     """JSON Schema (draft 2020-12) of the protocol format, for editors and validators."""
-    from study.sim.tasks import TASKS  # the parameter sections are the tasks' models
+    from study.tasks.registry import task_specs  # the parameter sections are the tasks' models
 
     schema = ProtocolSpec.model_json_schema()
     defs = schema.setdefault("$defs", {})
     per_section: dict[str, list[dict[str, Any]]] = {}
-    for task in TASKS.values():
+    for task in task_specs().values():
         sections = task.params.model_json_schema()
         defs.update(sections.get("$defs", {}))
         for name, sub in sections["properties"].items():

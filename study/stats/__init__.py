@@ -35,7 +35,6 @@ from study.stats.power import (
     design_power,
     format_design,
     parse_design,
-    power_curve,
     power_table,
 )
 from study.stats.publish import (
@@ -43,7 +42,6 @@ from study.stats.publish import (
     to_csv,
     to_latex,
     to_markdown,
-    write_tables,
 )
 from study.stats.tables import ALPHA, ANOVA_COLUMNS, SPHERICITY_COLUMNS, anova_table, format_p
 
@@ -78,11 +76,9 @@ __all__ = [
     "design_power",
     "format_design",
     "parse_design",
-    "power_curve",
     "power_table",
     "publication_table",
     "to_csv",
     "to_latex",
     "to_markdown",
-    "write_tables",
 ]

@@ -38,7 +38,6 @@ import math
 import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -47,9 +46,10 @@ from numpy.typing import ArrayLike, NDArray
 from rich.table import Table
 from scipy import stats
 
-from study.errors import DataError, StudyError
+from study.errors import DataError
 from study.parallel import check_workers, map_in_order
 from study.stats.anova import AnovaArrays, effect_contrast, effect_terms, rm_anova_cells
+from study.stats.checks import CORRECTION_NAMES, CORRECTIONS, check_alpha, check_correction
 
 __all__ = [
     "CORRECTIONS",
@@ -61,12 +61,8 @@ __all__ = [
     "design_power",
     "format_design",
     "parse_design",
-    "power_curve",
     "power_table",
 ]
-
-CORRECTIONS: tuple[str, ...] = ("none", "gg", "hf")
-"""Accepted ``correction`` values: none, Greenhouse-Geisser, Huynh-Feldt."""
 
 SIM_BLOCK = 256
 """Simulated studies per random stream (see the module notes on reproducibility)."""
@@ -456,7 +452,7 @@ def analytic_power(
     """
     levels, names, means, sd, r = _check_model(levels, mu, sd, r, names)
     n = _check_int("n", n, 2)
-    alpha = _check_alpha(alpha)
+    alpha = check_alpha(alpha)
     sigma = _covariance(means.size, sd, r)
     power = {}
     for term in effect_terms(len(levels)):
@@ -474,13 +470,6 @@ def analytic_power(
     return power
 
 
-def _check_alpha(alpha: float) -> float:
-    alpha = _check_real("alpha", alpha)
-    if not 0 < alpha < 1:
-        raise DataError(f"alpha must lie strictly between 0 and 1, got {alpha:g}")
-    return alpha
-
-
 def _check_ns(ns: int | Iterable[int]) -> tuple[int, ...]:
     if isinstance(ns, (int, np.integer)) and not isinstance(ns, bool):
         ns = (ns,)
@@ -494,14 +483,6 @@ def _check_ns(ns: int | Iterable[int]) -> tuple[int, ...]:
     if len(set(checked)) != len(checked):
         raise DataError(f"sample sizes must not repeat, got {list(checked)}")
     return checked
-
-
-def _check_correction(correction: str) -> str:
-    if not isinstance(correction, str) or correction.lower() not in CORRECTIONS:
-        raise DataError(
-            f"correction must be one of {', '.join(map(repr, CORRECTIONS))}, got {correction!r}"
-        )
-    return correction.lower()
 
 
 def _check_hf_sizes(levels: tuple[int, ...], names: tuple[str, ...], ns: tuple[int, ...]) -> None:
@@ -668,8 +649,8 @@ def design_power(
     levels, names, means, sd, r = _check_model(levels, mu, sd, r, names)
     ns = _check_ns(ns)
     sims = _check_int("sims", sims, 1)
-    alpha = _check_alpha(alpha)
-    correction = _check_correction(correction)
+    alpha = check_alpha(alpha)
+    correction = check_correction(correction)
     seed = _check_int("seed", seed, 0)
     jobs = _check_int("jobs", jobs, 1)
     if chunk_size is not None:
@@ -711,7 +692,6 @@ def design_power(
     )
 
 
-_CORRECTION_TEXT = {"none": "uncorrected", "gg": "Greenhouse-Geisser", "hf": "Huynh-Feldt"}
 
 
 def power_table(result: PowerResult) -> Table:
@@ -735,7 +715,7 @@ def power_table(result: PowerResult) -> Table:
                f"Simulated power, {result.design} within-subject design"),
         caption=(
             f"{result.sims} simulated studies per n; alpha = {result.alpha:g}; "
-            f"{_CORRECTION_TEXT[result.correction]} p-values; Monte-Carlo SE <= "
+            f"{CORRECTION_NAMES[result.correction]} p-values; Monte-Carlo SE <= "
             f"{max(record.se for record in result.records):.3f}; bold: power >= "
             f"{TARGET_POWER:g}"
         ),
@@ -752,65 +732,3 @@ def power_table(result: PowerResult) -> Table:
             cells.append(f"[bold]{text}[/bold]" if value >= TARGET_POWER else text)
         table.add_row(effect, *cells)
     return table
-
-
-def power_curve(result: PowerResult, path: str | Path) -> Path:
-    """Plot power against sample size, one line per effect, into a PNG file.
-
-    Parameters
-    ----------
-    result : PowerResult
-        Result of :func:`design_power`.
-    path : str or pathlib.Path
-        File to write (PNG, whatever the suffix); its folder must exist.
-
-    Returns
-    -------
-    pathlib.Path
-        The file written.
-
-    Raises
-    ------
-    StudyError
-        If the file cannot be written.
-
-    Notes
-    -----
-    Each line carries a band of +-1.96 Monte-Carlo standard errors; dashed and dotted
-    horizontal lines mark :data:`TARGET_POWER` and ``alpha`` (the power of a null
-    effect). Rendering uses matplotlib's Agg canvas and leaves pyplot's state alone.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    path = Path(path)
-    figure = Figure(figsize=(6.4, 4.2), layout="constrained")
-    FigureCanvasAgg(figure)
-    axes = figure.add_subplot()
-    frame = result.to_frame()
-    order = np.argsort(result.ns)
-    ns = np.asarray(result.ns)[order]
-    for effect in result.effects:
-        power = frame.loc[effect, "power"].to_numpy()[order]
-        se = frame.loc[effect, "se"].to_numpy()[order]
-        (line,) = axes.plot(ns, power, marker="o", label=effect)
-        axes.fill_between(ns, power - 1.96 * se, power + 1.96 * se, color=line.get_color(),
-                          alpha=0.2, linewidth=0)
-    axes.axhline(TARGET_POWER, color="0.4", linestyle="--", linewidth=1,
-                 label=f"power {TARGET_POWER:g}")
-    axes.axhline(result.alpha, color="0.4", linestyle=":", linewidth=1,
-                 label=f"alpha {result.alpha:g}")
-    axes.set_xlabel("participants (n)")
-    axes.set_ylabel("power")
-    axes.set_ylim(0, 1.02)
-    axes.set_xticks(ns)
-    described = result.source or f"{result.design}, sd = {result.sd:g}, r = {result.r:g}"
-    axes.set_title(f"{described}\n{_CORRECTION_TEXT[result.correction]}, {result.sims} sims",
-                   fontsize="medium")
-    axes.grid(True, alpha=0.3)
-    axes.legend(loc="lower right", fontsize="small")
-    try:
-        figure.savefig(path, format="png", dpi=120)
-    except OSError as exc:
-        raise StudyError(f"cannot write the power curve to {path}: {exc.strerror or exc}") from None
-    return path

@@ -11,7 +11,7 @@ p is printed plainly::
 
 :func:`publication_table` builds the table as a :class:`pandas.DataFrame` of plain numbers;
 :func:`to_markdown`, :func:`to_latex` and :func:`to_csv` render it, and
-:func:`write_tables` writes all three next to a run's results.
+:func:`study.reports.tables.write_tables` writes all three next to a run's results.
 
 Numbers are rounded as in published tables (:func:`format_f`, :func:`format_p_value`):
 F with two decimals from 1 up and two significant digits (at most three decimals) below 1;
@@ -24,12 +24,12 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Sequence
-from pathlib import Path
 
 import pandas as pd
 
 from study.errors import DataError
 from study.stats.anova import AnovaResult, Effect
+from study.stats.checks import CORRECTION_NAMES, CORRECTIONS, check_alpha, check_correction
 from study.stats.tables import ALPHA
 
 __all__ = [
@@ -42,19 +42,16 @@ __all__ = [
     "to_csv",
     "to_latex",
     "to_markdown",
-    "write_tables",
 ]
 
-CORRECTIONS: tuple[str, ...] = ("none", "gg", "hf")
 """Accepted values of ``correction``: uncorrected, Greenhouse-Geisser or Huynh-Feldt p."""
 
 TABLE_FILES: tuple[str, ...] = ("anova_table.md", "anova_table.tex", "anova_table.csv")
-"""File names written by :func:`write_tables`, in the order of its return value."""
+"""File names written by :func:`study.reports.tables.write_tables`, in the order of its return value."""
 
 STATISTICS: tuple[str, str] = ("F", "p")
 """Second level of the column index of a publication table."""
 
-_CORRECTION_NAMES = {"gg": "Greenhouse-Geisser", "hf": "Huynh-Feldt"}
 _CORRECTION_LABELS = {"gg": "GG", "hf": "HF"}
 _MAX_P_DECIMALS = 6
 _ROW_HEADER = "Dependent variable"
@@ -149,13 +146,13 @@ def p_value(result: AnovaResult, effect: Effect, correction: str = "none") -> fl
         If a correction is asked for and an effect with more than one numerator degree of
         freedom carries no corrected p-value.
     """
-    _check_correction(correction)
+    correction = check_correction(correction)
     if correction == "none" or effect.df1 == 1:
         return float(effect.p)
     value = getattr(effect, f"p_{correction}", None)
     if value is None:
         raise DataError(
-            f"{result.dv}: effect {effect.effect!r} has no {_CORRECTION_NAMES[correction]}"
+            f"{result.dv}: effect {effect.effect!r} has no {CORRECTION_NAMES[correction]}"
             f" p-value (p_{correction}); use correction='none' or an analysis that computes "
             "sphericity corrections"
         )
@@ -206,8 +203,8 @@ def publication_table(
         If ``results`` is empty, names a dependent variable twice, or lacks a corrected
         p-value asked for (see :func:`p_value`).
     """
-    _check_alpha(alpha)
-    _check_correction(correction)
+    alpha = check_alpha(alpha)
+    correction = check_correction(correction)
     results = list(results)
     if not results:
         raise DataError("no ANOVA results to tabulate")
@@ -262,7 +259,7 @@ def _note(results: list[AnovaResult], effects: list[str], alpha: float, correcti
         parts.append(f"Degrees of freedom of F: {listed}.")
     if correction != "none":
         parts.append(
-            f"p values are {_CORRECTION_NAMES[correction]} corrected for non-sphericity."
+            f"p values are {CORRECTION_NAMES[correction]} corrected for non-sphericity."
         )
     return " ".join(parts)
 
@@ -412,60 +409,7 @@ def to_csv(table: pd.DataFrame) -> str:
     return buffer.getvalue()
 
 
-def write_tables(
-    results: Sequence[AnovaResult],
-    folder: Path,
-    *,
-    alpha: float = ALPHA,
-    correction: str = "none",
-) -> list[Path]:
-    """Write the publication table of some analyses as Markdown, LaTeX and CSV.
-
-    Parameters
-    ----------
-    results : sequence of AnovaResult
-        One analysis per dependent variable.
-    folder : path
-        Output folder, created if missing.
-    alpha, correction
-        As for :func:`publication_table`.
-
-    Returns
-    -------
-    list of pathlib.Path
-        ``folder/anova_table.md``, ``folder/anova_table.tex`` and
-        ``folder/anova_table.csv`` (see :data:`TABLE_FILES`), overwritten if present,
-        UTF-8 encoded.
-
-    Raises
-    ------
-    ValueError, DataError
-        As for :func:`publication_table`.
-    """
-    table = publication_table(results, alpha=alpha, correction=correction)
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, render in zip(TABLE_FILES, (to_markdown, to_latex, to_csv)):
-        path = folder / name
-        path.write_text(render(table), encoding="utf-8", newline="\n")
-        paths.append(path)
-    return paths
-
-
 # --------------------------------------------------------------------------- helpers
-
-
-def _check_alpha(alpha: float) -> None:
-    if not (isinstance(alpha, (int, float)) and 0 < alpha < 1):
-        raise ValueError(f"alpha must be a number in (0, 1), got {alpha!r}")
-
-
-def _check_correction(correction: str) -> None:
-    if correction not in CORRECTIONS:
-        raise ValueError(
-            f"correction must be one of {', '.join(map(repr, CORRECTIONS))}, got {correction!r}"
-        )
 
 
 def _layout(table: pd.DataFrame) -> tuple[list[str], float, str]:
@@ -485,9 +429,7 @@ def _layout(table: pd.DataFrame) -> tuple[list[str], float, str]:
         )
     alpha = float(table.attrs.get("alpha", ALPHA))
     correction = table.attrs.get("correction", "none")
-    _check_alpha(alpha)
-    _check_correction(correction)
-    return effects, alpha, correction
+    return effects, check_alpha(alpha), check_correction(correction)
 
 
 def _cells(

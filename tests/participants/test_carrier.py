@@ -30,8 +30,8 @@ from study.participants.carrier import (
     rate_many,
     reference_features,
 )
+from study.participants.contract import Question
 from study.participants.population import TraitDistribution
-from study.participants.synthetic import Question
 
 REALISM = Question("realism", (1, 7), "realism")
 LOAD = Question("load", (1, 7), "perceived_load")

@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 from scipy.stats import norm
 
+from study.participants.contract import Question
 from study.participants.perception import WallFeatures
 from study.participants.population import TraitDistribution
-from study.participants.synthetic import DEFAULT_POPULATION, Question, SyntheticParticipant
+from study.participants.synthetic import DEFAULT_POPULATION, SyntheticParticipant
 
 HARD = Question("hardness", (1, 7), "felt_stiffness")
 SMOOTH = Question("smoothness", (0, 4), "smoothness")

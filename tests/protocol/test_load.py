@@ -9,7 +9,7 @@ import pytest
 
 from study.errors import ProtocolError
 from study.protocol import load_protocol, make_plan
-from tests.conftest import TINY_PROTOCOL
+from tests.helpers import TINY_PROTOCOL
 
 
 def _line_of(text: str, needle: str) -> int:
@@ -187,16 +187,16 @@ def test_sequential_order_breaking_max_run(write_protocol):
 def _own_arm_project(tmp_path, urdf_name="my_arm.urdf", copy_urdf=True):
     """A lab's project: protocols/study.yaml (the friction study on its own arm) and
     device_models/my_arm.{yaml,urdf} (copies of the shipped Virtuose model)."""
-    from study.sim.arm import DEVICE_MODEL_DIR
+    from study.devices.models import shipped_models_dir
 
     models = tmp_path / "device_models"
     models.mkdir()
-    sidecar = (DEVICE_MODEL_DIR / "virtuose_6d_positioning.yaml").read_text()
+    sidecar = (shipped_models_dir() / "virtuose_6d_positioning.yaml").read_text()
     (models / "my_arm.yaml").write_text(
         sidecar.replace("urdf: virtuose_6d_positioning.urdf", f"urdf: {urdf_name}"))
     if copy_urdf:
         (models / urdf_name).write_text(
-            (DEVICE_MODEL_DIR / "virtuose_6d_positioning.urdf").read_text())
+            (shipped_models_dir() / "virtuose_6d_positioning.urdf").read_text())
     protocols = tmp_path / "protocols"
     protocols.mkdir()
     text = (Path(__file__).resolve().parents[2] / "protocols" / "friction_compensation.yaml")
@@ -219,11 +219,12 @@ def test_own_arm_model_resolves_its_urdf_beside_it(tmp_path):
                             / "friction_compensation.yaml").trial_params(protocol.conditions[0])
     assert params.device.model_dump(exclude={"urdf", "model"}) == shipped.device.model_dump(
         exclude={"urdf", "model"})
-    result = protocol.task.run(protocol.reference_params(), draw_participant(protocol, 0), [],
-                               np.random.default_rng(0), kind="real")
+    simulate = protocol.task.simulator()
+    result = simulate(protocol.reference_params(), draw_participant(protocol, 0),
+                      np.random.default_rng(0), kind="real")
     assert result.status == "ok"
-    virtual = protocol.task.run(params, draw_participant(protocol, 0), [],
-                                np.random.default_rng(0), reference=result.measures)
+    virtual = simulate(params, draw_participant(protocol, 0), np.random.default_rng(0),
+                       reference=result.measures)
     assert virtual.status == "ok"
 
 

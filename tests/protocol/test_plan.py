@@ -6,7 +6,7 @@ from collections import Counter
 
 
 from study.protocol import load_protocol, make_plan, plan_csv
-from tests.conftest import TINY_PROTOCOL
+from tests.helpers import TINY_PROTOCOL
 
 
 def _plan(write_protocol, text=TINY_PROTOCOL, **kw):

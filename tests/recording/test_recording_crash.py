@@ -24,9 +24,8 @@ from study.recording import (
     read_topics,
 )
 from study.recording.reader import _Scan
-from tests.recording.conftest import FORCE, METADATA, SAMPLES, STATE, Sessions
+from tests.helpers import FORCE, METADATA, SAMPLES, STATE, Sessions
 
-CONFTEST = Path(__file__).with_name("conftest.py")
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -80,8 +79,8 @@ def test_copy_before_close_recovers_ended_trials(sessions):
 
 def test_sigkill_after_second_trial(sessions, tmp_path):
     path = tmp_path / "killed.mcap"
-    child = subprocess.Popen([sys.executable, str(CONFTEST), "crash", str(path)], cwd=REPO,
-                             stdout=subprocess.PIPE, text=True)
+    child = subprocess.Popen([sys.executable, "-m", "tests.helpers", "crash", str(path)],
+                             cwd=REPO, stdout=subprocess.PIPE, text=True)
     try:
         assert child.stdout.readline().startswith("ended 2"), "the writer did not get there"
         os.kill(child.pid, signal.SIGKILL)

@@ -19,7 +19,7 @@ from study.recording import (
     read_trial,
     recording_table,
 )
-from tests.recording.conftest import FORCE, METADATA, SAMPLES, STATE, Sessions
+from tests.helpers import FORCE, METADATA, SAMPLES, STATE, Sessions
 
 
 def test_inspect_finished_file(sessions):

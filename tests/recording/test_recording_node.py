@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from study.recording import EVENTS_TOPIC, read_topics
-from tests.recording.conftest import FORCE, METADATA, PROTOCOL, SAMPLES, STATE, Sessions
+from tests.helpers import FORCE, METADATA, PROTOCOL, SAMPLES, STATE, Sessions
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]

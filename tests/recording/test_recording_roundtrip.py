@@ -22,7 +22,7 @@ from study.recording import (
     read_topics,
     read_trial,
 )
-from tests.recording.conftest import (
+from tests.helpers import (
     FORCE,
     METADATA,
     PERIOD_NS,

@@ -230,8 +230,8 @@ def test_zero_error_variance_gives_nan_f() -> None:
     json.dumps(result.to_dict(), allow_nan=False)
 
 
-def test_batch_matches_one_by_one() -> None:
-    """A batch of data sets gives the same answer as analysing each alone."""
+def test_non_interference_batch_matches_one_by_one() -> None:
+    """Non-interference: a batch of data sets gives the same answer as analysing each alone."""
     rng = np.random.default_rng(4)
     levels, names = (3, 2, 4), ("A", "B", "D")
     y = rng.normal(size=(5, 4, 6, 24)) + rng.normal(size=24)

@@ -10,6 +10,7 @@ import pytest
 from rich.console import Console
 
 from study.errors import DataError, StudyError
+from study.reports.power_curve import power_curve
 from study.stats.power import (
     SIM_BLOCK,
     PowerResult,
@@ -17,7 +18,6 @@ from study.stats.power import (
     design_power,
     format_design,
     parse_design,
-    power_curve,
     power_table,
 )
 

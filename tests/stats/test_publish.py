@@ -22,8 +22,8 @@ from study.stats.publish import (
     to_csv,
     to_latex,
     to_markdown,
-    write_tables,
 )
+from study.reports.tables import write_tables
 
 nan = math.nan
 

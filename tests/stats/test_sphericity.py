@@ -234,8 +234,8 @@ def non_spherical(rng: np.random.Generator, shape: tuple[int, ...], cells: int) 
     return rng.normal(size=(*shape, cells)) @ mixing.T + rng.normal(size=cells)
 
 
-def test_batch_equals_one_by_one() -> None:
-    """Every statistic of a batch equals that of the same data set analysed alone."""
+def test_non_interference_batch_equals_one_by_one() -> None:
+    """Non-interference: every statistic of a batch equals that of the same data set analysed alone."""
     rng = np.random.default_rng(11)
     y = non_spherical(rng, (4, 3, 9), 24)
     batch = rm_anova_cells(y, LEVELS, NAMES)

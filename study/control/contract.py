@@ -1,0 +1,119 @@
+"""The contract of a controller stage: its configuration, its construction and its tick.
+
+A stage is one element of a protocol's ``controller.chain``. It plugs in through a
+:class:`StageSpec` in the stage registry (:mod:`study.control.registry`): a configuration model
+(what the protocol writes; a pydantic model whose ``stage`` field is a ``Literal`` of the stage's
+name, so the chain tells stages apart by it) and the class that runs it. The class is named by
+an import string and imported only when a chain is built, so that validating a protocol never
+loads the physics stack.
+
+Each tick the chain evaluates the handle's kinematics once and runs its stages in order on the
+tick's workspace (:class:`~study.control.tick._Tick`): ``tick.tau`` (joint torques of model
+terms, N m, one row per trial) and ``tick.f`` (the force on the handle at the port between the
+virtual environment and the device, N, world axes) are the accumulators a stage adds to or
+changes; ``tick.q``, ``tick.qd`` (measured joint state), ``tick.x_h``, ``tick.v_h`` (handle
+position and velocity), ``tick.jac`` (handle Jacobian) and ``tick.x_o``, ``tick.v_o`` (the
+virtual object's grasp point, when ``tick.has_object``) are what it reads. After the last stage
+the chain sends ``tau + J^T (f + guide)``, saturated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+__all__ = ["Stage", "StageConfig", "StageContext", "StageSpec"]
+
+
+class StageConfig(BaseModel):
+    """Base of a stage's configuration: frozen, unknown keys refused.
+
+    A subclass declares ``stage: Literal["its_name"] = Field("its_name", ...)`` and its
+    parameters with units in their descriptions; every field is a parameter a factor can bind
+    (``controller.chain[i].field``).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+@dataclass
+class StageContext:
+    """What a chain gives a stage it builds (the same object for every stage of the chain).
+
+    Attributes
+    ----------
+    model : object
+        The chain's device-model workspace (:class:`~study.control.tick._Model`): the Pinocchio
+        model and batched inverse dynamics, ``n`` device joints.
+    tick : object
+        The chain's tick workspace (:class:`~study.control.tick._Tick`).
+    period_s : float
+        Controller period T, s.
+    trials : int
+        Trials in the batch.
+    object_mass_kg : float, sequence of float or None
+        Mass of the virtual object (per trial, or one for all), kg.
+    coupling_stiffness : numpy.ndarray
+        Total stiffness of the coupling stages built so far (earlier in the chain), N/m per
+        trial.
+    """
+
+    model: Any
+    tick: Any
+    period_s: float
+    trials: int
+    object_mass_kg: Any = None
+    coupling_stiffness: np.ndarray = field(default_factory=lambda: np.zeros(1))
+
+    @property
+    def channels(self) -> int:
+        """Command channels a filter sees: the joints' torques, then the port force's 3 axes."""
+        return int(self.model.n) + 3
+
+
+@runtime_checkable
+class Stage(Protocol):
+    """A built stage (structural type).
+
+    Optional members the chain looks for: ``coupling_stiffness_n_per_m`` (N/m per trial: the
+    stage couples the handle to the virtual object, which the chain then requires), ``deliver(tick)``
+    (called after the command is saturated, with the port force as delivered) and
+    ``observes_coupling`` (True: the stage's port force acts inside the coupling, so the object
+    feels it too).
+    """
+
+    def reset(self) -> None:
+        """Forget the stage's state (filters, estimates, observers)."""
+
+    def apply(self, tick: Any) -> None:
+        """Add this tick's contribution to the tick's accumulators, in place."""
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    """A stage kind in the registry.
+
+    Attributes
+    ----------
+    name : str
+        The ``stage`` key a protocol writes.
+    config : type
+        Its configuration model (a :class:`StageConfig` with ``stage: Literal[name]``).
+    implementation : str
+        ``"module:Class"`` of the stage; ``Class.build(configs, context)`` makes one for a
+        batch of configurations (one per trial) and a :class:`StageContext`.
+    shaping_fields : tuple of str
+        Fields that shape the computation (not mere parameters): a batch's trials must agree on
+        them.
+    description : str
+        One line for listings.
+    """
+
+    name: str
+    config: type[BaseModel]
+    implementation: str
+    shaping_fields: tuple[str, ...] = ()
+    description: str = ""

@@ -1,0 +1,98 @@
+"""Parameters of a multi-joint arm, read from its ``device_models/NAME.yaml`` sidecar."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+__all__ = ["ArmDeviceConfig", "load_arm_config"]
+
+_Finite = Annotated[float, Field(allow_inf_nan=False)]
+_NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+_Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+
+_PER_JOINT = ("viscous_friction", "damping", "stiffness", "rest_angle", "armature", "torque_limit",
+              "encoder_resolution", "home")
+
+
+class ArmDeviceConfig(BaseModel):
+    """Parameters of a multi-joint arm (SI units), read from a ``device_models/NAME.yaml`` sidecar.
+
+    Per-joint lists follow the order of ``joints``. The sidecar files give the source of every
+    number.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    model: str = Field(description="Name of the device model file in device_models/.")
+    type: Literal["arm"] = Field("arm", description="Device kind; 'arm' for a URDF arm.")
+    urdf: str = Field(min_length=1, description="URDF file of the arm, relative to the sidecar's "
+                                                "folder.")
+    handle_frame: str = Field(min_length=1, description="URDF frame at the point the hand holds; "
+                                                        "its origin is the handle position.")
+    joints: tuple[str, ...] = Field(min_length=1, description="URDF joints turned by the motors, "
+                                                              "in the order of the device's joint "
+                                                              "coordinates q.")
+    coupled_joints: dict[str, dict[str, _Finite]] = Field(
+        default_factory=dict,
+        description="URDF joints of a closed loop that no motor turns: joint angle = sum of "
+                    "coefficient x device joint angle, {joint: {device_joint: coefficient}}.")
+    gravity: tuple[_Finite, _Finite, _Finite] = Field(
+        (0.0, 0.0, -9.81), description="Gravity in the URDF world frame, m/s^2.")
+    viscous_friction: tuple[_NonNegative, ...] = Field(
+        description="Viscous friction of each joint's bearings and transmission, N m s/rad.")
+    damping: tuple[_NonNegative, ...] = Field(description="Joint damping, N m s/rad (adds to "
+                                                          "viscous_friction).")
+    stiffness: tuple[_NonNegative, ...] = Field(description="Joint stiffness about rest_angle, "
+                                                            "N m/rad.")
+    rest_angle: tuple[_Finite, ...] = Field(description="Angle at which each joint spring is "
+                                                        "relaxed, rad.")
+    armature: tuple[_NonNegative, ...] = Field(description="Rotor inertia reflected to the joint, "
+                                                           "eta^2 J_m, kg m^2.")
+    torque_limit: tuple[_Positive, ...] = Field(description="Largest motor torque at the joint, "
+                                                            "N m (saturation).")
+    encoder_resolution: tuple[_Positive, ...] = Field(description="Joint angle per encoder "
+                                                                  "count, rad.")
+    home: tuple[_Finite, ...] = Field(description="Posture the device is reset to, rad.")
+    substeps: int = Field(ge=1, le=1000, description="Integration sub-steps per controller "
+                                                     "period.")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> ArmDeviceConfig:
+        n = len(self.joints)
+        if len(set(self.joints)) != n:
+            raise ValueError("joints has duplicate names")
+        for name in _PER_JOINT:
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"{name} has {len(getattr(self, name))} values for {n} joints")
+        for joint, coefficients in self.coupled_joints.items():
+            if joint in self.joints:
+                raise ValueError(f"coupled joint {joint!r} is also a device joint")
+            unknown = set(coefficients) - set(self.joints)
+            if unknown:
+                raise ValueError(f"coupled joint {joint!r} refers to {sorted(unknown)}, which are "
+                                 "not device joints")
+        return self
+
+
+def load_arm_config(path: str | Path, **overrides: Any) -> ArmDeviceConfig:
+    """Read a sidecar ``NAME.yaml`` into a config; ``model`` defaults to ``NAME``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The sidecar file.
+    **overrides
+        Fields replacing the sidecar's values (e.g. ``viscous_friction=(0, 0, 0)``).
+    """
+    path = Path(path)
+    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    if not isinstance(data, dict):
+        raise ValueError(f"{path.name}: a device model is a mapping of parameters")
+    data.setdefault("model", path.stem)
+    data.update(overrides)
+    return ArmDeviceConfig.model_validate(data)
+

@@ -1,0 +1,94 @@
+"""The contract of a participant model, and the questions it answers.
+
+A participant model is who performs a task's trials: drawn once per participant from a
+population (:meth:`ParticipantModel.draw`), it moves the handle through the task's motor
+interface (the task calls it; a wall reach and a pick-and-place need different movements), and
+after each trial it answers the questionnaire from that trial's measures
+(:meth:`ParticipantModel.rate`). The answers never come from a task's loop: the session calls the
+task for the physics and the participant model for the answers, and the digital twin redraws
+the answers of many simulated studies at once from the same measures
+(:meth:`ParticipantModel.rate_many`).
+
+A model plugs in through a :class:`ParticipantSpec` in the registry
+(:mod:`study.participants.registry`): a protocol's ``participants.model`` (default
+``synthetic``) names it for the protocol's task.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from study.participants.population import TraitDistribution
+
+__all__ = ["Question", "ParticipantModel", "ParticipantSpec"]
+
+
+@dataclass(frozen=True)
+class Question:
+    """A Likert item as the participant sees it."""
+
+    name: str
+    """Item name (the ``trials.csv`` column)."""
+    scale: tuple[int, int]
+    """Lowest and highest answer."""
+    feature: str
+    """What it asks about: one of the participant model's ``features``."""
+
+
+@runtime_checkable
+class ParticipantModel(Protocol):
+    """One drawn participant (structural type: a class need not inherit from it)."""
+
+    population: ClassVar[Mapping[str, TraitDistribution]]
+    """The model's default population, trait -> distribution (a protocol overrides traits)."""
+    features: ClassVar[tuple[str, ...]]
+    """What a question may ask about (``trial.questions.*.feature``)."""
+    traits: Mapping[str, float]
+    """This participant's trait values."""
+    biases: Mapping[str, float]
+    """This participant's response bias per question, latent units."""
+
+    @classmethod
+    def draw(cls, population: Mapping[str, TraitDistribution], questions: Sequence[Question],
+             rng: np.random.Generator) -> ParticipantModel:
+        """A participant from ``population`` (missing traits take :attr:`population`'s), with a
+        response bias per question, drawn from ``rng`` only."""
+
+    def rate(self, measures: Mapping[str, float], questions: Sequence[Question],
+             rng: np.random.Generator) -> dict[str, int | None]:
+        """Answers to the questionnaire after one trial, from its measures; None for an item
+        the participant cannot answer (nothing to compare with)."""
+
+    @staticmethod
+    def rate_many(question: Question, measures: Mapping[str, np.ndarray],
+                  traits: Mapping[str, ArrayLike], bias: ArrayLike,
+                  rng: np.random.Generator) -> np.ndarray:
+        """Answers to one question for many trials at once (the same model as :meth:`rate`):
+        measures of one shape, traits and bias broadcastable to it."""
+
+
+@dataclass(frozen=True)
+class ParticipantSpec:
+    """A participant model in the registry.
+
+    Attributes
+    ----------
+    name : str
+        What a protocol's ``participants.model`` says (``synthetic``, ...).
+    task : str
+        The task whose trials it performs (its motor side is that task's).
+    model : type
+        The :class:`ParticipantModel` class.
+    description : str
+        One line for listings.
+    """
+
+    name: str
+    task: str
+    model: Any
+    description: str = ""

@@ -1,0 +1,59 @@
+"""The participant models a protocol can name (``participants.model``), per task.
+
+The built-in models are registered here; a lab's package adds its own through the
+``study.participants`` entry-point group (:mod:`study.plugins`), each entry point naming a
+:class:`~study.participants.contract.ParticipantSpec`. A model is registered for one task, so
+``synthetic`` names the synthetic participant of whichever task the protocol runs.
+"""
+
+from __future__ import annotations
+
+from study.participants.carrier import CarrierParticipant
+from study.participants.contract import ParticipantSpec
+from study.participants.synthetic import SyntheticParticipant
+from study.plugins import Registry
+
+__all__ = ["BUILTIN_PARTICIPANTS", "DEFAULT_MODEL", "REGISTRY", "participant_specs",
+           "participant_spec"]
+
+DEFAULT_MODEL = "synthetic"
+"""The model a protocol gets when ``participants.model`` is not given."""
+
+BUILTIN_PARTICIPANTS: tuple[ParticipantSpec, ...] = (
+    ParticipantSpec("synthetic", "wall_reach", SyntheticParticipant,
+                    "hand impedance on a minimum-jerk reach; Weber-law stiffness judgement"),
+    ParticipantSpec("synthetic", "pick_and_place", CarrierParticipant,
+                    "hand impedance on a via-point transfer; effort compared with a real trial"),
+)
+"""The models this package ships."""
+
+
+def _key(spec: ParticipantSpec) -> str:
+    return f"{spec.name}@{spec.task}"
+
+
+REGISTRY: Registry[ParticipantSpec] = Registry(
+    "study.participants", ParticipantSpec, lambda: BUILTIN_PARTICIPANTS, "participant model",
+    key=_key)
+"""The participant-model registry (keys ``name@task``)."""
+
+
+def participant_specs() -> list[ParticipantSpec]:
+    """Every registered participant model: the built-ins, then the plug-ins'."""
+    return list(REGISTRY.all().values())
+
+
+def participant_spec(name: str, task: str) -> ParticipantSpec:
+    """The model called ``name`` for ``task``.
+
+    Raises
+    ------
+    KeyError
+        With the names registered for that task, if there is none of that name.
+    """
+    try:
+        return REGISTRY.all()[f"{name}@{task}"]
+    except KeyError:
+        names = sorted(s.name for s in participant_specs() if s.task == task)
+        raise KeyError(f"no participant model {name!r} for task {task} (models: "
+                       f"{', '.join(names) or 'none'})") from None

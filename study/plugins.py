@@ -1,0 +1,143 @@
+"""Plug-ins from other packages, through Python entry points.
+
+A lab's package adds a task, a controller stage, a participant model or a report with no edit to
+this package: it declares an entry point in one of the groups of :data:`GROUPS` in its
+``pyproject.toml``::
+
+    [project.entry-points."study.tasks"]
+    toy_reach = "toy_lab.task:TASK"
+
+The object an entry point names is the registry's record (a ``TaskSpec``, ``StageSpec``,
+``ParticipantSpec`` or ``ReportSpec``). Each registry reads its group once per process, after its
+built-ins; a name that is already taken, an entry point that fails to import or names the wrong
+kind of object is a :class:`~study.errors.PluginError` that names the distribution and the entry
+point.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from functools import cached_property
+from importlib import metadata
+from typing import Any, Callable, Generic, TypeVar
+
+from study.errors import PluginError
+
+__all__ = ["GROUPS", "Registry", "load_group", "resolve"]
+
+GROUPS = ("study.tasks", "study.stages", "study.participants", "study.reports")
+"""The entry-point groups the registries read."""
+
+_T = TypeVar("_T")
+
+
+def load_group(group: str, kind: type[_T], taken: dict[str, Any],
+               name_of: Callable[[_T], str] = lambda spec: spec.name) -> dict[str, _T]:
+    """The records that installed distributions declare in entry-point ``group``.
+
+    Parameters
+    ----------
+    group : str
+        One of :data:`GROUPS`.
+    kind : type
+        The record type each entry point must name.
+    taken : dict
+        Names registered already (the built-ins): a plug-in may not replace one.
+    name_of : callable
+        The registered name of a record.
+
+    Raises
+    ------
+    PluginError
+        An entry point that fails to load, names no ``kind``, or takes a name twice.
+    """
+    found: dict[str, _T] = {}
+    for entry in sorted(metadata.entry_points(group=group), key=lambda e: e.name):
+        where = f"entry point {entry.name!r} ({entry.value}) of group {group!r}"
+        dist = getattr(entry, "dist", None)
+        if dist is not None:
+            where += f" in distribution {dist.name!r}"
+        try:
+            record = entry.load()
+        except Exception as exc:  # a broken plug-in must not read as a bug of ours
+            raise PluginError(f"{where} failed to load: {type(exc).__name__}: {exc}") from None
+        if not isinstance(record, kind):
+            raise PluginError(f"{where} names a {type(record).__name__}, not a {kind.__name__}")
+        name = name_of(record)
+        if name in taken or name in found:
+            raise PluginError(f"{where} registers {name!r}, which is taken already")
+        found[name] = record
+    return found
+
+
+def resolve(reference: str) -> Any:
+    """The object of an import string ``"package.module:attribute"`` (imported now).
+
+    Raises
+    ------
+    PluginError
+        If the module or the attribute cannot be found.
+    """
+    import importlib
+
+    module, _, attribute = reference.partition(":")
+    if not module or not attribute:
+        raise PluginError(f"{reference!r} is not an import string 'module:attribute'")
+    try:
+        target: Any = importlib.import_module(module)
+    except ImportError as exc:
+        raise PluginError(f"cannot import {module!r} (from {reference!r}): {exc}") from None
+    for part in attribute.split("."):
+        try:
+            target = getattr(target, part)
+        except AttributeError:
+            raise PluginError(f"{module!r} has no {attribute!r} (from {reference!r})") from None
+    return target
+
+
+class Registry(Generic[_T]):
+    """The records of one plug-in point: the built-ins, then the entry points' (read once, on
+    first use, so that importing a registry loads no plug-in).
+
+    Parameters
+    ----------
+    group : str
+        Entry-point group (one of :data:`GROUPS`).
+    kind : type
+        The record type.
+    builtins : callable
+        Returns the built-in records (called on first use, so that their modules load late).
+    what : str
+        What a record is, for messages ("task", "stage", ...).
+    key : callable
+        The name a record is registered under.
+    """
+
+    def __init__(self, group: str, kind: type[_T], builtins: Callable[[], Iterable[_T]],
+                 what: str, key: Callable[[_T], str] = lambda spec: spec.name) -> None:
+        self.group, self.kind, self.what = group, kind, what
+        self._builtins, self._key = builtins, key
+
+    @cached_property
+    def _records(self) -> dict[str, _T]:
+        records = {self._key(spec): spec for spec in self._builtins()}
+        records.update(load_group(self.group, self.kind, records, self._key))
+        return records
+
+    def all(self) -> dict[str, _T]:
+        """Every record by name: the built-ins, then the plug-ins'."""
+        return dict(self._records)
+
+    def get(self, name: str) -> _T:
+        """The record called ``name``.
+
+        Raises
+        ------
+        KeyError
+            With the registered names, if there is none of that name.
+        """
+        try:
+            return self._records[name]
+        except KeyError:
+            raise KeyError(f"unknown {self.what} {name!r} ({self.what}s: "
+                           f"{', '.join(self._records)})") from None

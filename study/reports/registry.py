@@ -1,0 +1,64 @@
+"""The reports ``study report`` can write, and which one a run gets.
+
+The built-in reports are registered here (the generic one, and each shipped study's under
+:mod:`study.studies`); a lab's package adds its own through the ``study.reports`` entry-point
+group (:mod:`study.plugins`), each entry point naming a
+:class:`~study.reports.contract.ReportSpec`.
+"""
+
+from __future__ import annotations
+
+from study.errors import StudyError
+from study.plugins import Registry
+from study.reports.contract import ReportSpec
+
+__all__ = ["GENERIC", "REGISTRY", "report_specs", "report_spec", "report_for"]
+
+GENERIC = ReportSpec("generic", "study.reports.generic:write_generic_report",
+                     description="design, trial counts, unstable trials, the protocol's ANOVA "
+                                 "tables and figures")
+"""The report of any run."""
+
+
+def _builtins() -> tuple[ReportSpec, ...]:
+    from study.studies.friction_compensation import REPORT as FRICTION
+
+    return GENERIC, FRICTION
+
+
+REGISTRY: Registry[ReportSpec] = Registry("study.reports", ReportSpec, _builtins, "report")
+"""The report registry."""
+
+
+def report_specs() -> dict[str, ReportSpec]:
+    """Every registered report by name: the built-ins, then the plug-ins'."""
+    return REGISTRY.all()
+
+
+def report_spec(name: str) -> ReportSpec:
+    """The report called ``name``.
+
+    Raises
+    ------
+    StudyError
+        With the registered names, if there is none of that name.
+    """
+    try:
+        return REGISTRY.get(name)
+    except KeyError as exc:
+        raise StudyError(exc.args[0]) from None
+
+
+def report_for(named: str | None, study: str, task: str) -> ReportSpec:
+    """The report of a run: ``named`` (the protocol's ``report`` key) if given, else the first
+    registered for ``study``, else for ``task``, else :data:`GENERIC`."""
+    if named is not None:
+        return report_spec(named)
+    reports = list(REGISTRY.all().values())
+    for spec in reports:
+        if study in spec.studies:
+            return spec
+    for spec in reports:
+        if task in spec.tasks:
+            return spec
+    return GENERIC

@@ -1,0 +1,132 @@
+"""The layout of a run folder: its files, the columns of ``trials.csv``, where recordings go.
+
+::
+
+    DIR/protocol.yaml              exact copy of the input (PROTOCOL_FILE)
+    DIR/plan.csv                   the whole schedule, written before the first trial (PLAN_FILE)
+    DIR/manifest.json              versions, protocol sha256, seed, wall-clock times, status
+                                   (MANIFEST_FILE)
+    DIR/trials.csv                 one row per finished trial (TRIALS_FILE)
+    DIR/sub-01/sub-01_ses-01.mcap  one recording per participant-session (recording_path)
+
+The runner writes it (:mod:`study.runner`), sessions append to it (:mod:`study.session`), the
+analyses and reports read it; all of them go through this module for names and columns.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from study.errors import RunFolderError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from study.protocol.load import Protocol
+    from study.protocol.schedule import PlannedTrial
+
+__all__ = ["PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "RESERVED_COLUMNS", "PROTOCOL_FILE", "PLAN_FILE", "MANIFEST_FILE", "TRIALS_FILE", "trial_columns",
+           "recording_path", "atomic_write", "csv_line", "read_trial_rows", "load_trials"]
+
+PROTOCOL_FILE = "protocol.yaml"
+"""Exact copy of the protocol the run started with."""
+PLAN_FILE = "plan.csv"
+"""The whole schedule (:func:`study.protocol.plan.plan_csv`)."""
+MANIFEST_FILE = "manifest.json"
+"""Versions, protocol sha256, seed, wall-clock times and status of the run."""
+TRIALS_FILE = "trials.csv"
+"""One row per finished trial, columns :func:`trial_columns`."""
+
+
+PLAN_COLUMNS_OF_TRIAL: tuple[str, ...] = ("participant", "session", "block", "trial", "repetition",
+                                          "condition")
+"""The first columns of ``trials.csv``: where the trial stands in the plan."""
+OUTCOME_COLUMNS: tuple[str, ...] = ("seed", "status", "duration_s")
+"""The columns after the factors' levels: the trial's seed, how it ended and how long it
+simulated (s)."""
+RESERVED_COLUMNS: tuple[str, ...] = (*PLAN_COLUMNS_OF_TRIAL, *OUTCOME_COLUMNS, "samples", "kind")
+"""Columns of ``trials.csv`` that factor, question and measure names may not take."""
+
+
+def trial_columns(protocol: Protocol) -> list[str]:
+    """Columns of ``trials.csv`` for ``protocol``, in order: the plan's identification, ``kind``
+    for a protocol with reference trials, the factors' levels, the seed, status and simulated
+    duration, one column per question, the task's measures and the sample count."""
+    kind = ["kind"] if protocol.spec.trial.reference != "none" else []
+    return [*PLAN_COLUMNS_OF_TRIAL, *kind, *protocol.factors, *OUTCOME_COLUMNS,
+            *(q.name for q in protocol.questions), *protocol.measures, "samples"]
+
+
+def recording_path(folder: Path, trial: PlannedTrial) -> Path:
+    """``DIR/sub-01/sub-01_ses-01.mcap``: the recording of ``trial``'s session."""
+    name = f"{trial.participant}_ses-{trial.session:02d}.mcap"
+    return Path(folder) / trial.participant / name
+
+
+def atomic_write(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a synced temporary file and a rename (a crash leaves
+    the old file or the new one, never half of one)."""
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", encoding="utf-8", newline="") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def csv_line(row: dict[str, str], columns: list[str]) -> str:
+    """One CSV line of ``row`` in the order of ``columns``."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([row[c] for c in columns])
+    return buf.getvalue()
+
+
+def read_trial_rows(path: Path, columns: list[str]) -> list[dict[str, str]]:
+    """Rows of a ``trials.csv``, dropping a last line cut short by a crash.
+
+    Raises
+    ------
+    RunFolderError
+        If the header is not ``columns``.
+    """
+    text = path.read_text(encoding="utf-8")
+    if text and not text.endswith("\n"):
+        text = text[: text.rfind("\n") + 1]
+        atomic_write(path, text)
+    reader = csv.DictReader(io.StringIO(text))
+    if reader.fieldnames is not None and list(reader.fieldnames) != columns:
+        raise RunFolderError(f"{path}: its columns are not those of this protocol; it belongs "
+                             "to another run")
+    return list(reader)
+
+
+def load_trials(folder: Path, *, kinds: tuple[str, ...] | None = ("virtual",)) -> pd.DataFrame:
+    """``trials.csv`` of a run folder, with level labels kept as text.
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        The run folder.
+    kinds : tuple of str or None
+        Trial kinds to keep when the table has a ``kind`` column: by default the trials of the
+        conditions, without the reference trials with the real object (which have no factor
+        levels); None keeps every row.
+
+    Raises
+    ------
+    RunFolderError
+        If the folder has no ``trials.csv``.
+    """
+    import pandas as pd
+
+    path = Path(folder) / TRIALS_FILE
+    if not path.is_file():
+        raise RunFolderError(f"{folder}: no trials.csv (is it a run folder?)")
+    trials = pd.read_csv(path, dtype={"participant": str, "condition": str})
+    if kinds is not None and "kind" in trials.columns:
+        trials = trials[trials["kind"].isin(kinds)].reset_index(drop=True)
+    return trials

@@ -1,0 +1,93 @@
+"""The contract of a task: what the platform needs to know about it, and how it simulates.
+
+A protocol names its task with ``task.type``. The task decides which parameters a trial has (its
+validated parameter model: the device, controller, environment and task sections), which device
+kinds it runs on, what is recorded per controller sample, which summary measures a trial reports
+and how one trial is simulated. It does not answer questions: the participant model does, from
+the measures the task returns (:mod:`study.participants`). The protocol loader, the session and
+the digital twin only go through a :class:`TaskSpec` from the registry
+(:mod:`study.tasks.registry`), so a task plugs in there and nowhere else.
+
+A task's simulation is named by import strings and imported only when a trial runs, so that
+validating or planning a protocol never loads the physics stack.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Protocol
+
+import numpy as np
+from pydantic import BaseModel
+
+from study.tasks.result import TrialRecord
+
+__all__ = ["TaskSpec", "Simulate", "SimulateBatch"]
+
+
+class Simulate(Protocol):
+    """``simulate(params, participant, rng, **options) -> TrialRecord``: one trial's physics.
+
+    ``params`` is an instance of the task's parameter model, ``participant`` a participant model
+    (its motor side moves the handle), ``rng`` the trial's own generator (the task draws what it
+    needs from it first; the participant's answers draw from it after). A task with reference
+    trials also takes ``kind`` (``"virtual"`` or ``"real"``) and ``reference`` (the measures of
+    the real trial before a virtual one, from which it computes comparison measures).
+    """
+
+    def __call__(self, params: Any, participant: Any, rng: np.random.Generator,
+                 **options: Any) -> TrialRecord: ...
+
+
+class SimulateBatch(Protocol):
+    """``simulate_batch(params, participant, rngs, references) -> [TrialRecord]``: many virtual
+    trials of one participant at once, each with the record ``simulate`` gives it alone."""
+
+    def __call__(self, params: Sequence[Any], participant: Any,
+                 rngs: Sequence[np.random.Generator],
+                 references: Sequence[Mapping[str, float] | None]) -> list[TrialRecord]: ...
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """What the platform knows about one task."""
+
+    name: str
+    """The ``task.type`` of a protocol."""
+    params: type[BaseModel]
+    """Model of a trial's parameters, with fields ``device``, ``controller``, ``environment`` and
+    ``task`` (a light module: pydantic only)."""
+    device_types: tuple[str, ...]
+    """Device model ``type`` values the task runs on."""
+    state_topic: str
+    """Recording topic of the per-sample state."""
+    state_title: str
+    """Schema title of that topic."""
+    state_fields: tuple[tuple[str, str], ...]
+    """(name, description with unit) of each per-sample field."""
+    measures: tuple[str, ...]
+    """Summary measures of a trial, in ``trials.csv`` order."""
+    simulate: str
+    """``"module:function"`` of its :class:`Simulate`."""
+    simulate_batch: str | None = None
+    """``"module:function"`` of its :class:`SimulateBatch` (lockstep trials sharing the
+    interpreter's cost); None: trials run one by one."""
+    reference_trials: bool = False
+    """Whether the task has reference trials with the real object (``trial.reference: real``):
+    ``simulate(..., kind="real")`` simulates one, and ``simulate(..., reference=measures)``
+    compares a virtual trial with the reference trial before it."""
+    description: str = ""
+    """One line for listings."""
+
+    def simulator(self) -> Callable[..., TrialRecord]:
+        """The task's :class:`Simulate` (imported now)."""
+        from study.plugins import resolve
+
+        return resolve(self.simulate)
+
+    def batch_simulator(self) -> Callable[..., list[TrialRecord]] | None:
+        """The task's :class:`SimulateBatch` (imported now), or None."""
+        from study.plugins import resolve
+
+        return None if self.simulate_batch is None else resolve(self.simulate_batch)

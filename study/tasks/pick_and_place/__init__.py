@@ -1,0 +1,29 @@
+"""The pick-and-place task of the friction-compensation study (004, Sect. 3.2, Fig. 7): carry a
+light object over a cylinder with a haptic arm, each virtual trial after a real one.
+
+Its parameters (:mod:`~study.tasks.pick_and_place.params`), recorded fields and measures
+(:mod:`~study.tasks.pick_and_place.fields`) are light; its loop
+(:mod:`~study.tasks.pick_and_place.loop`) and the virtual guide it puts in the controller chain
+(:mod:`~study.tasks.pick_and_place.guide`) are imported when a trial runs.
+"""
+
+from study.tasks.contract import TaskSpec
+from study.tasks.pick_and_place.fields import FRICTION_MEASURES, FRICTION_STATE_FIELDS
+from study.tasks.pick_and_place.params import FrictionTrialParams
+
+__all__ = ["TASK"]
+
+TASK = TaskSpec(
+    name="pick_and_place",
+    params=FrictionTrialParams,
+    device_types=("arm",),
+    state_topic="/arm/state",
+    state_title="study.ArmState",
+    state_fields=FRICTION_STATE_FIELDS,
+    measures=FRICTION_MEASURES,
+    simulate="study.tasks.pick_and_place.loop:simulate",
+    simulate_batch="study.tasks.pick_and_place.loop:simulate_batch",
+    reference_trials=True,
+    description="carry a light object over a cylinder with a haptic arm, after a real trial",
+)
+"""The task's record in the registry."""

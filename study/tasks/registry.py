@@ -1,0 +1,44 @@
+"""The tasks a protocol can run (``task.type``).
+
+The built-in tasks are registered here; a lab's package adds its own through the
+``study.tasks`` entry-point group (:mod:`study.plugins`), each entry point naming a
+:class:`~study.tasks.contract.TaskSpec`.
+"""
+
+from __future__ import annotations
+
+from study.plugins import Registry
+from study.tasks.contract import TaskSpec
+
+__all__ = ["BUILTIN_TASKS", "REGISTRY", "task_specs", "task_spec"]
+
+
+def _builtins() -> tuple[TaskSpec, ...]:
+    from study.tasks.pick_and_place import TASK as PICK_AND_PLACE
+    from study.tasks.wall_reach import TASK as WALL_REACH
+
+    return WALL_REACH, PICK_AND_PLACE
+
+
+BUILTIN_TASKS: tuple[str, ...] = ("wall_reach", "pick_and_place")
+"""Names of the tasks this package ships."""
+
+
+REGISTRY: Registry[TaskSpec] = Registry("study.tasks", TaskSpec, _builtins, "task")
+"""The task registry."""
+
+
+def task_specs() -> dict[str, TaskSpec]:
+    """Every registered task by name: the built-ins, then the plug-ins'."""
+    return REGISTRY.all()
+
+
+def task_spec(name: str) -> TaskSpec:
+    """The task called ``name``.
+
+    Raises
+    ------
+    KeyError
+        With the registered names, if there is none of that name.
+    """
+    return REGISTRY.get(name)

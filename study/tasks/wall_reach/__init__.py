@@ -1,0 +1,25 @@
+"""The wall-reach task: push into a virtual wall on the 1-DOF device and hold (000, Eq. 1).
+
+Its parameters (:mod:`~study.tasks.wall_reach.params`), recorded fields and measures
+(:mod:`~study.tasks.wall_reach.fields`) are light; its loop (:mod:`~study.tasks.wall_reach.loop`)
+is imported when a trial runs.
+"""
+
+from study.tasks.contract import TaskSpec
+from study.tasks.wall_reach.fields import MEASURES, STATE_FIELDS
+from study.tasks.wall_reach.params import TrialParams
+
+__all__ = ["TASK"]
+
+TASK = TaskSpec(
+    name="wall_reach",
+    params=TrialParams,
+    device_types=("impedance_1dof",),
+    state_topic="/device/state",
+    state_title="study.DeviceState",
+    state_fields=STATE_FIELDS,
+    measures=MEASURES,
+    simulate="study.tasks.wall_reach.loop:simulate",
+    description="reach into a virtual wall on a 1-DOF impedance device and hold",
+)
+"""The task's record in the registry."""
