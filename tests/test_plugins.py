@@ -1,0 +1,112 @@
+"""A lab's plug-in package (``tests/plugins/toy_lab``: a task with its participant model, a
+controller stage and a report) installed into a folder of its own and used through the
+entry points alone: ``study validate``, ``run``, ``analyze`` and ``report`` in fresh processes,
+and the contract checkers over every registered plug-in."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+TOY = REPO / "tests" / "plugins" / "toy_lab"
+
+
+@pytest.fixture(scope="module")
+def plugin_env(tmp_path_factory) -> dict[str, str]:
+    """Environment of a process that sees the toy package installed (pip, entry points)."""
+    site = tmp_path_factory.mktemp("site")
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
+                    "--no-build-isolation", "--no-index", "--target", str(site), str(TOY)],
+                   check=True, capture_output=True, text=True)
+    assert (site / "toy_lab" / "task.py").is_file()
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(site), str(REPO)])
+    return env
+
+
+def _study(env: dict[str, str], *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "study.cli", *args], env=env,
+                          capture_output=True, text=True)
+
+
+def test_toy_study_runs_through_the_command_line(plugin_env, tmp_path) -> None:
+    protocol = tmp_path / "toy_reach.yaml"
+    protocol.write_text((TOY / "toy_reach.yaml").read_text())
+    done = _study(plugin_env, "validate", str(protocol))
+    assert done.returncode == 0, done.stderr
+    assert "2 conditions x 2 repetitions, 4 participants, 16 trials" in done.stdout
+    out = tmp_path / "run"
+    done = _study(plugin_env, "run", str(protocol), "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    rows = (out / "trials.csv").read_text().splitlines()
+    assert rows[0].endswith("precision,final_error_m,peak_force_n,samples")
+    assert len(rows) == 17
+    done = _study(plugin_env, "analyze", str(out), "--json")
+    assert done.returncode == 0, done.stderr
+    analyses = json.loads(done.stdout)
+    assert [a["dv"] for a in analyses] == ["precision", "final_error_m"]
+    effect = analyses[1]["effects"][0]
+    assert (effect["effect"], effect["df1"], effect["df2"]) == ("spring", 1, 3)
+    done = _study(plugin_env, "report", str(out), "--json")
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["report"] == "toy"
+    assert "toy_report report; wrote" in done.stderr
+    assert (out / "toy_report.md").read_text().startswith("# Toy report")
+
+
+def test_without_the_plugin_the_task_is_unknown(tmp_path) -> None:
+    protocol = tmp_path / "toy_reach.yaml"
+    protocol.write_text((TOY / "toy_reach.yaml").read_text())
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    done = _study(env, "validate", str(protocol))
+    assert done.returncode == 2
+    assert "'toy_reach' is not a task (tasks: wall_reach, pick_and_place)" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_every_registered_plugin_keeps_its_contract(plugin_env) -> None:
+    script = """
+from study.control.registry import stage_specs
+from study.participants.registry import participant_specs
+from study.protocol import load_protocol
+from study.tasks.check import check_participant, check_stage, check_task
+from study.tasks.registry import task_specs
+toy = task_specs()["toy_reach"]
+protocol = load_protocol("{toy}/toy_reach.yaml")
+print("task", check_task(toy, params=protocol.trial_params(protocol.conditions[1])))
+print("stage", check_stage(stage_specs()["toy_constant_force"]))
+for spec in participant_specs():
+    if spec.task == "toy_reach":
+        print("participant", check_participant(spec))
+""".format(toy=TOY)
+    done = subprocess.run([sys.executable, "-c", script], env=plugin_env, capture_output=True,
+                          text=True)
+    assert done.returncode == 0, done.stderr
+    assert "task ['declarations', 'imports', 'short trial', 'determinism', 'answers']" in done.stdout
+    assert "stage ['declarations', 'imports', 'ticks', 'determinism']" in done.stdout
+    assert "participant ['declarations', 'draw', 'determinism']" in done.stdout
+
+
+@pytest.mark.slow
+def test_plugin_stage_in_the_friction_chain(plugin_env, tmp_path) -> None:
+    data = yaml.safe_load((REPO / "protocols" / "friction_compensation.yaml").read_text())
+    data["controller"]["chain"].append({"stage": "toy_constant_force", "force_n": [0.0, 0.0, 0.5]})
+    data["task"].update({"hold_s": 0.1, "movement_time_range_s": [0.8, 0.8]})
+    data["factors"] = {"mu1": data["factors"]["mu1"]}
+    data.pop("conditions", None)
+    data["repetitions"] = 1
+    data["analysis"]["within"] = ["mu1"]
+    protocol = tmp_path / "friction_toy_stage.yaml"
+    protocol.write_text(yaml.safe_dump(data, sort_keys=False))
+    done = _study(plugin_env, "run", str(protocol), "--out", str(tmp_path / "run"),
+                  "--participants", "1")
+    assert done.returncode == 0, done.stderr
+    rows = (tmp_path / "run" / "trials.csv").read_text().splitlines()
+    assert len(rows) == 1 + 4 and all(",ok," in row for row in rows[1:])
