@@ -25,32 +25,15 @@ from study.recording import SessionWriter
 from study.stats import rm_anova
 from study.stats.publish import format_f
 from study.studies.friction_compensation import report
-from study.studies.friction_compensation.published import published
-from study.studies.friction_compensation.report import (
-    AXES,
-    COMPONENTS,
-    DVS,
-    EFFECTS,
-    FACTORS,
-    PAPER,
-    PAPER_DF,
-    PAPER_SIGNIFICANT,
-    PAPER_TABLE2,
-    PAPER_TABLE2_PREDOMINANT,
-    PAPER_TABLE3,
-    PAPER_TABLE3_TEXT,
-    build_report,
-    figure8,
-    figure9,
-    render_report,
-    report_dict,
-    report_markdown,
-    significant_effects,
-    table2,
-    table3,
-    write,
-    write_report,
-)
+from study.studies.friction_compensation.figures import figure8, figure9
+from study.studies.friction_compensation.published import (AXES, COMPONENTS, DVS, EFFECTS,
+                                                          FACTORS, PAPER, PAPER_DF,
+                                                          PAPER_SIGNIFICANT, PAPER_TABLE2,
+                                                          PAPER_TABLE2_PREDOMINANT, PAPER_TABLE3,
+                                                          PAPER_TABLE3_TEXT, published)
+from study.studies.friction_compensation.report import (build_report, render_report, report_dict,
+                                                       report_markdown, write, write_report)
+from study.studies.friction_compensation.tables import significant_effects, table2, table3
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 N_PARTICIPANTS = 10

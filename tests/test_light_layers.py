@@ -1,0 +1,55 @@
+"""The commands that need no physics load none: validate, plan, schema, analyze and anova import
+neither Pinocchio nor numba nor pymunk (``python -X importtime``, in fresh processes)."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from study.protocol import load_protocol, make_plan
+from study.runner import run_study
+
+REPO = Path(__file__).resolve().parents[1]
+HEAVY = re.compile(r"\|\s+(pinocchio|numba|pymunk)(\.|\s*$)", re.M)
+
+
+def _imported_heavy(*args: str) -> list[str]:
+    done = subprocess.run([sys.executable, "-X", "importtime", "-m", "study.cli", *args],
+                          capture_output=True, text=True, cwd=REPO)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return sorted({m.group(1) for m in HEAVY.finditer(done.stderr)})
+
+
+def test_library_layers_import_no_physics() -> None:
+    done = subprocess.run([sys.executable, "-X", "importtime", "-c",
+                           "import study.protocol, study.stats, study.analysis, study.reports"],
+                          capture_output=True, text=True, cwd=REPO)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert sorted({m.group(1) for m in HEAVY.finditer(done.stderr)}) == []
+    # the check can fail: the arm device does load Pinocchio
+    done = subprocess.run([sys.executable, "-X", "importtime", "-c", "import study.devices.arm"],
+                          capture_output=True, text=True, cwd=REPO)
+    assert "pinocchio" in {m.group(1) for m in HEAVY.finditer(done.stderr)}
+
+
+@pytest.mark.parametrize("args", [
+    ["validate", "protocols/virtual_wall.yaml"],
+    ["validate", "protocols/friction_compensation.yaml"],
+    ["plan", "protocols/friction_compensation.yaml"],
+    ["schema"],
+])
+def test_protocol_commands_import_no_physics(args) -> None:
+    assert _imported_heavy(*args) == []
+
+
+def test_analysis_commands_import_no_physics(tiny_protocol, tmp_path) -> None:
+    protocol = load_protocol(tiny_protocol)
+    run_study(protocol, make_plan(protocol), tmp_path / "run")
+    assert _imported_heavy("analyze", str(tmp_path / "run")) == []
+    assert _imported_heavy("anova", str(tmp_path / "run" / "trials.csv"), "--dv", "stiffness",
+                           "--within", "wall", "coupling", "--subject", "participant",
+                           "--aggregate", "mean") == []
