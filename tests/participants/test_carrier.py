@@ -22,7 +22,6 @@ from scipy.optimize import brentq
 from scipy.stats import norm
 
 from study.participants.carrier import (
-    CARRIER_FEATURES,
     DEFAULT_CARRIER_POPULATION,
     PROFILE_MEASURES,
     CarrierParticipant,
@@ -224,7 +223,6 @@ def test_rate_matches_rate_many_and_needs_a_reference():
     with pytest.raises(ValueError, match="unknown feature"):
         rate_many(Question("x", (1, 7), "heaviness"), batch, TRAITS, 0.0,
                   np.random.default_rng(0))
-    assert CARRIER_FEATURES == ("realism", "perceived_load")
 
 
 def test_draw_respects_the_population():

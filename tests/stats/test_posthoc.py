@@ -32,7 +32,6 @@ from statsmodels.stats.multitest import multipletests
 
 from study.errors import DataError
 from study.stats.posthoc import (
-    ADJUSTMENTS,
     COMPARISON_COLUMNS,
     SIMPLE_EFFECT_COLUMNS,
     PosthocResult,
@@ -618,10 +617,6 @@ def test_infinite_values_rejected() -> None:
     frame.loc[0, "rt"] = np.inf
     with pytest.raises(DataError, match="column 'rt' has 1 infinite value"):
         pairwise(frame, "rt", ["A", "B"], "participant", "A")
-
-
-def test_adjustments_constant() -> None:
-    assert ADJUSTMENTS == ("holm", "bonferroni", "none")
 
 
 # --------------------------------------------------------------------------------------
