@@ -76,7 +76,9 @@ def test_every_registered_plugin_keeps_its_contract(plugin_env) -> None:
 from study.control.registry import stage_specs
 from study.participants.registry import participant_specs
 from study.protocol import load_protocol
-from study.tasks.check import check_participant, check_stage, check_task
+from study.control.check import check_stage
+from study.participants.check import check_participant
+from study.tasks.check import check_task
 from study.tasks.registry import task_specs
 toy = task_specs()["toy_reach"]
 protocol = load_protocol("{toy}/toy_reach.yaml")

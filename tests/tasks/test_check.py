@@ -1,5 +1,6 @@
-"""The contract checkers over every built-in task, stage and participant model, and on broken
-records (a checker that cannot fail checks nothing)."""
+"""The contract checkers (study.tasks.check, study.control.check, study.participants.check) over
+every built-in task, stage and participant model, and on broken records (a checker that cannot
+fail checks nothing)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,10 @@ import pytest
 from study.control.registry import stage_specs
 from study.participants.registry import participant_specs
 from study.protocol import load_protocol
-from study.tasks.check import ContractError, check_participant, check_stage, check_task
+from study.contract_check import ContractError
+from study.control.check import check_stage
+from study.participants.check import check_participant
+from study.tasks.check import check_task
 from study.tasks.registry import task_specs
 from study.tasks.result import TrialRecord
 

@@ -1,0 +1,91 @@
+"""The checker of the controller-stage contract (see :mod:`study.tasks.check`)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel
+
+from study.contract_check import ContractError, fail
+from study.errors import StudyError
+
+__all__ = ["ContractError", "check_stage"]
+
+
+def check_stage(spec: Any, *, config: BaseModel | None = None, device: str = "virtuose_6d_positioning",
+                ticks: int = 20) -> list[str]:
+    """Check a controller stage's record and run it in a chain on a shipped arm for a few ticks,
+    twice.
+
+    Parameters
+    ----------
+    spec : StageSpec
+        The stage's registry record.
+    config : pydantic.BaseModel, optional
+        A configuration to run (default: ``spec.config()``, if every field has a default).
+    device : str
+        Shipped arm model it runs on.
+    ticks : int
+        Controller ticks per run.
+
+    Raises
+    ------
+    ContractError
+        Listing every problem.
+    """
+    from study.control.contract import StageSpec
+
+    problems: list[str] = []
+    if not isinstance(spec, StageSpec):
+        fail(f"stage {spec!r}", [f"a stage's record is a StageSpec, found {type(spec).__name__}"])
+    what = f"stage {spec.name!r}"
+    field = spec.config.model_fields.get("stage") if isinstance(spec.config, type) else None
+    if field is None or field.default != spec.name:
+        problems.append(f"config has no field stage defaulting to {spec.name!r}")
+    missing = [f for f in spec.shaping_fields if f not in spec.config.model_fields]
+    if missing:
+        problems.append(f"shaping_fields {missing} are not fields of its config")
+    try:
+        from study.plugins import resolve
+
+        stage_class = resolve(spec.implementation)
+        if not callable(getattr(stage_class, "build", None)):
+            problems.append(f"{spec.implementation} has no build(configs, context)")
+    except StudyError as exc:
+        problems.append(str(exc))
+    fail(what, problems)
+    if config is None:
+        try:
+            config = spec.config()
+        except Exception:  # noqa: BLE001 - a config with required fields needs an example
+            return ["declarations", "imports"]
+    from study.control.chain import ControllerChain
+    from study.control.chain_config import ControllerChainConfig
+    from study.devices.arm import ArmDevice
+    from study.devices.models import shipped_models_dir
+
+    arm = ArmDevice.from_file(shipped_models_dir() / f"{device}.yaml", 50.0)
+    chain_config = ControllerChainConfig(chain=(config,))
+
+    def run() -> list[np.ndarray]:
+        chain = ControllerChain(chain_config, arm, object_mass_kg=0.5)
+        chain.reset()
+        q = np.asarray(arm.config.home, dtype=float)
+        out = []
+        for k in range(ticks):
+            qd = np.full_like(q, 0.1 * math.sin(k / 5.0))
+            x = chain.output.handle_position if k else np.zeros(3)
+            result = chain.compute(q, qd, x + 0.001, np.zeros(3)) if chain.needs_object \
+                else chain.compute(q, qd)
+            out.append(result.tau.copy())
+        return out
+
+    first, second = run(), run()
+    if not all(np.all(np.isfinite(t)) for t in first):
+        problems.append("the command is not finite")
+    if not all(np.array_equal(a, b) for a, b in zip(first, second)):
+        problems.append("two runs differ (a stage's state must be reset by reset())")
+    fail(what, problems)
+    return ["declarations", "imports", "ticks", "determinism"]
