@@ -23,11 +23,11 @@ controller:
     - {stage: pd_coupling, natural_frequency_hz: 10.0, damping_ratio: 0.7}
     - {stage: passivity_controller}  # on the device's port (004 Fig. 6); `observe: coupling`
                                      # watches the coupling's two-port instead (for stiff,
-                                     # lightly damped couplings, see study/sim/controllers.py)
+                                     # lightly damped couplings, see study/control/passivity.py)
     - {stage: low_pass, cutoff_hz: 100.0}
 
 environment:
-  type: pick_and_place             # 0.47 kg object, 8 cm cylinder (study/sim/pick_place.py)
+  type: pick_and_place             # 0.47 kg object, 8 cm cylinder (study/environments/pick_place.py)
 
 task:
   type: pick_and_place

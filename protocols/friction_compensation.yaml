@@ -27,7 +27,7 @@ controller:
     - {stage: low_pass, cutoff_hz: 100.0}
 
 environment:
-  type: pick_and_place             # 0.47 kg object, 8 cm cylinder (study/sim/pick_place.py)
+  type: pick_and_place             # 0.47 kg object, 8 cm cylinder (study/environments/pick_place.py)
 
 task:
   type: pick_and_place
