@@ -32,7 +32,8 @@ _T = TypeVar("_T")
 
 
 def load_group(group: str, kind: type[_T], taken: dict[str, Any],
-               name_of: Callable[[_T], str] = lambda spec: spec.name) -> dict[str, _T]:
+               name_of: Callable[[_T], str] = lambda spec: spec.name,
+               check: Callable[[_T], list[str]] | None = None) -> dict[str, _T]:
     """The records that installed distributions declare in entry-point ``group``.
 
     Parameters
@@ -45,11 +46,15 @@ def load_group(group: str, kind: type[_T], taken: dict[str, Any],
         Names registered already (the built-ins): a plug-in may not replace one.
     name_of : callable
         The registered name of a record.
+    check : callable, optional
+        The problems of a record as declared (a contract's declaration check); a record with
+        any is refused.
 
     Raises
     ------
     PluginError
-        An entry point that fails to load, names no ``kind``, or takes a name twice.
+        An entry point that fails to load, names no ``kind``, breaks its contract as declared,
+        or takes a name twice.
     """
     found: dict[str, _T] = {}
     for entry in sorted(metadata.entry_points(group=group), key=lambda e: e.name):
@@ -59,10 +64,13 @@ def load_group(group: str, kind: type[_T], taken: dict[str, Any],
             where += f" in distribution {dist.name!r}"
         try:
             record = entry.load()
-        except Exception as exc:  # a broken plug-in must not read as a bug of ours
+        except (Exception, SystemExit) as exc:  # a broken plug-in must not read as our bug
             raise PluginError(f"{where} failed to load: {type(exc).__name__}: {exc}") from None
         if not isinstance(record, kind):
             raise PluginError(f"{where} names a {type(record).__name__}, not a {kind.__name__}")
+        problems = check(record) if check is not None else []
+        if problems:
+            raise PluginError(f"{where} breaks its contract: {'; '.join(problems)}")
         name = name_of(record)
         if name in taken or name in found:
             raise PluginError(f"{where} registers {name!r}, which is taken already")
@@ -85,8 +93,9 @@ def resolve(reference: str) -> Any:
         raise PluginError(f"{reference!r} is not an import string 'module:attribute'")
     try:
         target: Any = importlib.import_module(module)
-    except ImportError as exc:
-        raise PluginError(f"cannot import {module!r} (from {reference!r}): {exc}") from None
+    except (Exception, SystemExit) as exc:  # a plug-in's module that fails must not crash us
+        raise PluginError(f"cannot import {module!r} (from {reference!r}): "
+                          f"{type(exc).__name__}: {exc}") from None
     for part in attribute.split("."):
         try:
             target = getattr(target, part)
@@ -111,17 +120,20 @@ class Registry(Generic[_T]):
         What a record is, for messages ("task", "stage", ...).
     key : callable
         The name a record is registered under.
+    check : callable, optional
+        The problems of a plug-in's record as declared (see :func:`load_group`).
     """
 
     def __init__(self, group: str, kind: type[_T], builtins: Callable[[], Iterable[_T]],
-                 what: str, key: Callable[[_T], str] = lambda spec: spec.name) -> None:
+                 what: str, key: Callable[[_T], str] = lambda spec: spec.name,
+                 check: Callable[[_T], list[str]] | None = None) -> None:
         self.group, self.kind, self.what = group, kind, what
-        self._builtins, self._key = builtins, key
+        self._builtins, self._key, self._check = builtins, key, check
 
     @cached_property
     def _records(self) -> dict[str, _T]:
         records = {self._key(spec): spec for spec in self._builtins()}
-        records.update(load_group(self.group, self.kind, records, self._key))
+        records.update(load_group(self.group, self.kind, records, self._key, self._check))
         return records
 
     def all(self) -> dict[str, _T]:

@@ -29,8 +29,9 @@ if TYPE_CHECKING:
     from study.protocol.load import Protocol
     from study.protocol.schedule import PlannedTrial
 
-__all__ = ["PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "RESERVED_COLUMNS", "PROTOCOL_FILE", "PLAN_FILE", "MANIFEST_FILE", "TRIALS_FILE", "trial_columns",
-           "recording_path", "atomic_write", "csv_line", "read_trial_rows", "load_trials"]
+__all__ = ["PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "RESERVED_COLUMNS", "PROTOCOL_FILE",
+           "PLAN_FILE", "MANIFEST_FILE", "TRIALS_FILE", "trial_columns", "recording_path",
+           "session_recording", "atomic_write", "csv_line", "read_trial_rows", "load_trials"]
 
 PROTOCOL_FILE = "protocol.yaml"
 """Exact copy of the protocol the run started with."""
@@ -63,8 +64,12 @@ def trial_columns(protocol: Protocol) -> list[str]:
 
 def recording_path(folder: Path, trial: PlannedTrial) -> Path:
     """``DIR/sub-01/sub-01_ses-01.mcap``: the recording of ``trial``'s session."""
-    name = f"{trial.participant}_ses-{trial.session:02d}.mcap"
-    return Path(folder) / trial.participant / name
+    return session_recording(folder, trial.participant, trial.session)
+
+
+def session_recording(folder: Path, participant: str, session: int) -> Path:
+    """``DIR/sub-01/sub-01_ses-01.mcap``: the recording of one participant-session."""
+    return Path(folder) / participant / f"{participant}_ses-{int(session):02d}.mcap"
 
 
 def atomic_write(path: Path, text: str) -> None:

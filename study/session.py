@@ -50,7 +50,7 @@ class SessionJob:
 
 def draw_participant(protocol: Protocol, index: int) -> Any:
     """Participant ``index`` of the protocol's population (its own generator), an instance of
-    the task's participant model."""
+    the protocol's participant model (``participants.model`` for its task)."""
     rng = np.random.default_rng(seed_sequence(protocol.spec.seed, index, TRAITS_STREAM))
     return protocol.participant_model.model.draw(protocol.spec.participants.population,
                                                  list(protocol.questions), rng)

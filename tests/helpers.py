@@ -31,7 +31,7 @@ from study.participants.contract import Question
 from study.protocol import Protocol, load_protocol
 from study.recording import SessionWriter
 from study.tasks.pick_and_place.params import FrictionTrialParams
-from study.tasks.result import TrialRecord, TrialResult
+from study.tasks.result import TrialRecord, TrialResult, answer_trial
 
 REPO = Path(__file__).resolve().parents[1]
 """The repository's root."""
@@ -284,12 +284,10 @@ protocol's condition order, which is Table 1's (``tests/test_friction_study.py``
 
 def rated(record: TrialRecord, participant: Any, questions: list[Question],
           rng: np.random.Generator, *, kind: str = "virtual") -> TrialResult:
-    """``record`` answered as a session answers it (:func:`study.session.answer`): the
-    participant rates its measures with the trial's generator, after the physics; no answers
-    for a real trial or an unstable one."""
-    if kind == "real" or record.status == "unstable":
-        return TrialResult.answered(record, {q.name: None for q in questions})
-    return TrialResult.answered(record, participant.rate(record.measures, questions, rng))
+    """``record`` answered as a session answers it (:func:`study.tasks.result.answer_trial`):
+    the participant rates its measures with the trial's generator, after the physics; no
+    answers for a real trial or an unstable one."""
+    return answer_trial(participant, questions, kind, record, rng)
 
 
 def simulate_rated(simulate: Callable[..., TrialRecord], params: Any, participant: Any,

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -22,8 +23,10 @@ TOY = REPO / "tests" / "plugins" / "toy_lab"
 def plugin_env(tmp_path_factory) -> dict[str, str]:
     """Environment of a process that sees the toy package installed (pip, entry points)."""
     site = tmp_path_factory.mktemp("site")
+    source = tmp_path_factory.mktemp("source") / "toy_lab"  # pip builds in the source folder
+    shutil.copytree(TOY, source, ignore=shutil.ignore_patterns("build", "*.egg-info"))
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
-                    "--no-build-isolation", "--no-index", "--target", str(site), str(TOY)],
+                    "--no-build-isolation", "--no-index", "--target", str(site), str(source)],
                    check=True, capture_output=True, text=True)
     assert (site / "toy_lab" / "task.py").is_file()
     env = dict(os.environ)
@@ -71,7 +74,7 @@ def test_without_the_plugin_the_task_is_unknown(tmp_path) -> None:
     assert "Traceback" not in done.stderr
 
 
-def test_every_registered_plugin_keeps_its_contract(plugin_env) -> None:
+def test_the_plugin_records_keep_their_contracts(plugin_env) -> None:
     script = """
 from study.control.registry import stage_specs
 from study.participants.registry import participant_specs

@@ -11,13 +11,39 @@ from pydantic import BaseModel
 from study.contract_check import ContractError, fail
 from study.errors import StudyError
 
-__all__ = ["ContractError", "check_stage"]
+__all__ = ["ContractError", "check_stage", "stage_declaration_problems"]
+
+
+def stage_declaration_problems(spec: Any) -> list[str]:
+    """What is wrong with a stage's record as declared (no import, no run): the registry refuses
+    a plug-in with any of these problems."""
+    from typing import Literal, get_args, get_origin
+
+    from study.control.contract import StageSpec
+
+    if not isinstance(spec, StageSpec):
+        return [f"a stage's record is a StageSpec, found {type(spec).__name__}"]
+    if not (isinstance(spec.config, type) and issubclass(spec.config, BaseModel)):
+        return ["config is not a pydantic model"]
+    problems: list[str] = []
+    field = spec.config.model_fields.get("stage")
+    if (field is None or field.default != spec.name or get_origin(field.annotation) is not Literal
+            or get_args(field.annotation) != (spec.name,)):
+        problems.append(f"config has no field stage: Literal[{spec.name!r}] defaulting to "
+                        f"{spec.name!r} (the chain tells stages apart by it)")
+    missing = [f for f in spec.shaping_fields if f not in spec.config.model_fields]
+    if missing:
+        problems.append(f"shaping_fields {missing} are not fields of its config")
+    if not isinstance(spec.implementation, str) or ":" not in spec.implementation:
+        problems.append(f"implementation is not an import string 'module:Class', found "
+                        f"{spec.implementation!r}")
+    return problems
 
 
 def check_stage(spec: Any, *, config: BaseModel | None = None, device: str = "virtuose_6d_positioning",
                 ticks: int = 20) -> list[str]:
     """Check a controller stage's record and run it in a chain on a shipped arm for a few ticks,
-    twice.
+    twice with a reset between (the second run must repeat the first, bit for bit).
 
     Parameters
     ----------
@@ -37,16 +63,10 @@ def check_stage(spec: Any, *, config: BaseModel | None = None, device: str = "vi
     """
     from study.control.contract import StageSpec
 
-    problems: list[str] = []
-    if not isinstance(spec, StageSpec):
-        fail(f"stage {spec!r}", [f"a stage's record is a StageSpec, found {type(spec).__name__}"])
-    what = f"stage {spec.name!r}"
-    field = spec.config.model_fields.get("stage") if isinstance(spec.config, type) else None
-    if field is None or field.default != spec.name:
-        problems.append(f"config has no field stage defaulting to {spec.name!r}")
-    missing = [f for f in spec.shaping_fields if f not in spec.config.model_fields]
-    if missing:
-        problems.append(f"shaping_fields {missing} are not fields of its config")
+    what = f"stage {getattr(spec, 'name', spec)!r}"
+    problems = stage_declaration_problems(spec)
+    if not isinstance(spec, StageSpec) or not isinstance(spec.config, type):
+        fail(what, problems)
     try:
         from study.plugins import resolve
 
@@ -55,6 +75,11 @@ def check_stage(spec: Any, *, config: BaseModel | None = None, device: str = "vi
             problems.append(f"{spec.implementation} has no build(configs, context)")
     except StudyError as exc:
         problems.append(str(exc))
+    from study.control.registry import stage_specs
+
+    if not problems and stage_specs().get(spec.name) is not spec:
+        problems.append(f"it is not the record registered as {spec.name!r} (a chain builds its "
+                        "stages from the registry: check the registered record)")
     fail(what, problems)
     if config is None:
         try:
@@ -69,8 +94,9 @@ def check_stage(spec: Any, *, config: BaseModel | None = None, device: str = "vi
     arm = ArmDevice.from_file(shipped_models_dir() / f"{device}.yaml", 50.0)
     chain_config = ControllerChainConfig(chain=(config,))
 
+    chain = ControllerChain(chain_config, arm, object_mass_kg=0.5)
+
     def run() -> list[np.ndarray]:
-        chain = ControllerChain(chain_config, arm, object_mass_kg=0.5)
         chain.reset()
         q = np.asarray(arm.config.home, dtype=float)
         out = []

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from study.control.contract import StageSpec
 from study.plugins import Registry
+from study.control.check import stage_declaration_problems
 from study.control.stage_configs import (DamperCouplingConfig, GravityCompensationConfig,
                                          LowPassConfig, ModelBasedCompensationConfig,
                                          PassivityControllerConfig, PDCouplingConfig,
@@ -41,7 +42,7 @@ BUILTIN_STAGES: tuple[StageSpec, ...] = (
 
 
 REGISTRY: Registry[StageSpec] = Registry("study.stages", StageSpec, lambda: BUILTIN_STAGES,
-                                         "stage")
+                                         "stage", check=stage_declaration_problems)
 """The stage registry."""
 
 

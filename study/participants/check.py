@@ -9,38 +9,50 @@ import numpy as np
 
 from study.contract_check import ContractError, fail, same
 
-__all__ = ["ContractError", "check_participant"]
+__all__ = ["ContractError", "check_participant", "participant_declaration_problems"]
+
+
+def participant_declaration_problems(spec: Any) -> list[str]:
+    """What is wrong with a participant model's record as declared (no run): the registry
+    refuses a plug-in with any of these problems."""
+    from study.participants.contract import ParticipantSpec
+    from study.participants.population import TraitDistribution
+
+    if not isinstance(spec, ParticipantSpec):
+        return [f"a participant model's record is a ParticipantSpec, found {type(spec).__name__}"]
+    problems: list[str] = []
+    model = spec.model
+    for member in ("draw", "rate", "rate_many"):
+        if not callable(getattr(model, member, None)):
+            problems.append(f"{getattr(model, '__name__', model)!r} has no {member}()")
+    population = getattr(model, "population", None)
+    if not isinstance(population, Mapping) or not all(
+            isinstance(d, TraitDistribution) for d in population.values()):
+        problems.append("population is not a mapping of TraitDistribution")
+    features = getattr(model, "features", ())
+    if not features or not all(isinstance(f, str) for f in features):
+        problems.append("features is empty: no question can ask anything")
+    return problems
 
 
 def check_participant(spec: Any, *, seed: int = 0) -> list[str]:
-    """Check a participant model's record: its population and features, drawing twice with one
-    seed, and that :meth:`rate_many` answers on the questions' scales.
+    """Check a participant model's record: its declarations, and drawing twice with one seed
+    (the same traits and one response bias per question). Answers are checked by
+    :func:`study.tasks.check.check_task`, from a trial's measures.
 
     Raises
     ------
     ContractError
         Listing every problem.
     """
-    from study.participants.contract import ParticipantSpec, Question
-    from study.participants.population import TraitDistribution
+    from study.participants.contract import Question
 
-    problems: list[str] = []
-    if not isinstance(spec, ParticipantSpec):
-        fail(f"participant model {spec!r}",
-              [f"a participant model's record is a ParticipantSpec, found {type(spec).__name__}"])
-    what = f"participant model {spec.name!r} of task {spec.task!r}"
+    what = (f"participant model {getattr(spec, 'name', spec)!r} of task "
+            f"{getattr(spec, 'task', '?')!r}")
+    fail(what, participant_declaration_problems(spec))
     model = spec.model
-    for member in ("draw", "rate", "rate_many"):
-        if not callable(getattr(model, member, None)):
-            problems.append(f"{model.__name__} has no {member}()")
-    population = getattr(model, "population", None)
-    if not isinstance(population, Mapping) or not all(
-            isinstance(d, TraitDistribution) for d in population.values()):
-        problems.append("population is not a mapping of TraitDistribution")
-    features = getattr(model, "features", ())
-    if not features:
-        problems.append("features is empty: no question can ask anything")
-    fail(what, problems)
+    features = model.features
+    problems: list[str] = []
     questions = [Question(f"q_{f}", (1, 5), f) for f in features]
     a = model.draw({}, questions, np.random.default_rng(seed))
     b = model.draw({}, questions, np.random.default_rng(seed))

@@ -12,12 +12,10 @@ from study.participants.carrier import CarrierParticipant
 from study.participants.contract import ParticipantSpec
 from study.participants.synthetic import SyntheticParticipant
 from study.plugins import Registry
+from study.participants.check import participant_declaration_problems
 
-__all__ = ["BUILTIN_PARTICIPANTS", "DEFAULT_MODEL", "REGISTRY", "participant_specs",
+__all__ = ["BUILTIN_PARTICIPANTS", "REGISTRY", "participant_specs",
            "participant_spec"]
-
-DEFAULT_MODEL = "synthetic"
-"""The model a protocol gets when ``participants.model`` is not given."""
 
 BUILTIN_PARTICIPANTS: tuple[ParticipantSpec, ...] = (
     ParticipantSpec("synthetic", "wall_reach", SyntheticParticipant,
@@ -34,7 +32,7 @@ def _key(spec: ParticipantSpec) -> str:
 
 REGISTRY: Registry[ParticipantSpec] = Registry(
     "study.participants", ParticipantSpec, lambda: BUILTIN_PARTICIPANTS, "participant model",
-    key=_key)
+    key=_key, check=participant_declaration_problems)
 """The participant-model registry (keys ``name@task``)."""
 
 

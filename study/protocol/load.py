@@ -26,12 +26,11 @@ from study.protocol.model import (NAME_PATTERN, RESERVED_COLUMNS, ExplicitCondit
 from study.protocol.params import get_path, parse_path, with_values
 from study.protocol.schedule import Condition
 from study.protocol.yaml_source import SourceMap, dotted, load_yaml
-from study.tasks.contract import TaskSpec
+from study.tasks.contract import PARAMETER_SECTIONS, TaskSpec
 from study.tasks.registry import task_spec, task_specs
 
 __all__ = ["Protocol", "load_protocol", "load_spec"]
 
-_SECTIONS = ("device", "controller", "environment", "task")
 
 
 @dataclass(frozen=True)
@@ -292,7 +291,8 @@ def _check_names(spec: ProtocolSpec, source: SourceMap, task: TaskSpec) -> None:
     for name, question in spec.trial.questions.items():
         if question.feature not in model.features:
             raise source.error(f"trial.questions.{name}.feature",
-                               f"{question.feature!r} is not a feature of task {task.name} "
+                               f"{question.feature!r} is not a feature of participant model "
+                               f"{spec.participants.model} of task {task.name} "
                                f"(features: {', '.join(model.features)})")
 
 
@@ -397,7 +397,7 @@ def _apply_overrides(tree: dict[str, Any], overrides: typing.Sequence[str],
             get_path(tree, parts)
         except (ValueError, KeyError) as exc:
             raise ProtocolError(f"{exc.args[0]} (a trial parameter under "
-                                f"{', '.join(_SECTIONS)})", path=where) from None
+                                f"{', '.join(PARAMETER_SECTIONS)})", path=where) from None
         if dotted(parts) in bound:
             raise ProtocolError(f"this parameter is the factor {bound[dotted(parts)]!r}; change "
                                 "its levels in the protocol instead", path=where)
@@ -423,9 +423,9 @@ def _check_factors(spec: ProtocolSpec, tree: dict[str, Any], source: SourceMap,
             parts = parse_path(factor.path)
         except ValueError as exc:
             raise source.error(where, str(exc)) from None
-        if parts[0] not in _SECTIONS:
+        if parts[0] not in PARAMETER_SECTIONS:
             raise source.error(where, f"{factor.path!r} is not a trial parameter (paths start "
-                                      f"with {', '.join(_SECTIONS)})")
+                                      f"with {', '.join(PARAMETER_SECTIONS)})")
         try:
             get_path(tree, parts)
         except KeyError as exc:

@@ -29,7 +29,7 @@ from scipy import stats
 
 from study.errors import DataError, StudyError
 from study.stats.anova import AnovaResult
-from study.stats.checks import CORRECTIONS
+from study.stats.checks import check_correction
 from study.stats.publish import format_f, format_p_value, p_value
 from study.analysis import cell_means
 from study.run_folder import PROTOCOL_FILE, load_trials
@@ -368,10 +368,7 @@ def plot_run(
             f"formats must be among {', '.join(FIGURE_FORMATS)}, got {', '.join(formats) or 'none'}"
         )
     _check_ci(ci)
-    if correction not in CORRECTIONS:
-        raise ValueError(
-            f"correction must be one of {', '.join(map(repr, CORRECTIONS))}, got {correction!r}"
-        )
+    correction = check_correction(correction)
     results = list(results)
     out_dir = Path(out_dir)
     if not results:

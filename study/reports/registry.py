@@ -26,7 +26,14 @@ def _builtins() -> tuple[ReportSpec, ...]:
     return GENERIC, FRICTION
 
 
-REGISTRY: Registry[ReportSpec] = Registry("study.reports", ReportSpec, _builtins, "report")
+def _declaration_problems(spec: ReportSpec) -> list[str]:
+    if not isinstance(spec.write, str) or ":" not in spec.write:
+        return [f"write is not an import string 'module:function', found {spec.write!r}"]
+    return []
+
+
+REGISTRY: Registry[ReportSpec] = Registry("study.reports", ReportSpec, _builtins, "report",
+                                          check=_declaration_problems)
 """The report registry."""
 
 

@@ -1,8 +1,8 @@
 """Statistics of within-subject studies: repeated-measures ANOVA with sphericity corrections
 and effect sizes, post-hoc comparisons, publication tables and power analysis.
 
-Figures (:mod:`study.stats.figures`) are not imported here, so that ``import study.stats`` does
-not load matplotlib.
+Nothing here writes files or prints: the tables and figures of a run folder are written by
+:mod:`study.reports`.
 """
 
 from study.stats.anova import (

@@ -692,8 +692,6 @@ def design_power(
     )
 
 
-
-
 def power_table(result: PowerResult) -> Table:
     """Render simulated power as a rich table, effects x sample sizes.
 

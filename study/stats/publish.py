@@ -44,8 +44,6 @@ __all__ = [
     "to_markdown",
 ]
 
-"""Accepted values of ``correction``: uncorrected, Greenhouse-Geisser or Huynh-Feldt p."""
-
 TABLE_FILES: tuple[str, ...] = ("anova_table.md", "anova_table.tex", "anova_table.csv")
 """File names written by :func:`study.reports.tables.write_tables`, in the order of its return value."""
 

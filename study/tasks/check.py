@@ -24,13 +24,12 @@ from pydantic import BaseModel
 from study.contract_check import ContractError, fail, same
 from study.errors import StudyError
 
-__all__ = ["ContractError", "UNIT_SUFFIXES", "check_task"]
+__all__ = ["ContractError", "UNIT_SUFFIXES", "check_task", "task_declaration_problems"]
 
 UNIT_SUFFIXES = ("_m", "_m_s", "_m_s2", "_n", "_n_m", "_n_s_m", "_n_per_m", "_rad", "_rad_s",
                  "_rad_s2", "_s", "_kg", "_j", "_w", "_hz", "_1")
 """Endings of a per-sample field's name that give its SI unit (``_1``: dimensionless)."""
 
-_SECTIONS = ("device", "controller", "environment", "task")
 
 
 def _names(kind: str, names: tuple[str, ...], problems: list[str]) -> None:
@@ -41,6 +40,43 @@ def _names(kind: str, names: tuple[str, ...], problems: list[str]) -> None:
     for name in names:
         if not name.isidentifier() or keyword.iskeyword(name) or name != name.lower():
             problems.append(f"{kind} {name!r} is not a lower-case identifier")
+
+
+def task_declaration_problems(spec: Any) -> list[str]:
+    """What is wrong with a task's record as declared (no import, no run): the registry refuses a
+    plug-in with any of these problems."""
+    from study.run_folder import RESERVED_COLUMNS
+    from study.tasks.contract import PARAMETER_SECTIONS, TaskSpec
+
+    if not isinstance(spec, TaskSpec):
+        return [f"a task's record is a TaskSpec, found {type(spec).__name__}"]
+    problems: list[str] = []
+    if not (isinstance(spec.params, type) and issubclass(spec.params, BaseModel)):
+        problems.append("params is not a pydantic model")
+    else:
+        missing = [s for s in PARAMETER_SECTIONS if s not in spec.params.model_fields]
+        if missing:
+            problems.append(f"params lacks the sections {missing}")
+    if not spec.device_types:
+        problems.append("device_types is empty")
+    if not spec.state_topic.startswith("/"):
+        problems.append(f"state_topic {spec.state_topic!r} is not an absolute topic")
+    fields = tuple(name for name, _ in spec.state_fields)
+    _names("state field", fields, problems)
+    for name, text in spec.state_fields:
+        if not name.endswith(UNIT_SUFFIXES):
+            problems.append(f"state field {name!r} does not end with a unit ({', '.join(UNIT_SUFFIXES)})")
+        if not text.strip():
+            problems.append(f"state field {name!r} has no description")
+    _names("measure", spec.measures, problems)
+    clash = sorted(set(spec.measures) & set(RESERVED_COLUMNS))
+    if clash:
+        problems.append(f"measures take reserved trials.csv columns {clash}")
+    for name in ("simulate", "simulate_batch"):
+        value = getattr(spec, name)
+        if value is not None and (not isinstance(value, str) or ":" not in value):
+            problems.append(f"{name} is not an import string 'module:function', found {value!r}")
+    return problems
 
 
 def check_task(spec: Any, *, params: BaseModel | None = None, participant: str = "synthetic",
@@ -66,36 +102,15 @@ def check_task(spec: Any, *, params: BaseModel | None = None, participant: str =
     """
     from study.participants.contract import Question
     from study.participants.registry import participant_spec
-    from study.protocol.model import RESERVED_COLUMNS
-    from study.tasks.contract import TaskSpec
     from study.tasks.result import answer_trial
 
-    problems: list[str] = []
+    from study.tasks.contract import TaskSpec
+
     passed: list[str] = []
+    what = f"task {getattr(spec, 'name', spec)!r}"
+    problems = task_declaration_problems(spec)
     if not isinstance(spec, TaskSpec):
-        fail(f"task {spec!r}", [f"a task's record is a TaskSpec, found {type(spec).__name__}"])
-    what = f"task {spec.name!r}"
-    if not (isinstance(spec.params, type) and issubclass(spec.params, BaseModel)):
-        problems.append("params is not a pydantic model")
-    else:
-        missing = [s for s in _SECTIONS if s not in spec.params.model_fields]
-        if missing:
-            problems.append(f"params lacks the sections {missing}")
-    if not spec.device_types:
-        problems.append("device_types is empty")
-    if not spec.state_topic.startswith("/"):
-        problems.append(f"state_topic {spec.state_topic!r} is not an absolute topic")
-    fields = tuple(name for name, _ in spec.state_fields)
-    _names("state field", fields, problems)
-    for name, text in spec.state_fields:
-        if not name.endswith(UNIT_SUFFIXES):
-            problems.append(f"state field {name!r} does not end with a unit ({', '.join(UNIT_SUFFIXES)})")
-        if not text.strip():
-            problems.append(f"state field {name!r} has no description")
-    _names("measure", spec.measures, problems)
-    clash = sorted(set(spec.measures) & set(RESERVED_COLUMNS))
-    if clash:
-        problems.append(f"measures take reserved trials.csv columns {clash}")
+        fail(what, problems)
     try:
         simulate = spec.simulator()
         batch = spec.batch_simulator()
@@ -126,7 +141,7 @@ def check_task(spec: Any, *, params: BaseModel | None = None, participant: str =
         problems.append(f"status {first.status!r} is not ok, unstable or time_limit")
     if first.period_ns <= 0:
         problems.append(f"period_ns {first.period_ns} is not positive")
-    if set(first.samples) != set(fields):
+    if set(first.samples) != {name for name, _ in spec.state_fields}:
         problems.append(f"samples hold {sorted(first.samples)}, not the state fields")
     lengths = {len(np.asarray(v)) for v in first.samples.values()}
     if len(lengths) != 1 or 0 in lengths:

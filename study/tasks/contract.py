@@ -23,7 +23,10 @@ from pydantic import BaseModel
 
 from study.tasks.result import TrialRecord
 
-__all__ = ["TaskSpec", "Simulate", "SimulateBatch"]
+__all__ = ["PARAMETER_SECTIONS", "TaskSpec", "Simulate", "SimulateBatch"]
+
+PARAMETER_SECTIONS: tuple[str, ...] = ("device", "controller", "environment", "task")
+"""The sections of a trial's parameters (fields of a task's parameter model, keys of a protocol)."""
 
 
 class Simulate(Protocol):

@@ -8,9 +8,10 @@ The built-in tasks are registered here; a lab's package adds its own through the
 from __future__ import annotations
 
 from study.plugins import Registry
+from study.tasks.check import task_declaration_problems
 from study.tasks.contract import TaskSpec
 
-__all__ = ["BUILTIN_TASKS", "REGISTRY", "task_specs", "task_spec"]
+__all__ = ["REGISTRY", "task_specs", "task_spec"]
 
 
 def _builtins() -> tuple[TaskSpec, ...]:
@@ -20,11 +21,10 @@ def _builtins() -> tuple[TaskSpec, ...]:
     return WALL_REACH, PICK_AND_PLACE
 
 
-BUILTIN_TASKS: tuple[str, ...] = ("wall_reach", "pick_and_place")
-"""Names of the tasks this package ships."""
 
 
-REGISTRY: Registry[TaskSpec] = Registry("study.tasks", TaskSpec, _builtins, "task")
+REGISTRY: Registry[TaskSpec] = Registry("study.tasks", TaskSpec, _builtins, "task",
+                                        check=task_declaration_problems)
 """The task registry."""
 
 

@@ -68,7 +68,7 @@ CASES = [
     ("  type: virtual_wall", "  type: virtual_floor", "environment.type", "'virtual_wall'", "virtual_floor"),
     ("  type: wall_reach", "  type: juggling", "task.type", "'juggling' is not a task (tasks: wall_reach, pick_and_place)", "juggling"),
     ("      feature: felt_stiffness", "      feature: loudness", "trial.questions.stiffness.feature",
-     "'loudness' is not a feature of task wall_reach (features: felt_stiffness, smoothness)", "loudness"),
+     "'loudness' is not a feature of participant model synthetic of task wall_reach (features: felt_stiffness, smoothness)", "loudness"),
     ("      scale: [1, 7]", "      scale: [7, 1]", "trial.questions.stiffness.scale", "2 to 11 points", "scale: [7, 1]"),
     ("    stiffness:\n      text", "    trial:\n      text", "trial.questions.trial",
      "is a trials.csv column already", "    trial:\n"),

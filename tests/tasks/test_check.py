@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from study.control.registry import REGISTRY as STAGES
 from study.control.registry import stage_specs
 from study.participants.registry import participant_specs
 from study.protocol import load_protocol
@@ -18,6 +19,7 @@ from study.control.check import check_stage
 from study.participants.check import check_participant
 from study.tasks.check import check_task
 from study.tasks.registry import task_specs
+from study.participants.synthetic import SyntheticParticipant
 from study.tasks.result import TrialRecord
 
 PROTOCOLS = Path(__file__).resolve().parents[2] / "protocols"
@@ -38,9 +40,71 @@ def test_builtin_tasks_keep_the_contract(task) -> None:
     assert {"declarations", "short trial", "determinism", "answers"} <= set(passed)
 
 
+EXAMPLES = {"damper_coupling": {"damping": 20.0},
+            "spring_damper_coupling": {"stiffness": 300.0, "damping": 5.0},
+            "low_pass": {"cutoff_hz": 50.0}}
+"""Configurations of the built-in stages whose fields have no defaults."""
+
+
 @pytest.mark.parametrize("name", sorted(stage_specs()))
 def test_builtin_stages_keep_the_contract(name) -> None:
-    assert {"declarations", "imports"} <= set(check_stage(stage_specs()[name]))
+    spec = stage_specs()[name]
+    config = spec.config(**EXAMPLES[name]) if name in EXAMPLES else None
+    assert check_stage(spec, config=config) == ["declarations", "imports", "ticks",
+                                                 "determinism"]
+
+
+class _Remembering:
+    """A stage whose reset() forgets nothing: its force grows from run to run."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    @classmethod
+    def build(cls, configs, context):
+        return cls()
+
+    def reset(self) -> None:
+        """Keeps its count (the bug the checker must find)."""
+
+    def apply(self, tick) -> None:
+        self.calls += 1
+        tick.tau += 1e-3 * self.calls
+
+
+def test_check_stage_finds_broken_records(monkeypatch) -> None:
+    spec = stage_specs()["low_pass"]
+    wrong = dataclasses.replace(spec, name="smoothing", shaping_fields=("order",),
+                                implementation="no_such_module:LowPass")
+    with pytest.raises(ContractError) as caught:
+        check_stage(wrong)
+    message = str(caught.value)
+    assert "config has no field stage: Literal['smoothing']" in message
+    assert "shaping_fields ['order'] are not fields of its config" in message
+    assert "cannot import 'no_such_module'" in message
+    remembering = dataclasses.replace(stage_specs()["gravity_compensation"],
+                                      implementation="tests.tasks.test_check:_Remembering")
+    with pytest.raises(ContractError, match="not the record registered as"):
+        check_stage(remembering)
+    monkeypatch.setitem(STAGES._records, "gravity_compensation", remembering)
+    with pytest.raises(ContractError, match="two runs differ"):
+        check_stage(remembering)
+
+
+class _Restless(SyntheticParticipant):
+    """Draws its traits from a generator of its own: not reproducible."""
+
+    @classmethod
+    def draw(cls, population, questions, rng):
+        return super().draw(population, questions, np.random.default_rng())
+
+
+def test_check_participant_finds_broken_records() -> None:
+    spec = participant_specs()[0]
+    with pytest.raises(ContractError, match="two draws with one seed differ"):
+        check_participant(dataclasses.replace(spec, model=_Restless))
+    with pytest.raises(ContractError, match="has no rate_many"):
+        check_participant(dataclasses.replace(spec, model=object))
 
 
 @pytest.mark.parametrize("spec", participant_specs(), ids=lambda s: f"{s.name}@{s.task}")
@@ -55,7 +119,7 @@ def _noisy(params, participant, rng):  # draws from a generator of its own: not 
                        {**record.measures, "peak_force_n": noise})
 
 
-def test_check_task_finds_broken_records(monkeypatch) -> None:
+def test_check_task_finds_broken_records() -> None:
     spec = task_specs()["wall_reach"]
     broken = dataclasses.replace(spec, state_fields=(("position", "no unit"),),
                                  measures=("status",), simulate="no_such_module:simulate")
@@ -65,7 +129,6 @@ def test_check_task_finds_broken_records(monkeypatch) -> None:
     assert "'position' does not end with a unit" in message
     assert "reserved trials.csv columns ['status']" in message
     assert "cannot import 'no_such_module'" in message
-    monkeypatch.setattr("tests.tasks.test_check._noisy", _noisy)
     noisy = dataclasses.replace(spec, simulate="tests.tasks.test_check:_noisy")
     with pytest.raises(ContractError, match="two runs with one seed differ"):
         check_task(noisy, params=_short_params("wall_reach"))

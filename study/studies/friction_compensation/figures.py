@@ -13,17 +13,18 @@ from study.analysis import cell_means
 from study.errors import DataError, RunFolderError
 from study.stats.anova import AnovaResult
 from study.stats.publish import format_f, format_p_value
-from study.run_folder import load_trials
+from study.run_folder import load_trials, session_recording
 from study.studies.friction_compensation.published import (AXES, COMPONENTS, DV_LABELS, FACTORS,
                                                           FACTOR_LABELS, LEVEL_ORDER,
                                                           PAPER_CONDITION, PAPER_TABLE3_TEXT,
                                                           effect_label)
+from study.tasks.pick_and_place import TASK as PICK_AND_PLACE
 from study.studies.friction_compensation.tables import (canonical_effect, check_friction_trials,
                                                        results_by_dv, virtual_trials)
 
 __all__ = ["STATE_TOPIC", "figure8", "figure9"]
 
-STATE_TOPIC = "/arm/state"
+STATE_TOPIC = PICK_AND_PLACE.state_topic
 """Recording topic with the per-sample force components of the HI (N) read by
 :func:`figure8`."""
 
@@ -49,11 +50,6 @@ def _new_figure(width: float, height: float, *, rows: int = 1, cols: int = 1, **
     figure = Figure(figsize=(width, height), dpi=_DPI, layout="constrained")
     FigureCanvasAgg(figure)
     return figure, figure.subplots(rows, cols, squeeze=False, **kwargs)
-
-
-def _recording_path(folder: Path, participant: str, session: Any) -> Path:
-    """``DIR/sub-01/sub-01_ses-01.mcap``, as :func:`study.session.recording_path` names it."""
-    return folder / participant / f"{participant}_ses-{int(session):02d}.mcap"
 
 
 def _pick_trial(trials: pd.DataFrame, participant: str | None, trial: int | None,
@@ -128,7 +124,7 @@ def figure8(folder: Path, participant: str | None = None, trial: int | None = No
     folder = Path(folder)
     row = _pick_trial(load_trials(folder), participant, trial, condition)
     who, number = str(row["participant"]), int(row["trial"])
-    recording = _recording_path(folder, who, row["session"])
+    recording = session_recording(folder, who, row["session"])
     if not recording.is_file():
         raise RunFolderError(f"{folder}: no recording {recording.relative_to(folder)} of "
                              f"{who}, trial {number}")
