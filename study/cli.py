@@ -129,6 +129,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
     sub.add_parser("schema", help="print the JSON Schema of the protocol format")
+
+    p = sub.add_parser("plugins", help="the registered tasks, stages, participant models and "
+                                       "reports, and the package of each")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+
+    p = sub.add_parser("check", help="check the contracts of a protocol's task, participant "
+                                     "model and controller stages with a short run of its first "
+                                     "condition, twice with one seed")
+    _protocol_options(p)
     return parser
 
 
@@ -375,10 +384,56 @@ def _cmd_schema(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plugins(args: argparse.Namespace) -> int:
+    from rich.table import Table
+
+    from study.control.registry import REGISTRY as STAGES
+    from study.participants.registry import REGISTRY as PARTICIPANTS
+    from study.reports.registry import REGISTRY as REPORTS
+    from study.tasks.registry import REGISTRY as TASKS
+
+    rows = []
+    for kind, registry in (("task", TASKS), ("stage", STAGES), ("participant", PARTICIPANTS),
+                           ("report", REPORTS)):
+        for name, spec in registry.all().items():
+            rows.append({"kind": kind, "name": name, "package": registry.origin(name),
+                         "description": spec.description})
+    if args.json:
+        print(json.dumps({"plugins": rows}, indent=2))
+        return 0
+    table = Table(title="registered plug-ins", title_justify="left")
+    for column in ("kind", "name", "package", "description"):
+        table.add_column(column)
+    for row in rows:
+        table.add_row(*(row[c] for c in ("kind", "name", "package", "description")))
+    _out.print(table)
+    return 0
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from study.control.check import check_stage
+    from study.control.registry import stage_spec
+    from study.participants.check import check_participant
+    from study.tasks.check import check_task
+
+    protocol, _ = _load(args)
+    params = protocol.trial_params(protocol.conditions[0])
+    task, model = protocol.task, protocol.participant_model
+    checks = [(f"task {task.name}", lambda: check_task(task, params=params,
+                                                        participant=model.name)),
+              (f"participant model {model.name} ({task.name})", lambda: check_participant(model))]
+    for stage in getattr(params.controller, "chain", ()):
+        checks.append((f"stage {stage.stage}",
+                       lambda stage=stage: check_stage(stage_spec(stage.stage), config=stage)))
+    for what, check in checks:
+        _out.print(f"{what}: ok ({', '.join(check())})", markup=False)
+    return 0
+
+
 _COMMANDS = {"validate": _cmd_validate, "plan": _cmd_plan, "run": _cmd_run,
              "inspect": _cmd_inspect, "anova": _cmd_anova, "posthoc": _cmd_posthoc,
              "analyze": _cmd_analyze, "power": _cmd_power, "report": _cmd_report,
-             "schema": _cmd_schema}
+             "schema": _cmd_schema, "plugins": _cmd_plugins, "check": _cmd_check}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -33,7 +33,8 @@ _T = TypeVar("_T")
 
 def load_group(group: str, kind: type[_T], taken: dict[str, Any],
                name_of: Callable[[_T], str] = lambda spec: spec.name,
-               check: Callable[[_T], list[str]] | None = None) -> dict[str, _T]:
+               check: Callable[[_T], list[str]] | None = None,
+               origins: dict[str, str] | None = None) -> dict[str, _T]:
     """The records that installed distributions declare in entry-point ``group``.
 
     Parameters
@@ -49,6 +50,8 @@ def load_group(group: str, kind: type[_T], taken: dict[str, Any],
     check : callable, optional
         The problems of a record as declared (a contract's declaration check); a record with
         any is refused.
+    origins : dict, optional
+        Filled with the distribution each record comes from, by name.
 
     Raises
     ------
@@ -75,6 +78,8 @@ def load_group(group: str, kind: type[_T], taken: dict[str, Any],
         if name in taken or name in found:
             raise PluginError(f"{where} registers {name!r}, which is taken already")
         found[name] = record
+        if origins is not None:
+            origins[name] = dist.name if dist is not None else "?"
     return found
 
 
@@ -133,8 +138,15 @@ class Registry(Generic[_T]):
     @cached_property
     def _records(self) -> dict[str, _T]:
         records = {self._key(spec): spec for spec in self._builtins()}
-        records.update(load_group(self.group, self.kind, records, self._key, self._check))
+        self._origins = {name: "study" for name in records}
+        records.update(load_group(self.group, self.kind, records, self._key, self._check,
+                                  self._origins))
         return records
+
+    def origin(self, name: str) -> str:
+        """The distribution that registered ``name`` (``study`` for a built-in)."""
+        self.get(name)
+        return self._origins[name]
 
     def all(self) -> dict[str, _T]:
         """Every record by name: the built-ins, then the plug-ins'."""

@@ -188,3 +188,20 @@ def test_power_from_protocol_and_analyze_extras(tiny_protocol, tmp_path):
     assert {"eps_gg", "p_gg", "ges", "pes"} <= set(result["effects"][0]) and "posthoc" in result
     assert (out / "anova_table.md").is_file() and (out / "anova_table.tex").is_file()
     assert len(list((out / "figures").glob("*.png"))) == 3
+
+
+def test_plugins_lists_the_builtins(capsys):
+    assert main(["plugins", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["plugins"]
+    names = {(r["kind"], r["name"]) for r in rows}
+    assert {("task", "wall_reach"), ("task", "pick_and_place"), ("stage", "low_pass"),
+            ("participant", "synthetic@wall_reach"), ("report", "generic")} <= names
+    assert {r["package"] for r in rows} == {"study"}
+
+
+def test_check_runs_the_contracts_of_a_protocol(tiny_protocol, capsys):
+    assert main(["check", str(tiny_protocol)]) == 0
+    out = capsys.readouterr().out
+    assert "task wall_reach: ok (declarations, imports, short trial, determinism, answers)" in out
+    assert "participant model synthetic (wall_reach): ok" in out
+

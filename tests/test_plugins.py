@@ -45,6 +45,17 @@ def test_toy_study_runs_through_the_command_line(plugin_env, tmp_path) -> None:
     done = _study(plugin_env, "validate", str(protocol))
     assert done.returncode == 0, done.stderr
     assert "2 conditions x 2 repetitions, 4 participants, 16 trials" in done.stdout
+    done = _study(plugin_env, "plugins", "--json")
+    assert done.returncode == 0, done.stderr
+    origins = {(p["kind"], p["name"]): p["package"] for p in json.loads(done.stdout)["plugins"]}
+    assert origins[("task", "toy_reach")] == origins[("report", "toy_report")] == "toy-lab"
+    assert origins[("stage", "toy_constant_force")] == "toy-lab"
+    assert origins[("participant", "synthetic@toy_reach")] == "toy-lab"
+    assert origins[("task", "wall_reach")] == "study"
+    done = _study(plugin_env, "check", str(protocol))
+    assert done.returncode == 0, done.stderr
+    assert "task toy_reach: ok (declarations, imports, short trial, determinism, answers)" in \
+        done.stdout
     out = tmp_path / "run"
     done = _study(plugin_env, "run", str(protocol), "--out", str(out))
     assert done.returncode == 0, done.stderr
