@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal, get_args, get_origin
 
 import numpy as np
 from pydantic import BaseModel
 
 from study.contract_check import ContractError, fail
+from study.control.contract import StageSpec
 from study.errors import StudyError
 
 __all__ = ["ContractError", "check_stage", "stage_declaration_problems"]
@@ -17,10 +18,6 @@ __all__ = ["ContractError", "check_stage", "stage_declaration_problems"]
 def stage_declaration_problems(spec: Any) -> list[str]:
     """What is wrong with a stage's record as declared (no import, no run): the registry refuses
     a plug-in with any of these problems."""
-    from typing import Literal, get_args, get_origin
-
-    from study.control.contract import StageSpec
-
     if not isinstance(spec, StageSpec):
         return [f"a stage's record is a StageSpec, found {type(spec).__name__}"]
     if not (isinstance(spec.config, type) and issubclass(spec.config, BaseModel)):
@@ -40,8 +37,8 @@ def stage_declaration_problems(spec: Any) -> list[str]:
     return problems
 
 
-def check_stage(spec: Any, *, config: BaseModel | None = None, device: str = "virtuose_6d_positioning",
-                ticks: int = 20) -> list[str]:
+def check_stage(spec: Any, *, config: BaseModel | None = None,
+                device: str = "virtuose_6d_positioning", ticks: int = 20) -> list[str]:
     """Check a controller stage's record and run it in a chain on a shipped arm for a few ticks,
     twice with a reset between (the second run must repeat the first, bit for bit).
 
@@ -61,8 +58,6 @@ def check_stage(spec: Any, *, config: BaseModel | None = None, device: str = "vi
     ContractError
         Listing every problem.
     """
-    from study.control.contract import StageSpec
-
     what = f"stage {getattr(spec, 'name', spec)!r}"
     problems = stage_declaration_problems(spec)
     if not isinstance(spec, StageSpec) or not isinstance(spec.config, type):
