@@ -8,6 +8,7 @@
                                    (MANIFEST_FILE)
     DIR/trials.csv                 one row per finished trial (TRIALS_FILE)
     DIR/sub-01/sub-01_ses-01.mcap  one recording per participant-session (recording_path)
+    DIR/.lock                      held (an OS file lock) by the one process that writes the run
 
 The runner writes it (:mod:`study.runner`), sessions append to it (:mod:`study.session`), the
 analyses and reports read it; all of them go through this module for names and columns.
@@ -16,9 +17,11 @@ analyses and reports read it; all of them go through this module for names and c
 from __future__ import annotations
 
 import csv
+import errno
 import io
 import os
 from pathlib import Path
+from types import TracebackType
 from typing import TYPE_CHECKING
 
 from study.errors import RunFolderError
@@ -29,10 +32,14 @@ if TYPE_CHECKING:
     from study.protocol.load import Protocol
     from study.protocol.schedule import PlannedTrial
 
-__all__ = ["PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "RESERVED_COLUMNS", "PROTOCOL_FILE",
+__all__ = ["LOCK_FILE", "REPLACED_FOLDER", "RunLock", "PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "RESERVED_COLUMNS", "PROTOCOL_FILE",
            "PLAN_FILE", "MANIFEST_FILE", "TRIALS_FILE", "trial_columns", "recording_path",
            "session_recording", "atomic_write", "csv_line", "read_trial_rows", "load_trials"]
 
+LOCK_FILE = ".lock"
+"""The file whose exclusive OS lock the writing process holds (its pid inside)."""
+REPLACED_FOLDER = ".replaced"
+"""Where ``--force`` moves the old run until the new one has started writing."""
 PROTOCOL_FILE = "protocol.yaml"
 """Exact copy of the protocol the run started with."""
 PLAN_FILE = "plan.csv"
@@ -135,3 +142,57 @@ def load_trials(folder: Path, *, kinds: tuple[str, ...] | None = ("virtual",)) -
     if kinds is not None and "kind" in trials.columns:
         trials = trials[trials["kind"].isin(kinds)].reset_index(drop=True)
     return trials
+
+
+class RunLock:
+    """The exclusive lock of a run folder: one process writes a run at a time.
+
+    An OS file lock (``flock``) on ``DIR/.lock``, which holds the owner's pid: the kernel
+    releases it when the process ends, however it ends, so a killed run never leaves a stale
+    lock. A second process is refused with the owner's pid.
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        The run folder (created if missing).
+
+    Raises
+    ------
+    RunFolderError
+        If another process holds the lock, or the folder cannot hold one.
+    """
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = Path(folder)
+        self._fd: int | None = None
+
+    def __enter__(self) -> RunLock:
+        import fcntl
+
+        path = self.folder / LOCK_FILE
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise RunFolderError(f"{self.folder}: cannot lock the run folder "
+                                 f"({exc.strerror or exc})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
+            if exc.errno in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                raise RunFolderError(f"{self.folder}: the run folder is in use by process "
+                                     f"{holder}; wait for it to end or stop it") from None
+            raise RunFolderError(f"{self.folder}: cannot lock the run folder "
+                                 f"({exc.strerror or exc})") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        self._fd = fd
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # closing the descriptor releases the lock
+            self._fd = None

@@ -35,8 +35,9 @@ from study.protocol.load import Protocol
 from study.protocol.plan import plan_csv
 from study.protocol.schedule import Plan
 from study.recording import is_complete
-from study.run_folder import (MANIFEST_FILE, PLAN_FILE, PROTOCOL_FILE, TRIALS_FILE, atomic_write,
-                              csv_line, read_trial_rows, recording_path, trial_columns)
+from study.run_folder import (LOCK_FILE, MANIFEST_FILE, PLAN_FILE, PROTOCOL_FILE, REPLACED_FOLDER,
+                              TRIALS_FILE, RunLock, atomic_write, csv_line, read_trial_rows,
+                              recording_path, trial_columns)
 from study.session import SessionJob, run_session
 
 __all__ = ["RunSummary", "run_study"]
@@ -74,25 +75,70 @@ def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
-def _prepare(folder: Path, protocol: Protocol, plan: Plan, resume: bool, force: bool,
-             columns: list[str]) -> tuple[list[dict[str, str]], dict[str, Any]]:
-    """Make ``folder`` ready; returns the rows already done and the manifest to update."""
+def _occupied(folder: Path) -> bool:
+    """Whether ``folder`` holds anything but its lock."""
+    return folder.is_dir() and any(entry.name != LOCK_FILE for entry in folder.iterdir())
+
+
+def _is_run_folder(folder: Path) -> bool:
+    """A run folder: its manifest, or the manifest of the run a killed ``--force`` moved aside."""
+    return (folder / MANIFEST_FILE).is_file() or (folder / REPLACED_FOLDER / MANIFEST_FILE).is_file()
+
+
+def _refuse(folder: Path, resume: bool, force: bool) -> None:
+    """Refuse, before anything is written or locked, what the folder cannot be used for."""
     if resume and force:
         raise RunFolderError("--resume and --force exclude each other")
-    occupied = folder.exists() and any(folder.iterdir())
     if folder.exists() and not folder.is_dir():
         raise RunFolderError(f"{folder}: exists and is not a folder")
-    manifest_path = folder / MANIFEST_FILE
-    if occupied and not (resume or force):
+    if not _occupied(folder):
+        return
+    if not (resume or force):
         raise RunFolderError(f"{folder}: the folder is not empty; use --resume to finish the run "
                              "in it or --force to replace it")
-    if occupied and force:
-        if not manifest_path.is_file():
-            raise RunFolderError(f"{folder}: not a run folder (no manifest.json); --force only "
+    if force:
+        if folder.is_symlink():
+            raise RunFolderError(f"{folder}: is a symbolic link; --force replaces only a run "
+                                 "folder named by its own path")
+        here = Path.cwd().resolve()
+        if folder.resolve() == here or folder.resolve() in here.parents:
+            raise RunFolderError(f"{folder}: is the current folder or one of its parents; "
+                                 "--force will not replace it (run from elsewhere)")
+        if not _is_run_folder(folder):
+            raise RunFolderError(f"{folder}: not a run folder (no {MANIFEST_FILE}); --force only "
                                  "replaces run folders, remove this one yourself")
-        shutil.rmtree(folder)
-    if occupied and resume:
+
+
+def _move_aside(folder: Path) -> Path:
+    """Move the old run's files into ``DIR/.replaced`` (an earlier, killed ``--force`` may have
+    left one there: that old run is the one being replaced)."""
+    aside = folder / REPLACED_FOLDER
+    if aside.exists():
+        for entry in folder.iterdir():
+            if entry.name not in (LOCK_FILE, REPLACED_FOLDER):
+                shutil.rmtree(entry) if entry.is_dir() and not entry.is_symlink() else entry.unlink()
+    else:
+        staging = folder / (REPLACED_FOLDER + ".new")
+        staging.mkdir()
+        for entry in list(folder.iterdir()):
+            if entry.name not in (LOCK_FILE, staging.name):
+                os.replace(entry, staging / entry.name)
+        os.replace(staging, aside)
+    return aside
+
+
+def _prepare(folder: Path, protocol: Protocol, plan: Plan, resume: bool, force: bool,
+             columns: list[str]) -> tuple[list[dict[str, str]], dict[str, Any]]:
+    """Make ``folder`` ready (its lock held by the caller); returns the rows already done and
+    the manifest to update."""
+    _refuse(folder, resume, force)  # again, under the lock
+    if _occupied(folder) and resume:
+        if not (folder / MANIFEST_FILE).is_file() and (folder / REPLACED_FOLDER).is_dir():
+            raise RunFolderError(f"{folder}: a --force was interrupted before the new run began; "
+                                 f"the old run is in {folder / REPLACED_FOLDER}: run with --force "
+                                 "again, or move it back")
         return _check_resumable(folder, protocol, plan, columns)
+    aside = _move_aside(folder) if _occupied(folder) and force else None
     folder.mkdir(parents=True, exist_ok=True)
     spec = protocol.spec
     manifest = {
@@ -105,6 +151,9 @@ def _prepare(folder: Path, protocol: Protocol, plan: Plan, resume: bool, force: 
     atomic_write(folder / PROTOCOL_FILE, protocol.text)
     atomic_write(folder / PLAN_FILE, plan_csv(plan))
     atomic_write(folder / TRIALS_FILE, csv_line({c: c for c in columns}, columns))
+    atomic_write(folder / MANIFEST_FILE, json.dumps(manifest, indent=2) + "\n")
+    if aside is not None:  # the new run is on disk: the old one can go
+        shutil.rmtree(aside)
     return [], manifest
 
 
@@ -119,6 +168,17 @@ def _check_resumable(folder: Path, protocol: Protocol, plan: Plan,
     if copied != protocol.text:
         raise RunFolderError(f"{folder}: protocol.yaml differs from {protocol.file}; resume "
                              "with the protocol the run started with")
+    spec = protocol.spec
+    now = {"seed": spec.seed, "participants": spec.participants.count,
+           "overrides": list(protocol.overrides), "study version": __version__}
+    before = {"seed": manifest.get("seed"), "participants": manifest.get("participants"),
+              "overrides": manifest.get("overrides"),
+              "study version": manifest.get("versions", {}).get("study")}
+    changed = [f"{name} ({before[name]!r} then, {now[name]!r} now)" for name in now
+               if before[name] != now[name]]
+    if changed:
+        raise RunFolderError(f"{folder}: resume with what the run started with; changed: "
+                             + "; ".join(changed))
     if planned != plan_csv(plan):
         raise RunFolderError(f"{folder}: plan.csv differs from the plan of this protocol with "
                              "these options (--participants, --seed, --set must be as before: "
@@ -193,6 +253,15 @@ def run_study(protocol: Protocol, plan: Plan, folder: str | Path, *, resume: boo
     """
     check_workers(jobs, dask)
     folder = Path(folder)
+    _refuse(folder, resume, force)
+    with RunLock(folder):
+        return _run_locked(protocol, plan, folder, resume, force, jobs, dask, progress)
+
+
+def _run_locked(protocol: Protocol, plan: Plan, folder: Path, resume: bool, force: bool,
+                jobs: int, dask: str | None,
+                progress: Callable[[int, int], None] | None) -> RunSummary:
+    """:func:`run_study` with the run folder's lock held."""
     columns = trial_columns(protocol)
     rows, manifest = _prepare(folder, protocol, plan, resume, force, columns)
     work, already = _jobs(protocol, plan, folder, rows)
@@ -247,11 +316,35 @@ def run_study(protocol: Protocol, plan: Plan, folder: str | Path, *, resume: boo
     return RunSummary(folder, total, already, finished - already, unstable)
 
 
+def _die_with_parent(parent_pid: int) -> None:
+    """In a worker process: end it as soon as ``parent_pid`` is no longer its parent (a killed
+    runner leaves no worker writing into the run folder). A daemon thread polls the parent."""
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(_PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
+
+
+_PARENT_POLL_S = 0.2
+"""How often a worker checks that its runner is alive, s (it ends within this after a kill)."""
+
+
 def _run_parallel(work: list[SessionJob], jobs: int, record: Callable[[dict[str, str]], None]) -> None:
+    from multiprocessing.managers import SyncManager
+
     ctx = multiprocessing.get_context("spawn")
-    with ctx.Manager() as manager:
+    me = os.getpid()
+    manager = SyncManager(ctx=ctx)
+    manager.start(_die_with_parent, (me,))
+    try:
         rows = manager.Queue()
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_die_with_parent,
+                                 initargs=(me,)) as pool:
             pending = {pool.submit(_session_worker, job, rows) for job in work}
             try:
                 while pending:
@@ -264,6 +357,8 @@ def _run_parallel(work: list[SessionJob], jobs: int, record: Callable[[dict[str,
                     future.cancel()
                 raise
             _drain(rows, record)
+    finally:
+        manager.shutdown()
 
 
 def _session_rows(job: SessionJob) -> list[dict[str, str]]:

@@ -16,6 +16,7 @@ from study.errors import RunFolderError
 from study.protocol import load_protocol, make_plan
 from study.recording import is_complete, read_topics
 from study.runner import run_study
+from tests.helpers import REPO
 from tests.recording.test_recording_node import _missing as node_reader_missing
 from tests.recording.test_recording_node import _validate as node_validate
 
@@ -142,8 +143,12 @@ def test_resume_refuses_another_protocol_or_plan(reference_run, tmp_path):
     protocol, _, _ = reference_run
     folder = tmp_path / "r"
     _run(protocol, folder, participants=1)
-    with pytest.raises(RunFolderError, match="plan.csv differs"):
+    with pytest.raises(RunFolderError, match=r"changed: participants \(1 then, 2 now\)"):
         _run(protocol, folder, resume=True, participants=2)
+    # a --set changes the trials but not the plan: refused by name (it used to mix two runs)
+    with pytest.raises(RunFolderError, match=r"changed: overrides \(\[\] then, "
+                                             r"\['environment.damping=2'\] now\)"):
+        _run(protocol, folder, resume=True, participants=1, overrides=["environment.damping=2"])
     changed = tmp_path / "changed.yaml"
     changed.write_text(protocol.read_text().replace("seed: 7", "seed: 9"))
     with pytest.raises(RunFolderError, match="protocol.yaml differs"):
@@ -193,3 +198,108 @@ def test_dask_cluster_identical(reference_run, tmp_path):
         _run(protocol, folder, dask=cluster.scheduler_address)
     assert (folder / "trials.csv").read_bytes() == (out / "trials.csv").read_bytes()
     _assert_same_recordings(out, folder)
+
+
+# -- one process owns a run folder -------------------------------------------------------------
+
+
+def test_a_second_process_is_refused_with_the_holders_pid(tiny_protocol, tmp_path):
+    from study.run_folder import RunLock
+
+    folder = tmp_path / "held"
+    script = ("import sys, time; from pathlib import Path; from study.run_folder import RunLock\n"
+              "with RunLock(Path(sys.argv[1])):\n    print('locked', flush=True); time.sleep(30)\n")
+    holder = subprocess.Popen([sys.executable, "-c", script, str(folder)], stdout=subprocess.PIPE,
+                              text=True, cwd=REPO)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(RunFolderError, match=f"in use by process {holder.pid}; wait"):
+            _run(tiny_protocol, folder, resume=True)
+        with pytest.raises(RunFolderError, match=f"in use by process {holder.pid}"):
+            with RunLock(folder):
+                pass
+    finally:
+        holder.kill()
+        holder.wait()
+    # the kernel released the lock with the process: the folder can be used again
+    summary = _run(tiny_protocol, folder, resume=True)
+    assert summary.ran == summary.planned
+
+
+def test_force_refuses_what_it_cannot_replace(tiny_protocol, tmp_path, monkeypatch):
+    run = tmp_path / "run"
+    _run(tiny_protocol, run, participants=1)
+    (run / "notes.txt").write_text("mine")
+    link = tmp_path / "link"
+    link.symlink_to(run)
+    with pytest.raises(RunFolderError, match="is a symbolic link"):
+        _run(tiny_protocol, link, force=True, participants=1)
+    monkeypatch.chdir(run / "sub-01")
+    with pytest.raises(RunFolderError, match="current folder or one of its parents"):
+        _run(tiny_protocol, run, force=True, participants=1)
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(RunFolderError, match="current folder or one of its parents"):
+        _run(tiny_protocol, Path("."), force=True, participants=1)
+    assert (run / "notes.txt").read_text() == "mine"  # nothing was touched
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "data.csv").write_text("1,2\n")
+    with pytest.raises(RunFolderError, match="not a run folder"):
+        _run(tiny_protocol, other, force=True, participants=1)
+    assert sorted(p.name for p in other.iterdir()) == ["data.csv"]  # no lock left behind
+
+
+def test_force_keeps_the_old_run_until_the_new_one_is_on_disk(tiny_protocol, tmp_path):
+    from study.run_folder import REPLACED_FOLDER
+
+    run = tmp_path / "run"
+    _run(tiny_protocol, run, participants=1)
+    # a --force killed after moving the old run aside, before the new run began
+    aside = run / REPLACED_FOLDER
+    aside.mkdir()
+    for entry in list(run.iterdir()):
+        if entry.name not in (".lock", REPLACED_FOLDER):
+            entry.rename(aside / entry.name)
+    with pytest.raises(RunFolderError, match="a --force was interrupted"):
+        _run(tiny_protocol, run, resume=True, participants=1)
+    summary = _run(tiny_protocol, run, force=True, participants=1)
+    assert summary.ran == summary.planned and not aside.exists()
+
+
+@pytest.mark.slow
+def test_workers_die_with_a_killed_runner(tiny_protocol, tmp_path):
+    import psutil
+
+    runner = subprocess.Popen([sys.executable, "-m", "study.cli", "run", str(tiny_protocol),
+                               "--out", str(tmp_path / "run"), "--jobs", "2", "--participants",
+                               "40"], cwd=REPO, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        children: list = []
+        while time.monotonic() < deadline and len(children) < 3:  # the manager and two workers
+            children = psutil.Process(runner.pid).children(recursive=True)
+            time.sleep(0.2)
+        trials = tmp_path / "run" / "trials.csv"
+        while time.monotonic() < deadline and (not trials.exists()
+                                               or len(trials.read_text().splitlines()) < 3):
+            time.sleep(0.1)
+        assert len(children) >= 3
+    finally:
+        runner.send_signal(signal.SIGKILL)
+        runner.wait()
+    deadline = time.monotonic() + 1.5  # each worker polls its parent every 0.2 s
+
+    def running() -> list:
+        out = []
+        for child in children:
+            try:
+                if child.status() != psutil.STATUS_ZOMBIE:  # a zombie has ended: only unreaped
+                    out.append(child.pid)
+            except psutil.NoSuchProcess:
+                pass
+        return out
+
+    while running() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert running() == []
