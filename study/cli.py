@@ -90,6 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--drop-incomplete", action="store_true",
                    help="leave out participants lacking a cell (with a warning) instead of failing")
+    p.add_argument("--allow-incomplete", action="store_true",
+                   help="analyse an unfinished run (the output says so)")
     p.add_argument("--posthoc", action="store_true",
                    help="follow up significant effects (pairwise comparisons, simple effects)")
     p.add_argument("--plots", action="store_true",
@@ -290,7 +292,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     from study.analysis import analyze_run, posthoc_run
 
     folder = Path(args.folder)
-    results = analyze_run(folder, drop_incomplete=args.drop_incomplete)
+    results = analyze_run(folder, drop_incomplete=args.drop_incomplete,
+                          allow_incomplete=args.allow_incomplete)
     _warn(results)
     followups = posthoc_run(folder, results) if args.posthoc else []
     if args.json:

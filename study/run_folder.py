@@ -119,6 +119,11 @@ def read_trial_rows(path: Path, columns: list[str]) -> list[dict[str, str]]:
 def load_trials(folder: Path, *, kinds: tuple[str, ...] | None = ("virtual",)) -> pd.DataFrame:
     """``trials.csv`` of a run folder, with level labels kept as text.
 
+    The participant, condition, kind and status columns and every factor of the run's
+    ``protocol.yaml`` are read as the text they are: a level ``1.0`` stays ``1.0`` (not the
+    number 1, which a level ``1`` would also be), and ``NA``, ``None`` or an empty label stays a
+    label, not a missing value.
+
     Parameters
     ----------
     folder : pathlib.Path
@@ -139,9 +144,28 @@ def load_trials(folder: Path, *, kinds: tuple[str, ...] | None = ("virtual",)) -
     if not path.is_file():
         raise RunFolderError(f"{folder}: no trials.csv (is it a run folder?)")
     trials = pd.read_csv(path, dtype={"participant": str, "condition": str})
+    labels = [c for c in ("participant", "condition", "kind", "status", *_factors(folder))
+              if c in trials.columns]
+    text = pd.read_csv(path, dtype=str, keep_default_na=False, usecols=labels)
+    for column in labels:
+        trials[column] = text[column]
     if kinds is not None and "kind" in trials.columns:
         trials = trials[trials["kind"].isin(kinds)].reset_index(drop=True)
     return trials
+
+
+def _factors(folder: Path) -> tuple[str, ...]:
+    """The factors of the run's protocol (none if it has no readable ``protocol.yaml``)."""
+    from study.errors import StudyError
+    from study.protocol.load import load_spec
+
+    path = Path(folder) / PROTOCOL_FILE
+    if not path.is_file():
+        return ()
+    try:
+        return tuple(load_spec(path)[0].factors)
+    except StudyError:
+        return ()
 
 
 class RunLock:

@@ -29,12 +29,12 @@ from pathlib import Path
 from typing import Any, Callable
 
 from study import __version__
-from study.errors import RunFolderError
+from study.errors import RecordingError, RunFolderError
 from study.parallel import check_workers, dask_client
 from study.protocol.load import Protocol
 from study.protocol.plan import plan_csv
 from study.protocol.schedule import Plan
-from study.recording import is_complete
+from study.recording import EVENTS_TOPIC, is_complete, read_topics
 from study.run_folder import (LOCK_FILE, MANIFEST_FILE, PLAN_FILE, PROTOCOL_FILE, REPLACED_FOLDER,
                               TRIALS_FILE, RunLock, atomic_write, csv_line, read_trial_rows,
                               recording_path, trial_columns)
@@ -212,10 +212,37 @@ def _jobs(protocol: Protocol, plan: Plan, folder: Path,
                          if t.kind == "real" else None)
         already += done
         path = recording_path(folder, trials[0])
+        if done:
+            _check_recording(path, [t.trial for t in trials[:done]])
         if done == len(trials) and path.exists() and is_complete(path):
             continue
         jobs.append(SessionJob(protocol, tuple(trials), done, done_ns, folder, reference))
     return jobs, already
+
+
+def _check_recording(path: Path, finished: list[int]) -> None:
+    """Refuse to resume a session whose recording lacks trials that ``trials.csv`` has finished
+    (the recording, or the ``.interrupted`` copy a crash during its repair left, must hold each
+    finished trial's ``trial_end`` event)."""
+    interrupted = path.with_name(path.name + ".interrupted")
+    source = path if path.exists() else interrupted
+    span = f"trials {finished[0]}-{finished[-1]}" if len(finished) > 1 else f"trial {finished[0]}"
+    remedy = ("restore the recording, or start the run again with --force (its trials are "
+              "reproducible: the same seed gives the same rows)")
+    if not source.exists():
+        raise RunFolderError(f"{path}: missing, but trials.csv has finished {span} of this "
+                             f"session; {remedy}")
+    try:
+        events = read_topics(source, allow_incomplete=True, topics=[EVENTS_TOPIC])
+    except RecordingError as exc:
+        raise RunFolderError(f"{source}: cannot be read ({exc}); {remedy}") from None
+    frame = events.get(EVENTS_TOPIC)
+    ended = set() if frame is None else set(frame.loc[frame["event"] == "trial_end", "trial"])
+    lost = [t for t in finished if t not in ended]
+    if lost:
+        shown = ", ".join(map(str, lost[:10])) + (" ..." if len(lost) > 10 else "")
+        raise RunFolderError(f"{source}: lacks trial(s) {shown}, which trials.csv has finished; "
+                             f"{remedy}")
 
 
 def _session_worker(job: SessionJob, rows: Any) -> None:

@@ -303,3 +303,22 @@ def test_workers_die_with_a_killed_runner(tiny_protocol, tmp_path):
     while running() and time.monotonic() < deadline:
         time.sleep(0.05)
     assert running() == []
+
+
+def test_resume_refuses_a_session_whose_recording_lost_finished_trials(tiny_protocol, tmp_path):
+    folder = tmp_path / "run"
+    _run(tiny_protocol, folder, participants=2)
+    recording = folder / "sub-02" / "sub-02_ses-01.mcap"
+    recording.unlink()
+    manifest = folder / "manifest.json"
+    manifest.write_text(manifest.read_text().replace('"complete"', '"interrupted"'))
+    with pytest.raises(RunFolderError, match=r"sub-02_ses-01.mcap: missing, but trials.csv has "
+                                             r"finished trials 1-8 of this session"):
+        _run(tiny_protocol, folder, resume=True, participants=2)
+    assert not recording.exists()  # nothing was written in its place
+    # a recording that lost its last trials (cut after trial 4's end is not enough)
+    other = folder / "sub-01" / "sub-01_ses-01.mcap"
+    other.write_bytes(other.read_bytes()[: other.stat().st_size // 3])
+    with pytest.raises(RunFolderError, match=r"sub-01_ses-01.mcap: (lacks trial\(s\)|cannot be "
+                                             r"read)"):
+        _run(tiny_protocol, folder, resume=True, participants=2)

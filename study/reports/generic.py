@@ -143,7 +143,9 @@ def build_generic_report(folder: Path) -> GenericReport:
         raise RunFolderError(f"{folder}: no {PROTOCOL_FILE} (is it a run folder?)")
     spec, _ = load_spec(protocol_file)
     trials = load_trials(folder, kinds=None)
-    results = tuple(analyze_run(folder)) if spec.analysis is not None else ()
+    # the generic report describes any run, an unfinished one too (its ANOVA warns of it)
+    results = (tuple(analyze_run(folder, allow_incomplete=True)) if spec.analysis is not None
+               else ())
     return GenericReport(folder, spec, trials, results)
 
 
