@@ -8,9 +8,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
@@ -187,12 +188,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from study.runner import run_study
+    from study.runner import RunTerminated, run_study
 
     from study.parallel import check_workers
 
     check_workers(args.jobs, args.dask)
     protocol, plan = _load(args)
+
+    def terminated(signum: int, frame: Any) -> None:
+        raise RunTerminated(signum)
+
+    signal.signal(signal.SIGTERM, terminated)
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("trials"), TimeRemainingColumn())
     with Progress(*columns, console=_err, transient=False) as bar:
@@ -453,6 +459,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         _err.print("interrupted; finish the run with --resume", markup=False)
         return 130
+    except OSError as exc:  # the machine, not the input: disk full, read-only, permission
+        where = f"{exc.filename}: " if exc.filename else ""
+        _err.print(f"error: {where}{exc.strerror or exc}; free the space or fix the "
+                   "permission, then finish the run with --resume", markup=False)
+        return 1
+    except BaseException as exc:
+        if type(exc).__name__ != "RunTerminated":
+            raise
+        _err.print("terminated; finish the run with --resume", markup=False)
+        return 143
 
 
 if __name__ == "__main__":  # pragma: no cover

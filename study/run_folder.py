@@ -83,11 +83,15 @@ def atomic_write(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a synced temporary file and a rename (a crash leaves
     the old file or the new one, never half of one)."""
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", encoding="utf-8", newline="") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # a full disk, a kill: no temporary file is left behind
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def csv_line(row: dict[str, str], columns: list[str]) -> str:

@@ -40,7 +40,12 @@ from study.run_folder import (LOCK_FILE, MANIFEST_FILE, PLAN_FILE, PROTOCOL_FILE
                               recording_path, trial_columns)
 from study.session import SessionJob, run_session
 
-__all__ = ["RunSummary", "run_study"]
+__all__ = ["RunSummary", "RunTerminated", "run_study"]
+
+
+class RunTerminated(BaseException):
+    """Raised in the runner's process on SIGTERM (``study run`` installs the handler), so that
+    the run ends as an interrupted one: its manifest says so and ``--resume`` finishes it."""
 
 _PACKAGES = ("numpy", "scipy", "pandas", "statsmodels", "pymunk", "pin", "mcap", "pydantic")
 
@@ -322,11 +327,19 @@ def _run_locked(protocol: Protocol, plan: Plan, folder: Path, resume: bool, forc
                 run_session(job, record)
         else:
             _run_parallel(work, jobs, record)
-    except BaseException:
+    except BaseException as exc:
         trials_csv.close()
-        manifest["status"] = "interrupted"
+        # a failure of the machine (disk full, read-only, permission) or of the code is
+        # "failed"; a kill, Ctrl-C or SIGTERM is "interrupted": --resume finishes either
+        failed = not isinstance(exc, (KeyboardInterrupt, SystemExit, RunTerminated))
+        manifest["status"] = "failed" if failed else "interrupted"
         run_record["stopped_utc"] = _now()
-        atomic_write(folder / MANIFEST_FILE, json.dumps(manifest, indent=2) + "\n")
+        if failed:
+            run_record["error"] = f"{type(exc).__name__}: {exc}"
+        try:
+            atomic_write(folder / MANIFEST_FILE, json.dumps(manifest, indent=2) + "\n")
+        except OSError:  # the disk that failed the run may refuse the manifest too
+            pass
         raise
     trials_csv.close()
 

@@ -322,3 +322,47 @@ def test_resume_refuses_a_session_whose_recording_lost_finished_trials(tiny_prot
     with pytest.raises(RunFolderError, match=r"sub-01_ses-01.mcap: (lacks trial\(s\)|cannot be "
                                              r"read)"):
         _run(tiny_protocol, folder, resume=True, participants=2)
+
+
+@pytest.mark.slow
+def test_sigterm_leaves_an_interrupted_run_that_resumes(tiny_protocol, tmp_path, reference_run):
+    folder = tmp_path / "run"
+    runner = subprocess.Popen([sys.executable, "-m", "study.cli", "run", str(tiny_protocol),
+                               "--out", str(folder)], cwd=REPO, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True)
+    trials = folder / "trials.csv"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and (not trials.exists()
+                                           or len(trials.read_text().splitlines()) < 4):
+        time.sleep(0.05)
+    runner.send_signal(signal.SIGTERM)
+    _, err = runner.communicate(timeout=30)
+    assert runner.returncode == 143, err
+    assert "terminated; finish the run with --resume" in err and "Traceback" not in err
+    import json
+
+    assert json.loads((folder / "manifest.json").read_text())["status"] == "interrupted"
+    assert not list(folder.rglob("*.tmp"))
+    _run(tiny_protocol, folder, resume=True)
+    assert json.loads((folder / "manifest.json").read_text())["status"] == "complete"
+
+
+def test_a_full_disk_fails_the_run_on_one_line(tiny_protocol, tmp_path, monkeypatch, capsys):
+    import errno
+    import json
+
+    import study.runner
+    from study.cli import main
+
+    def full(job, report):
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "run" / "x.mcap"))
+
+    monkeypatch.setattr(study.runner, "run_session", full)
+    assert main(["run", str(tiny_protocol), "--out", str(tmp_path / "run")]) == 1
+    err = capsys.readouterr().err
+    assert "x.mcap: No space left on device; free the space" in err and "Traceback" not in err
+    manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
+    assert manifest["status"] == "failed"
+    assert manifest["runs"][-1]["error"].startswith("OSError: [Errno 28]")
+    monkeypatch.undo()
+    _run(tiny_protocol, tmp_path / "run", resume=True)  # the space is back: --resume finishes

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import math
 import re
 import typing
 from dataclasses import dataclass
@@ -140,8 +141,11 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
     spec = _validate_spec(data, source)
     changes: dict[str, Any] = {}
     if participants is not None:
-        if participants < 1:
-            raise ProtocolError(f"must be at least 1, found {participants}", path="--participants")
+        limit = ProtocolSpec.model_fields["participants"].annotation.model_fields["count"]
+        most = next(m.le for m in limit.metadata if getattr(m, "le", None) is not None)
+        if not 1 <= participants <= most:
+            raise ProtocolError(f"must be from 1 to {most}, found {participants}",
+                                path="--participants")
         changes["participants"] = spec.participants.model_copy(update={"count": participants})
     if seed is not None:
         if seed < 0:
@@ -401,7 +405,10 @@ def _apply_overrides(tree: dict[str, Any], overrides: typing.Sequence[str],
         if dotted(parts) in bound:
             raise ProtocolError(f"this parameter is the factor {bound[dotted(parts)]!r}; change "
                                 "its levels in the protocol instead", path=where)
-        values.append((parts, _parse_value(text)))
+        value = _parse_value(text)
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ProtocolError(f"{text} is not a finite number", path=where)
+        values.append((parts, value))
     if not values:
         return tree
     out = with_values(tree, values)

@@ -8,6 +8,7 @@ together with a map from dotted path to line.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -101,6 +102,8 @@ def load_yaml(text: str, file: str) -> tuple[Any, SourceMap]:
     source = SourceMap(file)
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except RecursionError:
+        raise ProtocolError("the document is nested too deeply", file=file, line=1) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else 1
@@ -149,7 +152,15 @@ def load_yaml(text: str, file: str) -> tuple[Any, SourceMap]:
             raise ProtocolError(
                 f"tag {n.tag} is not allowed (only plain strings, numbers, booleans and null)",
                 file=file, line=n.start_mark.line + 1, path=where or None)
-        return constructor.construct_object(n)
+        value = constructor.construct_object(n)
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ProtocolError(f"{n.value} is not a finite number (a protocol's numbers are "
+                                "finite: write a bound, or null where a parameter allows none)",
+                                file=file, line=n.start_mark.line + 1, path=where or None)
+        return value
 
     source.lines[""] = node.start_mark.line + 1
-    return build(node, ()), source
+    try:
+        return build(node, ()), source
+    except RecursionError:
+        raise ProtocolError("the document is nested too deeply", file=file, line=1) from None

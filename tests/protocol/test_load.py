@@ -235,3 +235,15 @@ def test_missing_urdf_of_a_device_model(tmp_path):
     with pytest.raises(ProtocolError, match=re.escape(f"{sidecar}:{line}: urdf: no file "
                                                       "'my_arm.urdf'")):
         load_protocol(file)
+
+
+def test_numbers_must_be_finite_and_documents_shallow(write_protocol, tiny_protocol):
+    text = tiny_protocol.read_text().replace("hold_s: 0.3", "hold_s: .inf")
+    with pytest.raises(ProtocolError, match=r":\d+: task.hold_s: .inf is not a finite number"):
+        load_protocol(write_protocol(text))
+    with pytest.raises(ProtocolError, match=r"--set task.start=.nan: .nan is not a finite number"):
+        load_protocol(tiny_protocol, overrides=["task.start=.nan"])
+    with pytest.raises(ProtocolError, match=r":1: the document is nested too deeply"):
+        load_protocol(write_protocol("a: " + "[" * 5000 + "]" * 5000 + "\n"))
+    with pytest.raises(ProtocolError, match=r"--participants: must be from 1 to 10000, found"):
+        load_protocol(tiny_protocol, participants=1_000_000_000)
