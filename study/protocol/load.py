@@ -159,6 +159,11 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
     tree = _apply_overrides(tree, overrides, spec, task)
     factor_paths = _check_factors(spec, tree, source, task)
     conditions = _conditions(spec, source)
+    planned = (spec.participants.count * len(conditions) * spec.repetitions
+               * (2 if spec.trial.reference != "none" else 1))
+    if planned > MAX_TRIALS:
+        raise source.error("participants.count", f"{planned} planned trials are more than "
+                                                 f"{MAX_TRIALS}")
     protocol = Protocol(
         file=file, text=text, spec=spec, source=source, parameters=tree,
         factor_paths=factor_paths, conditions=tuple(conditions),
@@ -453,11 +458,31 @@ def _check_factors(spec: ProtocolSpec, tree: dict[str, Any], source: SourceMap,
     return paths
 
 
+MAX_CONDITIONS = 10_000
+"""Most conditions a protocol may have."""
+MAX_TRIALS = 1_000_000
+"""Most trials a protocol may plan (participants x conditions x repetitions, reference trials
+included)."""
+
+
 def _conditions(spec: ProtocolSpec, source: SourceMap) -> list[Condition]:
     names = list(spec.factors)
     if spec.conditions == "full_factorial":
+        size = math.prod(len(spec.factors[f].levels) for f in names)
+        if size > MAX_CONDITIONS:
+            raise source.error("factors", f"a full factorial of {size} conditions is more than "
+                                          f"{MAX_CONDITIONS}; list the conditions to run")
         combos = itertools.product(*(list(spec.factors[f].levels) for f in names))
-        return [Condition("-".join(c), tuple(zip(names, c))) for c in combos]
+        out = [Condition("-".join(c), tuple(zip(names, c))) for c in combos]
+        first: dict[str, Condition] = {}
+        for condition in out:
+            if condition.name in first:
+                raise source.error("factors", f"conditions {dict(first[condition.name].levels)} "
+                                              f"and {dict(condition.levels)} would both be named "
+                                              f"{condition.name!r}; use level labels without '-' "
+                                              "or list the conditions with names")
+            first[condition.name] = condition
+        return out
     out: list[Condition] = []
     seen_levels: dict[tuple[str, ...], int] = {}
     seen_names: dict[str, int] = {}

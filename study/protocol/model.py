@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictInt, field_validator
 
 from study.participants.population import TraitDistribution
 from study.run_folder import RESERVED_COLUMNS
@@ -65,7 +65,7 @@ class ExplicitCondition(_Strict):
 class Participants(_Strict):
     """Who takes part."""
 
-    count: int = Field(ge=1, le=10_000, description="Number of participants.")
+    count: StrictInt = Field(ge=1, le=10_000, description="Number of participants.")
     model: str = Field("synthetic", pattern=r"^[A-Za-z][A-Za-z0-9_]*$", description=(
         "Participant model, registered for the protocol's task (synthetic: the task's synthetic "
         "participant; plug-ins add others)."))
@@ -93,7 +93,7 @@ class Order(_Strict):
         "none", description="Across participants, keyed by participant index: the order of "
                             "blocks when blocks.by is a factor, else the order of conditions "
                             "(which then needs within_participant: sequential).")
-    max_run: dict[str, int] = Field(
+    max_run: dict[str, StrictInt] = Field(
         default_factory=dict,
         description="Factor -> largest number of consecutive trials with the same level of it.")
 
@@ -110,7 +110,7 @@ class QuestionConfig(_Strict):
     """A Likert item asked after every trial."""
 
     text: str = Field(description="The question as shown to the participant.")
-    scale: tuple[int, int] = Field((1, 7), description="Lowest and highest answer.")
+    scale: tuple[StrictInt, StrictInt] = Field((1, 7), description="Lowest and highest answer.")
     feature: str = Field(description="What the synthetic participant judges to answer it "
                                      "(one of the task's features).")
 
@@ -148,7 +148,7 @@ class ProtocolSpec(_Strict):
     study: str = Field(pattern=r"^[a-z0-9][a-z0-9_-]*$",
                        description="Study name (lower case, digits, '-', '_').")
     description: str = Field("", description="Free text.")
-    seed: int = Field(ge=0, description="Root of every random draw of the study.")
+    seed: StrictInt = Field(ge=0, description="Root of every random draw of the study.")
     participants: Participants
     device: dict[str, Any] = Field(description="{model: NAME} of a file in device_models/, plus "
                                                "any of its parameters to override.")
@@ -158,7 +158,7 @@ class ProtocolSpec(_Strict):
     factors: dict[str, Factor] = Field(min_length=1, description="Factor name -> factor.")
     conditions: Literal["full_factorial"] | list[ExplicitCondition] = Field(
         "full_factorial", description="full_factorial, or an explicit list of conditions.")
-    repetitions: int = Field(1, ge=1, le=1000, description="Times each condition is run.")
+    repetitions: StrictInt = Field(1, ge=1, le=1000, description="Times each condition is run.")
     blocks: Blocks = Field(default_factory=Blocks)
     order: Order = Field(default_factory=Order)
     trial: TrialSection

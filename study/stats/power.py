@@ -344,9 +344,17 @@ def _check_real(name: str, value: Any) -> float:
     return number
 
 
-def _check_int(name: str, value: Any, minimum: int) -> int:
+MAX_N = 100_000
+"""Largest sample size a power analysis simulates (participants per study)."""
+MAX_SIMS = 10_000_000
+"""Largest number of simulated studies per sample size."""
+
+
+def _check_int(name: str, value: Any, minimum: int, maximum: int | None = None) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         raise DataError(f"{name} must be an integer of at least {minimum}, got {value!r}")
+    if maximum is not None and value > maximum:
+        raise DataError(f"{name} must be at most {maximum}, got {value!r}")
     return int(value)
 
 
@@ -479,7 +487,7 @@ def _check_ns(ns: int | Iterable[int]) -> tuple[int, ...]:
         raise DataError(f"ns must be a list of sample sizes, got {ns!r}") from None
     if not values:
         raise DataError("ns must list at least one sample size")
-    checked = tuple(_check_int("every sample size", value, 2) for value in values)
+    checked = tuple(_check_int("every sample size", value, 2, MAX_N) for value in values)
     if len(set(checked)) != len(checked):
         raise DataError(f"sample sizes must not repeat, got {list(checked)}")
     return checked
@@ -648,7 +656,7 @@ def design_power(
     """
     levels, names, means, sd, r = _check_model(levels, mu, sd, r, names)
     ns = _check_ns(ns)
-    sims = _check_int("sims", sims, 1)
+    sims = _check_int("sims", sims, 1, MAX_SIMS)
     alpha = check_alpha(alpha)
     correction = check_correction(correction)
     seed = _check_int("seed", seed, 0)

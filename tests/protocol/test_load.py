@@ -247,3 +247,38 @@ def test_numbers_must_be_finite_and_documents_shallow(write_protocol, tiny_proto
         load_protocol(write_protocol("a: " + "[" * 5000 + "]" * 5000 + "\n"))
     with pytest.raises(ProtocolError, match=r"--participants: must be from 1 to 10000, found"):
         load_protocol(tiny_protocol, participants=1_000_000_000)
+
+
+def test_sizes_are_bounded_and_condition_names_unique(write_protocol, tiny_protocol):
+    base = tiny_protocol.read_text()
+    paths = {"device.mass": (0.1, 0.2), "device.damping": (0.1, 0.2),
+             "device.encoder_resolution": (1e-5, 2e-5), "device.force_limit": (5.0, 6.0),
+             "device.travel": (1.0, 2.0), "environment.damping": (1.0, 2.0),
+             "environment.position": (0.0, 0.001), "task.start": (-0.05, -0.04),
+             "task.target": (0.01, 0.02), "task.hold_s": (0.1, 0.2),
+             "controller.rate_hz": (1000.0, 2000.0), "controller.velocity_filter_hz": (50.0, 100.0)}
+    many = "\n".join(f"  f{i}:\n    path: {path}\n    levels: {{a: {lo}, b: {hi}}}"
+                     for i, (path, (lo, hi)) in enumerate(paths.items()))
+    text = base.replace("factors:\n", "factors:\n" + many + "\n", 1)
+    with pytest.raises(ProtocolError, match=r"factors: a full factorial of 16384 conditions is more "
+                                            r"than 10000; list the conditions to run"):
+        load_protocol(write_protocol(text))
+    clash = base.replace("levels: {soft: 500.0, hard: 2000.0}",
+                         'levels: {"a-direct": 500.0, a: 2000.0}').replace(
+        "direct: null", "direct: null\n      direct-direct: null")
+    with pytest.raises(ProtocolError, match=r"would both be named 'a-direct-direct'"):
+        load_protocol(write_protocol(clash))
+    with pytest.raises(ProtocolError, match=r"participants.count: 1200000 planned trials are more "
+                                            r"than 1000000"):
+        load_protocol(write_protocol(base.replace("count: 3", "count: 10000")
+                                     .replace("repetitions: 2", "repetitions: 30")))
+
+
+@pytest.mark.parametrize("key, text", [("participants.count", "count: true"),
+                                       ("seed", "seed: true"),
+                                       ("repetitions", "repetitions: true")])
+def test_booleans_are_not_counts(write_protocol, tiny_protocol, key, text):
+    base = tiny_protocol.read_text()
+    line = {"participants.count": "count: 3", "seed": "seed: 7", "repetitions": "repetitions: 2"}
+    with pytest.raises(ProtocolError, match=rf"{key}: "):
+        load_protocol(write_protocol(base.replace(line[key], text)))

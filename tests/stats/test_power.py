@@ -372,3 +372,10 @@ def test_single_sample_size_and_levels_tuple() -> None:
     result = design_power((2, 2), [0, 0, 0, 1], 1.0, 0.5, 10, 10)
     assert result.ns == (10,) and result.levels == (2, 2) and result.names == ("A", "B")
     assert len(result.records) == 3
+
+
+def test_power_sizes_are_bounded() -> None:
+    with pytest.raises(DataError, match="every sample size must be at most 100000, got 100000000"):
+        design_power("2w", [0.0, 0.5], 1.0, 0.5, [100_000_000], 10)
+    with pytest.raises(DataError, match="sims must be at most 10000000"):
+        design_power("2w", [0.0, 0.5], 1.0, 0.5, [10], 100_000_000)
