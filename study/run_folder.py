@@ -24,7 +24,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING
 
-from study.errors import RunFolderError
+from study.errors import DataError, RunFolderError
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -141,16 +141,26 @@ def load_trials(folder: Path, *, kinds: tuple[str, ...] | None = ("virtual",)) -
     ------
     RunFolderError
         If the folder has no ``trials.csv``.
+    DataError
+        If it is not a readable comma-separated table with the columns of a run.
     """
     import pandas as pd
 
     path = Path(folder) / TRIALS_FILE
     if not path.is_file():
         raise RunFolderError(f"{folder}: no trials.csv (is it a run folder?)")
-    trials = pd.read_csv(path, dtype={"participant": str, "condition": str})
-    labels = [c for c in ("participant", "condition", "kind", "status", *_factors(folder))
-              if c in trials.columns]
-    text = pd.read_csv(path, dtype=str, keep_default_na=False, usecols=labels)
+    try:
+        trials = pd.read_csv(path, dtype={"participant": str, "condition": str})
+        labels = [c for c in ("participant", "condition", "kind", "status", *_factors(folder))
+                  if c in trials.columns]
+        text = pd.read_csv(path, dtype=str, keep_default_na=False, usecols=labels)
+    except (UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise DataError(f"{path}: cannot be read as a comma-separated UTF-8 table "
+                        f"({type(exc).__name__}: {str(exc).splitlines()[0]})") from None
+    if "participant" not in trials.columns:
+        header = ", ".join(map(str, trials.columns[:4]))
+        raise DataError(f"{path}: its header has no participant column (found: {header}); "
+                        "trials.csv is comma-separated with the columns study run writes")
     for column in labels:
         trials[column] = text[column]
     if kinds is not None and "kind" in trials.columns:

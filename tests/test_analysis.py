@@ -106,3 +106,16 @@ def test_an_unfinished_run_needs_allow_incomplete(copy, capsys) -> None:
                                "'interrupted')",)
     assert main(["analyze", str(copy), "--allow-incomplete"]) == 0
     assert "analysed an unfinished run" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("content, message", [
+    (bytes(range(128, 256)), "cannot be read as a comma-separated UTF-8 table"),
+    (b"participant;session;trial;status\nsub-01;1;1;ok\n", "its header has no participant "
+                                                            "column"),
+])
+def test_a_table_that_is_no_trials_csv_is_one_line(copy, capsys, content, message) -> None:
+    (copy / "trials.csv").write_bytes(content)
+    with pytest.raises(DataError, match=message):
+        analyze_run(copy)
+    assert main(["analyze", str(copy)]) == 2
+    assert "Traceback" not in capsys.readouterr().err
