@@ -127,13 +127,17 @@ class Registry(Generic[_T]):
         The name a record is registered under.
     check : callable, optional
         The problems of a plug-in's record as declared (see :func:`load_group`).
+    error : type
+        What :meth:`get` raises for an unknown name (``KeyError`` unless the name comes from
+        the user, as a protocol's ``report``).
     """
 
     def __init__(self, group: str, kind: type[_T], builtins: Callable[[], Iterable[_T]],
                  what: str, key: Callable[[_T], str] = lambda spec: spec.name,
-                 check: Callable[[_T], list[str]] | None = None) -> None:
+                 check: Callable[[_T], list[str]] | None = None,
+                 error: type[Exception] = KeyError) -> None:
         self.group, self.kind, self.what = group, kind, what
-        self._builtins, self._key, self._check = builtins, key, check
+        self._builtins, self._key, self._check, self._error = builtins, key, check, error
 
     @cached_property
     def _records(self) -> dict[str, _T]:
@@ -158,10 +162,10 @@ class Registry(Generic[_T]):
         Raises
         ------
         KeyError
-            With the registered names, if there is none of that name.
+            (or the registry's ``error``) with the registered names, if there is none.
         """
         try:
             return self._records[name]
         except KeyError:
-            raise KeyError(f"unknown {self.what} {name!r} ({self.what}s: "
-                           f"{', '.join(self._records)})") from None
+            raise self._error(f"unknown {self.what} {name!r} ({self.what}s: "
+                              f"{', '.join(self._records)})") from None

@@ -46,17 +46,7 @@ REGISTRY: Registry[StageSpec] = Registry("study.stages", StageSpec, lambda: BUIL
 """The stage registry."""
 
 
-def stage_specs() -> dict[str, StageSpec]:
-    """Every registered stage by name: the built-ins, then the plug-ins'."""
-    return REGISTRY.all()
-
-
-def stage_spec(name: str) -> StageSpec:
-    """The stage called ``name``.
-
-    Raises
-    ------
-    KeyError
-        With the registered names, if there is none of that name.
-    """
-    return REGISTRY.get(name)
+stage_specs = REGISTRY.all
+"""Every registered stage by name: the built-ins, then the plug-ins'."""
+stage_spec = REGISTRY.get
+"""The stage called ``name`` (``KeyError`` naming the registered ones if there is none)."""

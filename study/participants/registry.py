@@ -50,7 +50,7 @@ def participant_spec(name: str, task: str) -> ParticipantSpec:
         With the names registered for that task, if there is none of that name.
     """
     try:
-        return REGISTRY.all()[f"{name}@{task}"]
+        return REGISTRY.get(f"{name}@{task}")
     except KeyError:
         names = sorted(s.name for s in participant_specs() if s.task == task)
         raise KeyError(f"no participant model {name!r} for task {task} (models: "

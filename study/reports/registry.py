@@ -33,27 +33,15 @@ def _declaration_problems(spec: ReportSpec) -> list[str]:
 
 
 REGISTRY: Registry[ReportSpec] = Registry("study.reports", ReportSpec, _builtins, "report",
-                                          check=_declaration_problems)
+                                          check=_declaration_problems, error=StudyError)
 """The report registry."""
 
 
-def report_specs() -> dict[str, ReportSpec]:
-    """Every registered report by name: the built-ins, then the plug-ins'."""
-    return REGISTRY.all()
-
-
-def report_spec(name: str) -> ReportSpec:
-    """The report called ``name``.
-
-    Raises
-    ------
-    StudyError
-        With the registered names, if there is none of that name.
-    """
-    try:
-        return REGISTRY.get(name)
-    except KeyError as exc:
-        raise StudyError(exc.args[0]) from None
+report_specs = REGISTRY.all
+"""Every registered report by name: the built-ins, then the plug-ins'."""
+report_spec = REGISTRY.get
+"""The report called ``name`` (a :class:`~study.errors.StudyError` naming the registered ones
+if there is none)."""
 
 
 def report_for(named: str | None, study: str, task: str) -> ReportSpec:

@@ -28,17 +28,7 @@ REGISTRY: Registry[TaskSpec] = Registry("study.tasks", TaskSpec, _builtins, "tas
 """The task registry."""
 
 
-def task_specs() -> dict[str, TaskSpec]:
-    """Every registered task by name: the built-ins, then the plug-ins'."""
-    return REGISTRY.all()
-
-
-def task_spec(name: str) -> TaskSpec:
-    """The task called ``name``.
-
-    Raises
-    ------
-    KeyError
-        With the registered names, if there is none of that name.
-    """
-    return REGISTRY.get(name)
+task_specs = REGISTRY.all
+"""Every registered task by name: the built-ins, then the plug-ins'."""
+task_spec = REGISTRY.get
+"""The task called ``name`` (``KeyError`` naming the registered ones if there is none)."""
