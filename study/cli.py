@@ -140,8 +140,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("schema", help="print the JSON Schema of the protocol format")
 
-    p = sub.add_parser("plugins", help="the registered tasks, stages, participant models and "
-                                       "reports, and the package of each")
+    p = sub.add_parser("plugins", help="the registered tasks, stages, participant models, "
+                                       "environments and reports, and the package of each")
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
     p = sub.add_parser("check", help="check the contracts of a protocol's task, participant "
@@ -452,13 +452,14 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     from study.control.registry import REGISTRY as STAGES
+    from study.environments.registry import REGISTRY as ENVIRONMENTS
     from study.participants.registry import REGISTRY as PARTICIPANTS
     from study.reports.registry import REGISTRY as REPORTS
     from study.tasks.registry import REGISTRY as TASKS
 
     rows = []
     for kind, registry in (("task", TASKS), ("stage", STAGES), ("participant", PARTICIPANTS),
-                           ("report", REPORTS)):
+                           ("environment", ENVIRONMENTS), ("report", REPORTS)):
         for name, spec in registry.all().items():
             rows.append({"kind": kind, "name": name, "package": registry.origin(name),
                          "description": spec.description})

@@ -64,6 +64,30 @@ def add_stability_parsers(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--plot", metavar="FILE.png", help="write the posture map and Z-widths")
 
+    p = sub.add_parser("switching", help="002's switched environments: naive and guarded "
+                                         "switching, by the state rule or user requests")
+    p.add_argument("--guard", nargs="+", default=["none", "passive_hybrid"],
+                   metavar="GUARD", help="none and/or passive_hybrid (default both)")
+    p.add_argument("--policy", default="skip", help="queue or skip (default skip)")
+    p.add_argument("--period", nargs="+", default=["state", "0.04", "0.1"], metavar="P",
+                   help="request periods, s, or 'state' for 002's state-dependent rule "
+                        "(default: state 0.04 0.1)")
+    p.add_argument("--duration", type=float, default=3.0, help="simulated time, s (default 3)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--plot", metavar="FILE.png", help="write the trajectories (002, Figs. 4-5)")
+
+    p = sub.add_parser("transparency", help="001's transparency G_T = F_M / F_D of recorded "
+                                            "chirps: its +-3 dB bandwidth, per trial")
+    p.add_argument("path", metavar="RUN_OR_MCAP", help="a run folder or one session's .mcap")
+    p.add_argument("--trial", type=int, help="only this trial number of each recording")
+    p.add_argument("--band", nargs=2, type=float, metavar=("LOW", "HIGH"),
+                   help="the chirp's band, Hz (default: the run's protocol)")
+    p.add_argument("--resolution", type=float, default=1.0,
+                   help="frequency resolution of the estimate, Hz (default 1)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--plot", metavar="FILE.png", help="write the Bode figure (001, Fig. 7): "
+                                                      "each condition's trials averaged")
+
 
 def _coefficients(text: str, what: str) -> tuple[float, ...]:
     from study.errors import StudyError
@@ -309,9 +333,98 @@ def _cmd_posture(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_switching(args: argparse.Namespace) -> int:
+    from study.errors import StudyError
+    from study.stability.switching import simulate_switched_environments
+
+    periods: list[float | None] = []
+    for text in args.period:
+        if text == "state":
+            periods.append(None)
+            continue
+        try:
+            periods.append(float(text))
+        except ValueError:
+            raise StudyError(f"--period {text!r}: a period in s or 'state'") from None
+    runs = {}
+    for guard in args.guard:
+        for period in periods:
+            label = f"{guard}, {'state rule' if period is None else f'every {period:g} s'}"
+            runs[label] = simulate_switched_environments(guard, args.policy, period,
+                                                         args.duration)
+    if args.plot:
+        from study.reports.zwidth_figure import switching_figure
+
+        switching_figure(runs, args.plot)
+        _err.print(f"wrote {args.plot}", markup=False)
+    if args.json:
+        print(json.dumps({label: run.as_dict() for label, run in runs.items()}, indent=2))
+        return 0
+    table = Table(title=f"002's switched environments, policy {args.policy}, "
+                        f"{args.duration:g} s from x = (0, 1, 1)")
+    for col in ("guard, requests", "max |x|", "switches", "missed", "mean delay (ms)",
+                "max delay (ms)"):
+        table.add_column(col, justify="left" if col.startswith("guard") else "right",
+                         overflow="fold")
+    for label, run in runs.items():
+        d = run.as_dict()
+        table.add_row(label, f"{run.max_norm:.3g}", str(d["switches"]),
+                      str(d["missed_switches"]), f"{1e3 * d['mean_delay_s']:.1f}",
+                      f"{1e3 * d['max_delay_s']:.1f}")
+    _out.print(table)
+    return 0
+
+
+def _cmd_transparency(args: argparse.Namespace) -> int:
+    from study.errors import StudyError
+    from study.stability.recorded import condition_means, recorded_transparency
+    from study.stability.transparency import PUBLISHED_BANDWIDTH_HZ
+
+    if args.band is not None and not 0.0 <= args.band[0] < args.band[1]:
+        raise StudyError(f"--band {args.band[0]:g} {args.band[1]:g}: LOW must be at least 0 and "
+                         "below HIGH")
+    if not 0.0 < args.resolution <= 10.0:
+        raise StudyError(f"--resolution {args.resolution:g}: must lie in (0, 10] Hz")
+    trials = recorded_transparency(args.path, band_hz=tuple(args.band) if args.band else None,
+                                   trial=args.trial, resolution_hz=args.resolution)
+    if not trials:
+        raise StudyError(f"{args.path}: no finished chirp to estimate (every trial unstable?)")
+    if args.plot:
+        from study.reports.transparency_figure import bode_figure
+
+        bode_figure(condition_means(trials), args.plot)
+        _err.print(f"wrote {args.plot}", markup=False)
+    rows = [t.row() for t in trials]
+    if args.json:
+        print(json.dumps({"trials": [{k: (None if isinstance(v, float) and v != v else v)
+                                      for k, v in r.items()} for r in rows],
+                          "published_bandwidth_hz": PUBLISHED_BANDWIDTH_HZ}, indent=2))
+        return 0
+    table = Table(title="Transparency G_T = F_M / F_D, +-3 dB bandwidth (001)")
+    for col in ("participant", "trial", "condition", "bandwidth (Hz)", "left the band",
+                "|G_T| 10 Hz (dB)", "|G_T| 30 Hz (dB)"):
+        table.add_column(col, justify="left" if col in ("participant", "condition",
+                                                        "left the band") else "right",
+                         overflow="fold")
+    for r in rows:
+        table.add_row(r["participant"], str(r["trial"]), r["condition"],
+                      *(f"{r[k]:.1f}" if r[k] == r[k] else "-" for k in ("bandwidth_hz",)),
+                      "coherence (a lower bound)" if r["left_by"] == "coherence"
+                      else str(r["left_by"]),
+                      *(f"{r[k]:+.1f}" if r[k] == r[k] else "-"
+                        for k in ("gain_db_at_10hz", "gain_db_at_30hz")))
+    _out.print(table)
+    _out.print("001, Fig. 7: 7 Hz without and 35 Hz with its adaptive cancellation. Bandwidth: "
+               "the lowest frequency where |G_T| leaves +-3 dB, over bins of coherence >= 0.9 "
+               "(study.stability.transparency).")
+    return 0
+
+
 STABILITY_COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "design-coupling": _cmd_design_coupling,
     "zwidth": _cmd_zwidth,
     "posture": _cmd_posture,
+    "transparency": _cmd_transparency,
+    "switching": _cmd_switching,
 }
 """Command name -> function, merged into the command table of :mod:`study.cli`."""

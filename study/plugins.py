@@ -25,7 +25,8 @@ from study.errors import PluginError
 
 __all__ = ["GROUPS", "Registry", "load_group", "resolve"]
 
-GROUPS = ("study.tasks", "study.stages", "study.participants", "study.reports")
+GROUPS = ("study.tasks", "study.stages", "study.participants", "study.reports",
+          "study.environments")
 """The entry-point groups the registries read."""
 
 _T = TypeVar("_T")

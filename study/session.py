@@ -114,7 +114,7 @@ def _open_recording(job: SessionJob, participant: Any) -> SessionWriter:
     writer = SessionWriter(path, metadata=_session_metadata(job, participant),
                            protocol_yaml=job.protocol.text)
     task = job.protocol.task
-    writer.add_state_topic(task.state_topic, task.state_fields, title=task.state_title,
+    writer.add_state_topic(task.state_topic, job.protocol.state_fields, title=task.state_title,
                            description=f"One controller sample of the {task.name} loop per "
                                        "message")
     if interrupted.exists():

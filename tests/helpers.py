@@ -318,3 +318,24 @@ def small_optimal_posture(folder: Path) -> Path:
     path = Path(folder) / "optimal_posture.yaml"
     path.write_text(text.replace(grid, "    levels: {K0200: 200.0, K1600: 1600.0}"))
     return path
+
+
+# -- the transparency study --------------------------------------------------------------------
+
+TRANSPARENCY_PROTOCOL = REPO / "protocols" / "transparency.yaml"
+"""001's chirp test on the PHANTOM model, with its three compensation conditions."""
+
+
+def transparency_params(condition: str = "none", overrides: tuple[str, ...] = ()) -> Any:
+    """Trial parameters of one condition of ``protocols/transparency.yaml`` (``--set``-style
+    ``overrides`` applied first)."""
+    protocol = load_protocol(TRANSPARENCY_PROTOCOL, overrides=overrides)
+    chosen = next(c for c in protocol.conditions if c.name == condition)
+    return protocol.trial_params(chosen)
+
+
+def mean_grip() -> Any:
+    """The passive grip of the population's mean (study.participants.passive_grip)."""
+    from study.participants.passive_grip import DEFAULT_POPULATION, PassiveGrip
+
+    return PassiveGrip(traits={k: d.mean for k, d in DEFAULT_POPULATION.items()}, biases={})

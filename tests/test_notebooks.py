@@ -18,7 +18,8 @@ NOTEBOOKS = sorted(ANALYSIS.glob("*.ipynb"))
 @pytest.fixture(scope="module")
 def small_runs(tmp_path_factory):
     """Small runs of every shipped protocol (3 participants; the device-alone Z-width study:
-    its one participant on two stiffness levels), by protocol name."""
+    its one participant on two stiffness levels; the transparency study: two participants and
+    short chirps), by protocol name."""
     from tests.helpers import small_optimal_posture
 
     runs = {}
@@ -26,6 +27,9 @@ def small_runs(tmp_path_factory):
     for path in sorted((ANALYSIS.parent / "protocols").glob("*.yaml")):
         if path.stem == "optimal_posture":
             protocol = load_protocol(small_optimal_posture(base))
+        elif path.stem == "transparency":  # two grips, 10 s chirps at 001's sweep rate
+            protocol = load_protocol(path, participants=2,
+                                     overrides=("task.duration_s=10.0", "task.end_hz=33.0"))
         else:
             protocol = load_protocol(path, participants=3)
         runs[path.stem] = base / path.stem

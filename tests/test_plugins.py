@@ -81,7 +81,9 @@ def test_without_the_plugin_the_task_is_unknown(tmp_path) -> None:
     env = dict(os.environ, PYTHONPATH=str(REPO))
     done = _study(env, "validate", str(protocol))
     assert done.returncode == 2
-    assert "'toy_reach' is not a task (tasks: wall_reach, pick_and_place, sphere_contact)" in done.stderr
+    from study.tasks.registry import task_specs
+
+    assert f"'toy_reach' is not a task (tasks: {', '.join(task_specs())})" in done.stderr
     assert "Traceback" not in done.stderr
 
 

@@ -169,6 +169,8 @@ class ControllerChain:
                 context.coupling_stiffness = context.coupling_stiffness + stiffness
             self.stages.append(stage)
         self._apply = [stage.apply for stage in self.stages]
+        self._needs_sensor = any(getattr(c, "needs_force_sensor", False)
+                                 for c in self.config.chain)
         self._deliver = [stage.deliver for stage in self.stages if hasattr(stage, "deliver")]
         self.needs_object = any(hasattr(s, "coupling_stiffness_n_per_m") for s in self.stages)
         # a stage whose port force acts inside the coupling (the passivity controller on the
@@ -186,7 +188,8 @@ class ControllerChain:
         self._w.passivity_alpha.fill(0.0)
 
     def compute(self, q: Any, qd: Any, object_position: Any = None,
-                object_velocity: Any = None) -> ChainOutput:
+                object_velocity: Any = None, sensed_force: Any = None,
+                applied_torque: Any = None) -> ChainOutput:
         """Run one tick.
 
         Parameters
@@ -197,6 +200,10 @@ class ControllerChain:
         object_position, object_velocity : array_like, optional
             Position (m) and velocity (m/s) of the virtual object's grasp point, world axes (3
             values, or N x 3); required when the chain has a coupling stage.
+        sensed_force, applied_torque : array_like, optional
+            The handle force sensor's reading (force of the handle on the hand, N, world axes)
+            and the motor torques applied over the last period (N m); required when a stage
+            reads the sensor (:attr:`~study.control.contract.StageConfig.needs_force_sensor`).
 
         Returns
         -------
@@ -228,6 +235,13 @@ class ControllerChain:
             w.has_object = True
         else:
             w.has_object = False
+        if sensed_force is not None and applied_torque is not None:
+            w.f_sensor[...] = sensed_force
+            w.tau_applied[...] = applied_torque
+            w.has_sensor = True
+        elif self._needs_sensor:
+            raise ValueError("a stage of this chain reads the handle force sensor: compute() "
+                             "needs sensed_force and applied_torque")
         _begin_tick(jac, w.qd, w.v_h, w.command, w.tau_parts, w.port_parts)
         for apply in self._apply:
             apply(w)

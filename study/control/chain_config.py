@@ -14,7 +14,7 @@ from pydantic import Field, model_validator
 from study.control.registry import stage_spec, stage_specs
 from study.control.sampling import ControllerConfig, check_below_nyquist
 from study.control.stage_configs import PassivityControllerConfig
-from study.quantities import Positive
+from study.quantities import KeyProblem, Positive
 
 __all__ = ["StageConfigUnion", "ControllerChainConfig", "chain_structure", "structure_difference"]
 
@@ -34,6 +34,21 @@ class ControllerChainConfig(ControllerConfig):
                            "by the device's velocity estimate).")
     chain: tuple[StageConfigUnion, ...] = Field((), description="Stages, run in this order each "
                                                                 "tick.")
+
+    def check_device(self, device) -> None:
+        """Refuse a device a stage of the chain cannot run on (each stage's
+        :meth:`~study.control.contract.StageConfig.check_device`), before any trial runs.
+
+        Raises
+        ------
+        study.quantities.KeyProblem
+            Naming ``controller.chain[i].KEY`` of the stage that does not fit.
+        """
+        for i, stage in enumerate(self.chain):
+            try:
+                stage.check_device(device)
+            except KeyProblem as problem:
+                raise KeyProblem(f"controller.chain[{i}].{problem.key}", problem.message) from None
 
     @model_validator(mode="after")
     def _one_passivity_controller(self) -> ControllerChainConfig:

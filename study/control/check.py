@@ -91,15 +91,24 @@ def check_stage(spec: Any, *, config: BaseModel | None = None,
 
     chain = ControllerChain(chain_config, arm, object_mass_kg=0.5)
 
+    sensor = {}
+    if getattr(config, "needs_force_sensor", False):  # a sensor reading and the last command
+        sensor = {"sensed_force": np.array([0.1, -0.2, 0.3]),
+                  "applied_torque": np.zeros(arm.n)}
+
     def run() -> list[np.ndarray]:
         chain.reset()
+        if sensor:
+            sensor["applied_torque"] = np.zeros(arm.n)
         q = np.asarray(arm.config.home, dtype=float)
         out = []
         for k in range(ticks):
             qd = np.full_like(q, 0.1 * math.sin(k / 5.0))
             x = chain.output.handle_position if k else np.zeros(3)
-            result = chain.compute(q, qd, x + 0.001, np.zeros(3)) if chain.needs_object \
-                else chain.compute(q, qd)
+            result = (chain.compute(q, qd, x + 0.001, np.zeros(3), **sensor)
+                      if chain.needs_object else chain.compute(q, qd, **sensor))
+            if sensor:
+                sensor["applied_torque"] = result.tau.copy()
             out.append(result.tau.copy())
         return out
 

@@ -13,14 +13,16 @@ terms, N m, one row per trial) and ``tick.f`` (the force on the handle at the po
 virtual environment and the device, N, world axes) are the accumulators a stage adds to or
 changes; ``tick.q``, ``tick.qd`` (measured joint state), ``tick.x_h``, ``tick.v_h`` (handle
 position and velocity), ``tick.jac`` (handle Jacobian) and ``tick.x_o``, ``tick.v_o`` (the
-virtual object's grasp point, when ``tick.has_object``) are what it reads. After the last stage
+virtual object's grasp point, when ``tick.has_object``) are what it reads, with, in a task that
+has a handle force sensor (``tick.has_sensor``), ``tick.f_sensor`` (the force the handle exerts
+on the hand, N, world axes) and ``tick.tau_applied`` (the motor torques of the last period, N m). After the last stage
 the chain sends ``tau + J^T (f + guide)``, saturated.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
@@ -37,6 +39,11 @@ class StageConfig(BaseModel):
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    needs_force_sensor: ClassVar[bool] = False
+    """Whether the stage reads the handle's force sensor (``tick.f_sensor``, with the torque
+    applied over the last period, ``tick.tau_applied``): only a task whose
+    :attr:`~study.tasks.contract.TaskSpec.force_sensor` is set passes them to the chain."""
 
     def frequencies_hz(self) -> dict[str, float]:
         """Frequencies the stage's discrete-time computation must resolve, field -> Hz (cut-offs,

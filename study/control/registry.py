@@ -10,7 +10,7 @@ from __future__ import annotations
 from study.control.contract import StageSpec
 from study.plugins import Registry
 from study.control.check import stage_declaration_problems
-from study.control.stage_configs import (DamperCouplingConfig, GravityCompensationConfig,
+from study.control.stage_configs import (AdaptiveCancellationConfig, DamperCouplingConfig, GravityCompensationConfig,
                                          LowPassConfig, ModelBasedCompensationConfig,
                                          OptimalPostureConfig, PassivityControllerConfig,
                                          PDCouplingConfig, SpringDamperCouplingConfig)
@@ -41,6 +41,9 @@ BUILTIN_STAGES: tuple[StageSpec, ...] = (
               shaping_fields=("strategy", "redundant_joint", "critical_joint", "sphere_centre",
                               "sphere_radius"),
               description="redundant joint to 003's optimal posture, in the handle's null space"),
+    StageSpec("adaptive_cancellation", AdaptiveCancellationConfig,
+              "study.control.adaptive:AdaptiveCancellation",
+              description="dynamics cancelled by an online least-squares estimate, 001 Eq. 13"),
 )
 """The stages this package ships, in the order the docs list them."""
 

@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 from pydantic import Field, model_validator
 
@@ -13,7 +13,7 @@ from study.quantities import Flag, Fraction, KeyProblem, NonNegative, Positive, 
 
 __all__ = ["GravityCompensationConfig", "ModelBasedCompensationConfig", "PDCouplingConfig",
            "DamperCouplingConfig", "SpringDamperCouplingConfig", "PassivityControllerConfig",
-           "LowPassConfig", "OptimalPostureConfig"]
+           "LowPassConfig", "OptimalPostureConfig", "AdaptiveCancellationConfig"]
 
 
 
@@ -186,3 +186,48 @@ class OptimalPostureConfig(StageConfig):
     damping: NonNegative = Field(
         0.1, description="Its damping, N m s/rad (estimate: at 0.02 the posture loop rings at "
                          "the home region of the sphere).")
+
+
+class AdaptiveCancellationConfig(StageConfig):
+    """Adaptive cancellation of the arm's dynamics (001 Eq. 7-13): the base parameters of
+    ``tau_P = Y(q, qd, qdd) psi`` estimated online by recursive least squares from the handle's
+    force sensor, and ``gain Y psi_hat`` fed forward."""
+
+    stage: Literal["adaptive_cancellation"] = Field(
+        "adaptive_cancellation", description="Stage kind.")
+    needs_force_sensor: ClassVar[bool] = True
+    """The estimate's target is the torque the arm absorbed, ``tau - J^T F_M``: it needs the
+    force measured at the handle (a task that passes its sensor's reading to the chain)."""
+    gain: Fraction = Field(0.7, description=(
+        "K_C of 001 Eq. 13 on the dynamic part of the estimated manipulator torque (inertia, "
+        "Coriolis, damping), one for every joint: the fraction fed forward (0: estimate only; "
+        "estimate: 0.7 keeps a 300 N/m grip on the PHANTOM model stable, 1 does not)."))
+    static_gain: Fraction = Field(1.0, description=(
+        "Gain on the static part, gravity and joint springs Y(q, 0, 0) psi_hat (1: all)."))
+    memory_s: Positive = Field(30.0, le=1.0e4, description=(
+        "Time constant of the forgetting factor, s: lambda = exp(-T / memory_s) per tick "
+        "(estimate: 001 does not give its update's memory; 30 s, one chirp, for a device whose "
+        "parameters do not change within a trial)."))
+    estimation_filter_hz: Positive = Field(20.0, description=(
+        "Cut-off of the third-order low-pass applied alike to the encoder angles (whose "
+        "filtered derivatives fill the regressor) and to the measured torque, Hz (estimate)."))
+    acceleration_filter_hz: Positive = Field(100.0, description=(
+        "Cut-off of the first-order low-pass on the differentiated velocity estimate that "
+        "gives the feed-forward's acceleration, Hz (estimate; its lag limits how far up the "
+        "cancellation holds)."))
+    prior_scale: Positive = Field(1.0, le=10.0, description=(
+        "Scale of the a priori model the estimate starts from: the device's rigid bodies and "
+        "rotors (its URDF and armature) times this factor, with no joint friction, damping or "
+        "stiffness (001: 'an a priori model' whose parameters adapt)."))
+    initial_sd_nm: Positive = Field(0.05, description=(
+        "Prior uncertainty of each parameter, as the RMS torque its error produces over the "
+        "arm's reference states, N m (the initial covariance of the least squares)."))
+    noise_sd_nm: Positive = Field(0.005, description=(
+        "Standard deviation of the measured torque's noise after the estimation filter, N m "
+        "(estimate): the data's weight against the prior's in the least squares."))
+    adapt: Flag = Field(True, description="Update the estimate (false: the a priori model "
+                                          "stays: a fixed model-based cancellation).")
+
+    def frequencies_hz(self) -> dict[str, float]:
+        return {"estimation_filter_hz": self.estimation_filter_hz,
+                "acceleration_filter_hz": self.acceleration_filter_hz}

@@ -139,6 +139,11 @@ class _Tick:
         self.force_passivity = self.port_parts[:, 1]
         self.force_object = np.zeros((trials, 3))
         self.force_guide = np.zeros((trials, 3))
+        self.f_sensor = np.zeros((trials, 3))
+        """The handle's force sensor: force of the handle on the hand, N, world axes."""
+        self.tau_applied = np.zeros((trials, n))
+        """Motor torques applied over the last period, N m (what the loop sent the device)."""
+        self.has_sensor = False
         self.theta_rows = list(self.theta)
         """Row views of ``theta``, one per trial (for the per-trial Jacobians)."""
         self.saturated = np.zeros(trials, dtype=bool)

@@ -19,6 +19,7 @@ import math
 
 import pymunk
 
+from study.environments.contract import Plant
 from study.environments.virtual_wall_config import VirtualWallConfig
 
 __all__ = ["VirtualWall"]
@@ -36,9 +37,13 @@ class VirtualWall:
         Wall and coupling parameters.
     period_s : float
         Controller period T, s.
+    plant : Plant, optional
+        The device and hand (:class:`~study.environments.contract.ContactEnvironment`'s
+        construction; the wall does not use it).
     """
 
-    def __init__(self, config: VirtualWallConfig, period_s: float) -> None:
+    def __init__(self, config: VirtualWallConfig, period_s: float,
+                 plant: Plant | None = None) -> None:
         self.config = config
         self.period_s = period_s
         self.space = pymunk.Space()
@@ -55,6 +60,14 @@ class VirtualWall:
         """Place the proxy on the handle."""
         self.proxy_m = handle_position_m
         self.proxy_velocity_m_s = 0.0
+
+    def sample_values(self) -> dict[str, float]:
+        """No fields of its own: the wall's proxy is a task field."""
+        return {}
+
+    def measures(self) -> dict[str, float]:
+        """No measures of its own."""
+        return {}
 
     def penetration(self, position_m: float) -> float:
         """Depth of ``position_m`` inside the wall, m (0 outside)."""

@@ -13,39 +13,24 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
 
-from study.errors import StudyError
 from study.participants.contract import Question
+from study.participants.silent import AnswersNothing
 from study.participants.population import DrawnParticipant, TraitDistribution, TraitRange
 
 __all__ = ["DeviceAlone"]
 
 
 @dataclass(frozen=True)
-class DeviceAlone(DrawnParticipant):
+class DeviceAlone(AnswersNothing, DrawnParticipant):
     """The device alone (:mod:`study.participants.device_alone`)."""
 
     population: ClassVar[Mapping[str, TraitDistribution]] = {}
     trait_ranges: ClassVar[Mapping[str, TraitRange]] = {}
-    features: ClassVar[tuple[str, ...]] = ("none",)
-    """A question may name ``none``; it is never answered."""
+    silent_as: ClassVar[str] = "the device alone"
 
     @classmethod
     def draw(cls, population: Mapping[str, TraitDistribution], questions: Sequence[Question],
              rng: np.random.Generator) -> DeviceAlone:
         """The device alone: no traits, no response bias (it draws nothing from ``rng``)."""
         return cls(traits={}, biases={q.name: 0.0 for q in questions})
-
-    def rate(self, measures: Mapping[str, float], questions: Sequence[Question],
-             rng: np.random.Generator) -> dict[str, int | None]:
-        """No answers: every question is left empty."""
-        return {q.name: None for q in questions}
-
-    @staticmethod
-    def rate_many(question: Question, measures: Mapping[str, np.ndarray],
-                  traits: Mapping[str, ArrayLike], bias: ArrayLike,
-                  rng: np.random.Generator) -> np.ndarray:
-        """Refused: the device alone gives no answers to simulate studies of."""
-        raise StudyError("the device alone answers no questions: a power analysis needs a "
-                         "participant model that rates")

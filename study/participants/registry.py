@@ -11,6 +11,7 @@ from __future__ import annotations
 from study.participants.carrier import CarrierParticipant
 from study.participants.contract import ParticipantSpec
 from study.participants.device_alone import DeviceAlone
+from study.participants.passive_grip import PassiveGrip
 from study.participants.synthetic import SyntheticParticipant
 from study.plugins import Registry
 from study.participants.check import participant_declaration_problems
@@ -25,6 +26,8 @@ BUILTIN_PARTICIPANTS: tuple[ParticipantSpec, ...] = (
                     "hand impedance on a via-point transfer; effort compared with a real trial"),
     ParticipantSpec("device_alone", "sphere_contact", DeviceAlone,
                     "no hand on the handle (003's device-alone tests); answers nothing"),
+    ParticipantSpec("passive_grip", "transparency_chirp", PassiveGrip,
+                    "a hand that only holds the stylus (001's passive user); answers nothing"),
 )
 """The models this package ships."""
 

@@ -72,9 +72,23 @@ class Protocol:
         return participant_spec(self.spec.participants.model, self.task.name)
 
     @property
+    def environment(self) -> Any:
+        """The registered environment of the protocol's ``environment.type``
+        (:class:`~study.environments.contract.EnvironmentSpec`), or None for a task whose scene
+        is its own."""
+        return environment_of(self.task, self.parameters.get("environment"))
+
+    @property
     def measures(self) -> tuple[str, ...]:
-        """Summary measures of a trial (``trials.csv`` columns after the ratings)."""
-        return self.task.measures
+        """Summary measures of a trial (``trials.csv`` columns after the ratings): the task's,
+        then its environment's."""
+        return measures_of(self.task, self.parameters.get("environment"))
+
+    @property
+    def state_fields(self) -> tuple[tuple[str, str], ...]:
+        """Per-sample fields of the task's state topic: the task's, then its environment's."""
+        env = self.environment
+        return self.task.state_fields + (env.state_fields if env is not None else ())
 
     @property
     def sha256(self) -> str:
@@ -96,6 +110,23 @@ class Protocol:
         values = [(self.factor_paths[f], self.spec.factors[f].levels[label])
                   for f, label in condition.levels]
         return self.task.params.model_validate(with_values(self.parameters, values))
+
+
+def environment_of(task: TaskSpec, environment: Any) -> Any:
+    """The registered environment ``environment`` (a protocol's section) names for ``task``, or
+    None (not registered for the task: a scene the task renders itself)."""
+    from study.environments.registry import environment_specs
+
+    kind = environment.get("type") if isinstance(environment, dict) else None
+    spec = environment_specs().get(kind) if isinstance(kind, str) else None
+    return spec if spec is not None and task.name in spec.tasks else None
+
+
+def measures_of(task: TaskSpec, environment: Any) -> tuple[str, ...]:
+    """A trial's measures: the task's, then those of its environment (see
+    :func:`environment_of`)."""
+    env = environment_of(task, environment)
+    return task.measures + (env.measures if env is not None else ())
 
 
 def _read(path: str | Path) -> tuple[str, Any, SourceMap]:
@@ -246,11 +277,33 @@ def _pydantic_error(exc: pydantic.ValidationError, source: SourceMap, prefix: tu
 def error_location(err: Any) -> tuple[str | int, ...]:
     """Where a pydantic error is: its ``loc``, followed into the key a :class:`KeyProblem`
     names (a model validator's error is otherwise located at the whole model)."""
-    loc = tuple(err["loc"])
-    cause = (err.get("ctx") or {}).get("error")
+    loc = _without_tags(tuple(err["loc"]))
+    ctx = err.get("ctx") or {}
+    cause = ctx.get("error")
+    if err.get("type") in ("union_tag_invalid", "union_tag_not_found") and "discriminator" in ctx:
+        loc = (*loc, str(ctx["discriminator"]).strip("'\""))  # the tag's own key
     if isinstance(cause, KeyProblem):
         loc = (*loc, *parse_path(cause.key))
     return loc
+
+
+def _without_tags(loc: tuple[str | int, ...]) -> tuple[str | int, ...]:
+    """``loc`` without the tags pydantic inserts for a discriminated union: the stage kind after
+    ``chain[i]`` and the environment kind after ``environment`` (they are no keys of the
+    protocol)."""
+    from study.control.registry import stage_specs
+    from study.environments.registry import environment_specs
+
+    out: list[str | int] = []
+    for i, part in enumerate(loc):
+        before = loc[i - 1] if i else None
+        tag = (i + 1 < len(loc) and isinstance(part, str)
+               and ((before == "environment" and part in environment_specs())
+                    or (isinstance(before, int) and i >= 2 and loc[i - 2] == "chain"
+                        and part in stage_specs())))
+        if not tag:
+            out.append(part)
+    return tuple(out)
 
 
 def _pydantic_message(err: Any) -> str:
@@ -292,9 +345,10 @@ def _check_names(spec: ProtocolSpec, source: SourceMap, task: TaskSpec) -> None:
             if not re.match(NAME_PATTERN, name):
                 raise source.error(where, "a name must start with a letter and hold only "
                                           "letters, digits and '_'")
-            if name in RESERVED_COLUMNS or name in task.measures:
+            measures = measures_of(task, spec.environment)
+            if name in RESERVED_COLUMNS or name in measures:
                 raise source.error(where, f"{name!r} is a trials.csv column already; reserved: "
-                                          + ", ".join(RESERVED_COLUMNS + task.measures))
+                                          + ", ".join(RESERVED_COLUMNS + measures))
             if name in taken:
                 raise source.error(where, f"{name!r} is already the name of {taken[name]}")
             taken[name] = where
@@ -398,6 +452,21 @@ def _parameter_tree(spec: ProtocolSpec, source: SourceMap, protocol_file: Path,
             raise _pydantic_error(exc, model_source, (), device_model) from None
         raise _pydantic_error(exc, source, (), task.params) from None
     return as_tree(params.model_dump(mode="python"))
+
+
+def _check_force_sensor(task: Any, params: Any, source: Any) -> None:
+    """Refuse a stage that reads the handle's force sensor in a task that has none."""
+    from study.tasks.registry import task_specs
+
+    if task.force_sensor:
+        return
+    for i, stage in enumerate(getattr(params.controller, "chain", ())):
+        if getattr(stage, "needs_force_sensor", False):
+            with_sensor = [name for name, spec in task_specs().items() if spec.force_sensor]
+            raise source.error(f"controller.chain[{i}].stage",
+                               f"{stage.stage} reads a force sensor at the handle; the "
+                               f"{task.name} task has none (tasks with one: "
+                               f"{', '.join(with_sensor) or 'none'})")
 
 
 def _parse_value(text: str) -> Any:
@@ -532,9 +601,18 @@ def _conditions(spec: ProtocolSpec, source: SourceMap) -> list[Condition]:
 
 
 def _check_condition_params(protocol: Protocol) -> None:
+    _check_force_sensor(protocol.task, protocol.reference_params(), protocol.source)
+    kind = protocol.parameters.get("environment", {}).get("type")
     for i, cond in enumerate(protocol.conditions):
         try:
-            protocol.trial_params(cond)
+            params = protocol.trial_params(cond)
+            _check_force_sensor(protocol.task, params, protocol.source)
+            other = getattr(params.environment, "type", kind)
+            if other != kind:
+                raise protocol.source.error("environment.type", f"condition {cond.name!r} "
+                                            f"renders {other!r}, not {kind!r}: a factor may not "
+                                            "change the environment's kind (its measures and "
+                                            "recorded fields differ)")
         except pydantic.ValidationError as exc:
             err = exc.errors(include_url=False)[0]
             where = "conditions" if protocol.spec.conditions == "full_factorial" else f"conditions[{i}]"
@@ -565,7 +643,7 @@ def _check_analysis(spec: ProtocolSpec, conditions: list[Condition], source: Sou
     analysis = spec.analysis
     if analysis is None:
         return
-    allowed = list(spec.trial.questions) + list(task.measures)
+    allowed = list(spec.trial.questions) + list(measures_of(task, spec.environment))
     for i, dv in enumerate(analysis.dvs):
         if dv not in allowed:
             raise source.error(f"analysis.dvs[{i}]", f"{dv!r} is neither a question nor a "

@@ -23,8 +23,9 @@ GENERIC = ReportSpec("generic", "study.reports.generic:write_generic_report",
 def _builtins() -> tuple[ReportSpec, ...]:
     from study.studies.friction_compensation import REPORT as FRICTION
     from study.studies.optimal_posture import REPORT as POSTURE
+    from study.studies.transparency import REPORT as TRANSPARENCY
 
-    return GENERIC, FRICTION, POSTURE
+    return GENERIC, FRICTION, POSTURE, TRANSPARENCY
 
 
 def _declaration_problems(spec: ReportSpec) -> list[str]:

@@ -1,12 +1,15 @@
 """The seeds' analysis tools: passivity margins, virtual-coupling design, Z-width, joint-space
-stiffness limits and switched environments (light: numpy and scipy, no simulation stack; a Z-width's plant is discretised
-exactly, as the devices' are)."""
+stiffness limits, switched environments and transparency (light at import: numpy and scipy; a
+Z-width's plant is discretised exactly, as the devices' are; 001's offline cancellation loads
+the arm's model when called)."""
 
 from study.stability.coupling_design import (DEFAULT_WEIGHT, EXAMPLE_000, CouplingDesign,
                                              PublishedCoupling, admittance_error, design_coupling)
 from study.stability.passivity import (coupling_margin, max_passive_stiffness, passivity_margin,
                                        wall_impedance)
 from study.stability.switching import SwitchedRun, simulate_switched_environments
+from study.stability.transparency import (TransparencyEstimate, crossover_bandwidth,
+                                          estimate_transparency, linear_chirp)
 
 __all__ = [
     "passivity_margin",
@@ -21,4 +24,8 @@ __all__ = [
     "DEFAULT_WEIGHT",
     "simulate_switched_environments",
     "SwitchedRun",
+    "estimate_transparency",
+    "crossover_bandwidth",
+    "linear_chirp",
+    "TransparencyEstimate",
 ]

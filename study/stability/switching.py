@@ -35,7 +35,13 @@ import numpy as np
 from study.errors import StudyError
 
 __all__ = ["Environment002", "ENVIRONMENT_A", "ENVIRONMENT_B", "EXAMPLE_002", "SwitchedRun",
-           "closed_loop", "simulate_switched_environments"]
+           "SwitchScheduler", "closed_loop", "check_switching", "simulate_switched_environments",
+           "GUARDS", "POLICIES"]
+
+GUARDS = ("none", "passive_hybrid")
+"""What decides when a requested switch is carried out: at once, or 002's Eq. 10."""
+POLICIES = ("queue", "skip")
+"""What a request arriving while another is pending does (002's (a) and (b))."""
 
 
 @dataclass(frozen=True)
@@ -99,6 +105,112 @@ class SwitchedRun:
                 "missed_switches": self.missed_switches}
 
 
+def check_switching(guard: str, policy: str, request_period_s: float | None,
+                    period_s: float, duration_s: float | None = None) -> None:
+    """Refuse an unknown guard or policy, or a request period shorter than a sample (or longer
+    than ``duration_s`` when given).
+
+    Raises
+    ------
+    StudyError
+        Naming the value and what is allowed.
+    """
+    if guard not in GUARDS:
+        raise StudyError(f"guard must be {' or '.join(GUARDS)}, found {guard!r}")
+    if policy not in POLICIES:
+        raise StudyError(f"policy must be {' or '.join(POLICIES)}, found {policy!r}")
+    if request_period_s is not None:
+        top = duration_s if duration_s is not None else math.inf
+        if not (isinstance(request_period_s, (int, float)) and period_s <= request_period_s <= top):
+            raise StudyError(f"request_period_s must be from {period_s} s to the duration, or "
+                             f"None for the state-dependent rule, found {request_period_s!r}")
+
+
+class SwitchScheduler:
+    """When a switched display changes environment: the requests (002's state-dependent rule, or
+    a user asking every ``request_period_s``), the pending ones under a policy, and the guard.
+
+    Parameters
+    ----------
+    loops : sequence of two numpy.ndarray
+        The closed-loop matrices of regimes A and B (:func:`closed_loop`): the guard's storage
+        of each is its quadratic Lyapunov function ``x' P_i x``, ``A_i' P_i + P_i A_i = -I``.
+    guard, policy : str
+        See :data:`GUARDS` and :data:`POLICIES`.
+    request_period_s : float or None
+        None: "A when ``x2 x3 >= 0``, else B" evaluated each sample; a period: the user asks for
+        the other environment than the one asked for last every that many seconds.
+    period_s : float
+        Sampling period, s.
+    x0 : numpy.ndarray
+        The state ``(x1, x2, x3)`` at the start: it sets the first regime (by the rule; A for
+        periodic requests when the rule says so) and that regime's stored energy.
+
+    Attributes
+    ----------
+    current : int
+        The active regime, 0 (A) or 1 (B).
+    delays_s : list of float
+        For each switch carried out, the time from its request to it, s.
+    """
+
+    def __init__(self, loops, guard: str, policy: str, request_period_s: float | None,
+                 period_s: float, x0) -> None:
+        from scipy.linalg import solve_continuous_lyapunov
+
+        check_switching(guard, policy, request_period_s, period_s)
+        self._storage = [solve_continuous_lyapunov(a.T, -np.eye(3)) for a in loops]
+        self.guard, self.policy, self.period_s = guard, policy, period_s
+        self._every = (None if request_period_s is None
+                       else max(int(round(request_period_s / period_s)), 1))
+        x = np.asarray(x0, dtype=float)
+        self.current = 0 if x[1] * x[2] >= 0 else 1
+        self._stored: list[float | None] = [None, None]
+        self._stored[self.current] = float(x @ self._storage[self.current] @ x)
+        self._pending: list[tuple[int, float]] = []  # (regime asked for, time of the request)
+        self._asked = self.current
+        self._dropped = 0
+        self.delays_s: list[float] = []
+
+    @property
+    def missed_switches(self) -> int:
+        """Requests not carried out: dropped by ``skip``, or still pending."""
+        return self._dropped + len(self._pending)
+
+    def tick(self, k: int, x: np.ndarray) -> int:
+        """Take sample ``k`` with state ``x``: make this sample's request, carry out what the
+        guard allows, and return the regime for the period to come."""
+        t = k * self.period_s
+        request = None
+        if self._every is None:
+            wanted = 0 if x[1] * x[2] >= 0 else 1
+            last = self._pending[-1][0] if self._pending else self.current
+            if wanted != last:
+                request = wanted
+        elif k > 0 and k % self._every == 0:
+            self._asked = 1 - self._asked
+            request = self._asked
+        if request is not None:
+            if self.policy == "skip" and self._pending:
+                self._dropped += len(self._pending)
+                self._pending = []
+            self._pending.append((request, t))
+        while self._pending:
+            target, since = self._pending[0]
+            if target == self.current:  # asked for what is active: nothing to do
+                self._pending.pop(0)
+                continue
+            storage = float(x @ self._storage[target] @ x)
+            stored = self._stored[target]
+            if self.guard == "passive_hybrid" and stored is not None and storage > stored:
+                break  # Eq. 10 does not hold yet: wait
+            self.current = target
+            self._stored[target] = storage
+            self.delays_s.append(t - since)
+            self._pending.pop(0)
+        return self.current
+
+
 def simulate_switched_environments(guard: Literal["none", "passive_hybrid"] = "none",
                                    policy: Literal["queue", "skip"] = "skip",
                                    request_period_s: float | None = None,
@@ -123,70 +235,27 @@ def simulate_switched_environments(guard: Literal["none", "passive_hybrid"] = "n
     StudyError
         On an unknown guard or policy, or a period or duration out of range.
     """
-    from scipy.linalg import expm, solve_continuous_lyapunov
+    from scipy.linalg import expm
 
-    if guard not in ("none", "passive_hybrid"):
-        raise StudyError(f"guard must be none or passive_hybrid, found {guard!r}")
-    if policy not in ("queue", "skip"):
-        raise StudyError(f"policy must be queue or skip, found {policy!r}")
     T = EXAMPLE_002["T"]
     if not (isinstance(duration_s, (int, float)) and T <= duration_s <= 600):
         raise StudyError(f"duration_s must be from {T} to 600 s, found {duration_s!r}")
-    every = None
-    if request_period_s is not None:
-        if not (isinstance(request_period_s, (int, float)) and T <= request_period_s <= duration_s):
-            raise StudyError(f"request_period_s must be from {T} s to the duration, or None for "
-                             f"the state-dependent rule, found {request_period_s!r}")
-        every = max(int(round(request_period_s / T)), 1)
+    check_switching(guard, policy, request_period_s, T, duration_s)
     A = [closed_loop(ENVIRONMENT_A), closed_loop(ENVIRONMENT_B)]
     step = [expm(a * T) for a in A]
-    P = [solve_continuous_lyapunov(a.T, -np.eye(3)) for a in A]
     n = int(round(duration_s / T))
     x = np.array(EXAMPLE_002["initial_state"], dtype=float)
-    current = 0 if x[1] * x[2] >= 0 else 1
-    stored: list[float | None] = [None, None]
-    stored[current] = float(x @ P[current] @ x)
-    pending: list[tuple[int, float]] = []  # (regime asked for, time of the request)
-    delays: list[float] = []
-    missed = 0
-    asked = current
+    scheduler = SwitchScheduler(A, guard, policy, request_period_s, T, x)
     states = np.empty((n, 3))
     regime = np.empty(n, dtype=int)
     for k in range(n):
-        t = k * T
-        request = None
-        if every is None:
-            wanted = 0 if x[1] * x[2] >= 0 else 1
-            last = pending[-1][0] if pending else current
-            if wanted != last:
-                request = wanted
-        elif k > 0 and k % every == 0:
-            asked = 1 - asked
-            request = asked
-        if request is not None:
-            if policy == "skip" and pending:
-                missed += len(pending)
-                pending = []
-            pending.append((request, t))
-        while pending:
-            target, since = pending[0]
-            if target == current:  # asked for what is active: nothing to do
-                pending.pop(0)
-                continue
-            storage = float(x @ P[target] @ x)
-            if guard == "passive_hybrid" and stored[target] is not None and storage > stored[target]:
-                break  # Eq. 10 does not hold yet: wait
-            current = target
-            stored[target] = storage
-            delays.append(t - since)
-            pending.pop(0)
+        current = scheduler.tick(k, x)
         states[k], regime[k] = x, current
         x = step[current] @ x
         if not np.all(np.isfinite(x)):
             states, regime = states[:k + 1], regime[:k + 1]
             break
-    missed += len(pending)
     norms = np.linalg.norm(states, axis=1)
     return SwitchedRun(np.arange(len(states)) * T, states, regime,
                        float(np.max(norms)) if np.all(np.isfinite(norms)) else math.inf,
-                       tuple(delays), missed)
+                       tuple(scheduler.delays_s), scheduler.missed_switches)

@@ -89,6 +89,11 @@ class TaskSpec:
     hand's damping (N s/m at the handle) added to the device's, for ``study plan --stability``;
     None: the task predicts none."""
 
+    force_sensor: bool = False
+    """Whether the task's loop reads a force sensor at the handle and passes it to the chain
+    (``ControllerChain.compute(sensed_force=..., applied_torque=...)``): a stage that
+    :attr:`~study.control.contract.StageConfig.needs_force_sensor` runs only in such a task."""
+
     def simulator(self) -> Callable[..., TrialRecord]:
         """The task's :class:`Simulate` (imported now)."""
         from study.plugins import resolve

@@ -17,9 +17,10 @@ __all__ = ["REGISTRY", "task_specs", "task_spec"]
 def _builtins() -> tuple[TaskSpec, ...]:
     from study.tasks.pick_and_place import TASK as PICK_AND_PLACE
     from study.tasks.sphere_contact import TASK as SPHERE_CONTACT
+    from study.tasks.transparency_chirp import TASK as TRANSPARENCY_CHIRP
     from study.tasks.wall_reach import TASK as WALL_REACH
 
-    return WALL_REACH, PICK_AND_PLACE, SPHERE_CONTACT
+    return WALL_REACH, PICK_AND_PLACE, SPHERE_CONTACT, TRANSPARENCY_CHIRP
 
 
 

@@ -66,7 +66,7 @@ CASES = [
     ("  model: one_dof", "  model: one_dof\n  mass: -1", "device.mass", "greater than 0", "mass: -1"),
     ("  rate_hz: 1000.0", "  rate_hz: fast", "controller.rate_hz", "valid number", "rate_hz: fast"),
     ("  type: virtual_wall", "  type: virtual_floor", "environment.type", "'virtual_wall'", "virtual_floor"),
-    ("  type: wall_reach", "  type: juggling", "task.type", "'juggling' is not a task (tasks: wall_reach, pick_and_place, sphere_contact)", "juggling"),
+    ("  type: wall_reach", "  type: juggling", "task.type", "'juggling' is not a task (tasks: wall_reach, pick_and_place, sphere_contact, transparency_chirp)", "juggling"),
     ("      feature: felt_stiffness", "      feature: loudness", "trial.questions.stiffness.feature",
      "'loudness' is not a feature of participant model synthetic of task wall_reach (features: felt_stiffness, smoothness)", "loudness"),
     ("      scale: [1, 7]", "      scale: [7, 1]", "trial.questions.stiffness.scale", "2 to 11 points", "scale: [7, 1]"),

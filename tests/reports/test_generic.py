@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import json
 from pathlib import Path
 
@@ -56,8 +58,11 @@ def test_report_choice() -> None:
 
 
 def test_a_protocol_naming_no_report_is_refused(write_protocol) -> None:
-    with pytest.raises(ProtocolError, match="report: 'tables' is not a report "
-                                            r"\(reports: generic, friction_compensation, optimal_posture\)"):
+    from study.reports.registry import report_specs
+
+    names = ", ".join(report_specs())
+    with pytest.raises(ProtocolError, match=re.escape(f"report: 'tables' is not a report "
+                                                      f"(reports: {names})")):
         load_protocol(write_protocol(TINY_PROTOCOL + "report: tables\n"))
 
 

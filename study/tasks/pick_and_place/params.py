@@ -75,11 +75,7 @@ class FrictionTrialParams(BaseModel):
                                                   f"({self.task.movement_time_range_s[0]} s)")
         check_sampling(self.controller.rate_hz, self.task.time_limit_s,
                        MOVEMENT_RATE_HZ, "the participant's transfer must be sampled")
-        for i, stage in enumerate(self.controller.chain):
-            try:
-                stage.check_device(self.device)
-            except KeyProblem as problem:
-                raise KeyProblem(f"controller.chain[{i}].{problem.key}", problem.message) from None
+        self.controller.check_device(self.device)
         return self
 
     @model_serializer(mode="wrap")

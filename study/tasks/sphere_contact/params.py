@@ -10,7 +10,7 @@ from study.control.chain_config import ControllerChainConfig
 from study.control.sampling import check_sampling
 from study.devices.arm_config import ArmDeviceConfig
 from study.environments.virtual_sphere_config import VirtualSphereConfig
-from study.quantities import KeyProblem, NonNegative, Positive, Real, TimeLimit
+from study.quantities import NonNegative, Positive, Real, TimeLimit
 
 __all__ = ["SphereContactTask", "SphereContactParams", "MIN_RATE_HZ"]
 
@@ -56,9 +56,5 @@ class SphereContactParams(BaseModel):
     def _sampled_and_fitted(self) -> SphereContactParams:
         check_sampling(self.controller.rate_hz, self.task.time_limit_s, MIN_RATE_HZ,
                        "the arm's contact dynamics must be resolved")
-        for i, stage in enumerate(self.controller.chain):
-            try:
-                stage.check_device(self.device)
-            except KeyProblem as problem:
-                raise KeyProblem(f"controller.chain[{i}].{problem.key}", problem.message) from None
+        self.controller.check_device(self.device)
         return self

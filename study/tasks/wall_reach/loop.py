@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from study.devices.one_dof import OneDofDevice
-from study.environments.virtual_wall import VirtualWall
+from study.environments.contract import Plant
+from study.environments.registry import environment_spec
 from study.participants.perception import wall_features
 from study.participants.synthetic import SyntheticParticipant
 from study.tasks.result import TrialRecord
@@ -50,13 +51,16 @@ def simulate(params: TrialParams, participant: SyntheticParticipant,
     traits = participant.traits
     device = OneDofDevice(params.device, period_s, ctrl.velocity_filter_hz, traits["hand_mass"],
                           traits["hand_damping"], traits["hand_stiffness"])
-    wall = VirtualWall(params.environment, period_s)
+    spec = environment_spec(params.environment.type)
+    plant = Plant(params.device.mass + traits["hand_mass"],
+                  params.device.damping + traits["hand_damping"])
+    wall = spec.build(params.environment, period_s, plant)
     device.reset(task.start)
     wall.reset(task.start)
     wall_x = params.environment.position
     travel = params.device.travel
 
-    out = {name: np.empty(n) for name, _ in STATE_FIELDS}
+    out = {name: np.empty(n) for name, _ in STATE_FIELDS + spec.state_fields}
     pos, vel, xm, ve = out["position_m"], out["velocity_m_s"], out["measured_position_m"], out["estimated_velocity_m_s"]
     hand_f, cmd, motor, pen, proxy = (out["hand_force_n"], out["command_force_n"], out["motor_force_n"],
                                       out["penetration_m"], out["proxy_m"])
@@ -69,6 +73,8 @@ def simulate(params: TrialParams, participant: SyntheticParticipant,
         f_motor = device.saturate(f_cmd)
         pos[k], vel[k], xm[k], ve[k] = x_true, v_true, x_meas, v_est
         cmd[k], motor[k], pen[k], proxy[k] = f_cmd, f_motor, x_true - wall_x, wall.proxy_m
+        for name, value in wall.sample_values().items():
+            out[name][k] = value
         hand_f[k] = device.step(f_motor, targets[k], target_v[k])
         if not (abs(device.x - task.start) < travel and abs(device.v) < _SPEED_LIMIT_M_S):
             status, n = "unstable", k + 1
@@ -77,5 +83,5 @@ def simulate(params: TrialParams, participant: SyntheticParticipant,
     saturated = np.abs(out["command_force_n"]) > params.device.force_limit
     features = wall_features(out["hand_force_n"], out["penetration_m"], out["velocity_m_s"],
                              period_s, saturated)
-    measures = {**features._asdict(), "movement_time_s": movement_time}
+    measures = {**features._asdict(), "movement_time_s": movement_time, **wall.measures()}
     return TrialRecord(status, ctrl.period_ns, out, measures)

@@ -2,16 +2,23 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from study.control.sampling import MOVEMENT_RATE_HZ, ControllerConfig, check_sampling
 from study.devices.one_dof_config import OneDofDeviceConfig
-from study.environments.virtual_wall_config import VirtualWallConfig
+from study.environments.registry import environments_of
 from study.quantities import Duration, KeyProblem, Real, TimeLimit
 
-__all__ = ["WallReachTask", "TrialParams"]
+__all__ = ["WallReachTask", "TrialParams", "WallReachEnvironment"]
+
+_ENVIRONMENTS = tuple(spec.config for spec in environments_of("wall_reach"))
+WallReachEnvironment = Annotated[
+    Union[_ENVIRONMENTS],  # type: ignore[valid-type]
+    Field(discriminator="type"),
+]
+"""Any environment registered for the task, told apart by its ``type`` key."""
 
 
 class WallReachTask(BaseModel):
@@ -35,7 +42,7 @@ class TrialParams(BaseModel):
 
     device: OneDofDeviceConfig
     controller: ControllerConfig
-    environment: VirtualWallConfig
+    environment: WallReachEnvironment
     task: WallReachTask
 
     @field_validator("task")

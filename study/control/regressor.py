@@ -1,0 +1,170 @@
+"""The arm's dynamics in regressor form, ``tau_P = Y(q, qd, qdd) psi`` (001 Eq. 6-8), reduced to
+its base parameters.
+
+001 writes the PHANTOM's manipulator torque ``tau_P = M qdd + V(q, qd) + B qd + K q + G(q)`` as a
+regressor matrix of known functions of the joint state times a vector of constant parameters.
+Here the rigid-body part comes from Pinocchio's joint-torque regressor of the device's URDF
+(10 inertial parameters per body: mass, first moments, inertia about the joint frame; gravity
+included), taken to the device's coordinates through the parallelogram's joint map
+(``theta = S q``, so ``tau = S^T Y_pin(S q, S qd, S qdd)``); the rotor armature, the joint damping
+``B`` (with the viscous friction: both are ``qd`` terms), the joint stiffness ``K`` and the
+spring's rest offset ``-K q_rest`` are columns of their own. Many of these parameters never act
+alone (a body's mass on a parallel axis, links moving together): 001 groups them by hand into
+18 parameters (its appendix). This module finds the groups numerically, the standard way of
+dynamic identification: the regressor stacked over a fixed low-discrepancy set of states is
+reduced by a column-pivoted QR decomposition to its independent columns, and the *base
+parameters* are ``beta = psi_independent + R11^-1 R12 psi_dependent``, so that ``Y psi = Y_b
+beta`` at every state. ``beta`` is what data can identify, and what the adaptive stage
+estimates.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+__all__ = ["BaseRegressor"]
+
+_INERTIAL = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+"""Pinocchio's order of a body's dynamic parameters (``Inertia.toDynamicParameters``)."""
+_STATES = 256
+"""States stacked to find the base parameters (each gives one row per joint)."""
+_RANK_TOL = 1e-8
+"""Relative size of the QR diagonal below which a column depends on the earlier ones."""
+
+
+@dataclass(frozen=True)
+class _Columns:
+    independent: np.ndarray
+    dependent: np.ndarray
+    combination: np.ndarray  # R11^-1 R12
+    gram: np.ndarray  # W_b^T W_b / rows over the reference states
+
+
+class BaseRegressor:
+    """The base-parameter regressor of an arm (:class:`~study.devices.arm.ArmDevice`).
+
+    Parameters
+    ----------
+    device : ArmDevice
+        The arm: its Pinocchio model (gravity and armature set, any added handle mass), joint
+        map and joint names.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Name of each base parameter: the full parameter whose column stands for its group
+        (``upper_arm.mx``, ``armature.yaw``, ``damping.shoulder``, ...).
+    full_names : tuple of str
+        Name of each full parameter (the regressor's columns before reduction).
+    """
+
+    def __init__(self, device) -> None:
+        self._model = device.model
+        self._data = self._model.createData()
+        self._s = np.asarray(device.joint_map, dtype=float)
+        self.n = self._s.shape[1]
+        joints = tuple(device.config.joints)
+        bodies = tuple(self._model.names[i] for i in range(1, self._model.njoints))
+        links = [self._child_link(i) for i in range(1, self._model.njoints)]
+        self.full_names = (*(f"{link or body}.{p}" for body, link in zip(bodies, links)
+                             for p in _INERTIAL),
+                           *(f"{kind}.{j}" for kind in ("armature", "damping", "stiffness",
+                                                        "spring_offset") for j in joints))
+        self._columns = self._reduce()
+        self.names = tuple(self.full_names[i] for i in self._columns.independent)
+
+    def _child_link(self, joint_id: int) -> str:
+        for frame in self._model.frames:
+            if frame.parentJoint == joint_id and frame.type == pin.FrameType.BODY:
+                return frame.name
+        return ""
+
+    @property
+    def size(self) -> int:
+        """Number of base parameters."""
+        return len(self.names)
+
+    def full(self, q, qd, qdd) -> np.ndarray:
+        """The full regressor at one state, joints x full parameters (N m per parameter unit).
+
+        ``full(q, qd, qdd) @ full_parameters(...)`` is the torque the motors must give for the
+        arm alone to follow ``qdd``: rigid-body dynamics with gravity and armature, joint
+        damping and friction, and the joint springs.
+        """
+        s = self._s
+        q, qd, qdd = (np.asarray(v, dtype=float) for v in (q, qd, qdd))
+        y_pin = pin.computeJointTorqueRegressor(self._model, self._data, s @ q, s @ qd, s @ qdd)
+        n = self.n
+        return np.hstack([s.T @ y_pin, np.diag(qdd), np.diag(qd), np.diag(q), np.eye(n)])
+
+    def full_parameters(self, device) -> np.ndarray:
+        """The full parameter vector of ``device`` (the truth of a simulated arm)."""
+        inertial = np.concatenate([device.model.inertias[i].toDynamicParameters()
+                                   for i in range(1, device.model.njoints)])
+        c = device.config
+        armature = np.asarray(c.armature, float)  # on the motor joints (ArmDevice)
+        b = np.asarray(c.viscous_friction, float) + np.asarray(c.damping, float)
+        k = np.asarray(c.stiffness, float)
+        return np.concatenate([inertial, armature, b, k, -k * np.asarray(c.rest_angle, float)])
+
+    def rigid_body_mask(self) -> np.ndarray:
+        """Full parameters of the rigid bodies and the rotors (what a CAD model knows)."""
+        n_inertial = 10 * (self._model.njoints - 1)
+        mask = np.zeros(len(self.full_names), dtype=bool)
+        mask[:n_inertial + self.n] = True
+        return mask
+
+    def a_priori(self, device, scale: float = 1.0) -> np.ndarray:
+        """The base parameters of an a priori model of ``device``: its rigid bodies and rotors
+        times ``scale``, no joint friction, damping or stiffness."""
+        full = self.full_parameters(device)
+        return self.base_parameters(np.where(self.rigid_body_mask(), full, 0.0) * scale)
+
+    def base_parameters(self, full_parameters: np.ndarray) -> np.ndarray:
+        """``beta = psi_independent + R11^-1 R12 psi_dependent``: the base parameters of a full
+        parameter vector."""
+        c = self._columns
+        p = np.asarray(full_parameters, dtype=float)
+        return p[c.independent] + c.combination @ p[c.dependent]
+
+    @property
+    def column_rms(self) -> np.ndarray:
+        """RMS over the reference states of each base regressor column (N m per unit of its
+        parameter): the torque scale of each parameter."""
+        return np.sqrt(np.diag(self._columns.gram))
+
+    def torque_error(self, estimate: np.ndarray, truth: np.ndarray) -> float:
+        """``RMS(Y_b (estimate - truth)) / RMS(Y_b truth)`` over the reference states: the error
+        of an estimate as a fraction of the torque the true parameters produce."""
+        g = self._columns.gram
+        d = np.asarray(estimate, dtype=float) - truth
+        return float(math.sqrt(max(d @ g @ d, 0.0) / (truth @ g @ truth)))
+
+    def base(self, q, qd, qdd) -> np.ndarray:
+        """The base regressor ``Y_b`` at one state, joints x base parameters."""
+        return self.full(q, qd, qdd)[:, self._columns.independent]
+
+    def _reduce(self) -> _Columns:
+        from scipy.linalg import qr
+        from scipy.stats import qmc
+
+        n = self.n
+        # angles over +-pi/2 about zero, speeds 3 rad/s and accelerations 30 rad/s^2: wide
+        # enough that only structural dependences are left (deterministic points)
+        points = qmc.Halton(d=3 * n, scramble=False).random(_STATES + 1)[1:] * 2.0 - 1.0
+        scale = np.concatenate([np.full(n, np.pi / 2), np.full(n, 3.0), np.full(n, 30.0)])
+        rows = [self.full(*np.split(p * scale, 3)) for p in points]
+        w = np.vstack(rows)
+        _, r, piv = qr(w, mode="economic", pivoting=True)
+        diag = np.abs(np.diag(r))
+        rank = int(np.sum(diag > _RANK_TOL * diag[0]))
+        independent, dependent = np.sort(piv[:rank]), piv[rank:]
+        # express the dependent columns through the independent ones, in their sorted order
+        a = w[:, independent]
+        combination, *_ = np.linalg.lstsq(a, w[:, dependent], rcond=None)
+        combination[np.abs(combination) < 1e-12] = 0.0
+        return _Columns(independent, dependent, combination, a.T @ a / a.shape[0])

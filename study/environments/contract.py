@@ -1,0 +1,78 @@
+"""The contract of a virtual environment a 1-DOF task renders: its configuration, its
+construction and its tick.
+
+A protocol's ``environment.type`` names one. It plugs in through an :class:`EnvironmentSpec` in
+the environment registry (:mod:`study.environments.registry`): a configuration model (pydantic,
+with ``type: Literal[name]``), the class that renders it (an import string, loaded when a trial
+runs) and the tasks whose ``environment`` section it can be. An environment may record fields of
+its own per controller sample and report measures of its own per trial; a protocol's recording
+and ``trials.csv`` then carry them after the task's (:attr:`EnvironmentSpec.state_fields`,
+:attr:`EnvironmentSpec.measures`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+from pydantic import BaseModel
+
+__all__ = ["EnvironmentSpec", "ContactEnvironment", "Plant"]
+
+
+@dataclass(frozen=True)
+class Plant:
+    """What an environment may know of the display it is rendered on: the device and the hand
+    holding it, lumped (for a guard that reasons about the closed loop)."""
+
+    mass_kg: float
+    """Moving mass of the device and the hand, kg."""
+    damping_n_s_m: float
+    """Damping of the device and the hand, N s/m."""
+
+
+@runtime_checkable
+class ContactEnvironment(Protocol):
+    """A built environment of a 1-DOF task (structural type)."""
+
+    proxy_m: float
+    """Where the environment holds its rendered point (the wall's proxy), m; NaN if it has none."""
+
+    def reset(self, handle_position_m: float) -> None:
+        """Start a trial with the handle at ``handle_position_m`` and the environment at rest."""
+
+    def force(self, x_m: float, v_m_s: float) -> float:
+        """The force to render for one controller sample from the measured position (m) and
+        estimated velocity (m/s), N; advances the environment by one period."""
+
+    def sample_values(self) -> dict[str, float]:
+        """This sample's values of the spec's ``state_fields`` (none by default)."""
+
+    def measures(self) -> dict[str, float]:
+        """The trial's values of the spec's ``measures``, at its end."""
+
+
+@dataclass(frozen=True)
+class EnvironmentSpec:
+    """An environment kind in the registry."""
+
+    name: str
+    """The ``environment.type`` a protocol writes."""
+    config: type[BaseModel]
+    """Its configuration model (``type: Literal[name]``; light: pydantic only)."""
+    implementation: str
+    """``"module:Class"``; ``Class(config, period_s, plant)`` renders one trial's environment."""
+    tasks: tuple[str, ...]
+    """The tasks whose ``environment`` section it can be."""
+    state_fields: tuple[tuple[str, str], ...] = ()
+    """(name, description with unit) of each per-sample field it records after the task's."""
+    measures: tuple[str, ...] = ()
+    """Summary measures it reports after the task's (``trials.csv`` columns)."""
+    description: str = ""
+    """One line for listings."""
+
+    def build(self, config: BaseModel, period_s: float, plant: Plant) -> ContactEnvironment:
+        """The environment of one trial (its class imported now)."""
+        from study.plugins import resolve
+
+        return resolve(self.implementation)(config, period_s, plant)

@@ -1,0 +1,163 @@
+"""001's own evaluation of dynamics cancellation: offline, on a recorded interaction.
+
+001 tested its controller "via simulation in MATLAB using data from actual haptic interactions":
+the parameters are estimated by least squares over the recorded run (Eq. 12), and the compensated
+transparency of Fig. 7 is "the measured force to the desired force plus the compensated force",
+i.e. ``(F_M + f_P_hat) / F_D`` with ``f_P_hat = J^-T (Y psi_hat)`` the force the estimated
+manipulator dynamics took from the display (Eq. 4-5: ``f_P = f_D - f_M``). Nothing is fed back:
+the estimate is applied to the recorded signals, so the evaluation says how well the model
+explains the arm's force error, not whether a controller could cancel it in closed loop (that is
+the ``adaptive_cancellation`` stage's test).
+
+An offline evaluation can filter without lag: the encoder angles and the measured torque go
+through the same zero-phase low-pass (a fourth-order Butterworth run forwards and backwards), and
+the angles are differentiated by central differences. The batch least squares is taken over the
+samples away from the filter's edge transients.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from study.errors import StudyError
+
+__all__ = ["OfflineCancellation", "offline_cancellation", "OFFLINE_FIELDS"]
+
+OFFLINE_FIELDS = ("encoder_angle_{j}", "motor_torque_{j}", "stage_torque_{j}",
+                  "sensor_force_{a}", "desired_force_n", "measured_force_n")
+"""Fields of a recording the evaluation reads (``j`` a joint 1-3, ``a`` an axis x, y, z)."""
+_EDGE_S = 0.5  # s left out at each end: the zero-phase filter's start-up and run-out
+
+
+@dataclass(frozen=True)
+class OfflineCancellation:
+    """001's offline cancellation of one recorded chirp.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The base parameters (:class:`~study.control.regressor.BaseRegressor`).
+    estimate : numpy.ndarray
+        Their batch least-squares estimate (Eq. 12).
+    truth : numpy.ndarray
+        The simulated device's base parameters.
+    torque_error : float
+        The estimate's torque error relative to the true parameters' torque over the arm's
+        reference states (:meth:`~study.control.regressor.BaseRegressor.torque_error`).
+    fit_rms_nm : float
+        RMS residual of the least squares per joint, N m.
+    compensated_force : numpy.ndarray
+        ``F_M + f_P_hat`` along the chirp's direction per sample, N.
+    """
+
+    names: tuple[str, ...]
+    estimate: np.ndarray
+    truth: np.ndarray
+    torque_error: float
+    fit_rms_nm: float
+    compensated_force: np.ndarray
+
+
+def _zero_phase(values: np.ndarray, cutoff_hz: float, rate_hz: float) -> np.ndarray:
+    from scipy import signal
+
+    sos = signal.butter(4, cutoff_hz, fs=rate_hz, output="sos")
+    return signal.sosfiltfilt(sos, values, axis=0)
+
+
+def offline_cancellation(samples: Mapping[str, np.ndarray], rate_hz: float, device,
+                         direction, *, filter_hz: float = 30.0, prior_scale: float = 1.0,
+                         prior_sd_nm: float = 0.05,
+                         noise_sd_nm: float = 0.005) -> OfflineCancellation:
+    """Estimate the arm's base parameters from a recorded chirp by batch least squares and
+    apply them to its measured force (001's Fig. 7, dotted line).
+
+    Parameters
+    ----------
+    samples : mapping of str to numpy.ndarray
+        The trial's recorded fields (:data:`OFFLINE_FIELDS`).
+    rate_hz : float
+        Controller rate, Hz.
+    device : ArmDevice
+        The simulated arm (its model gives the regressor and the true parameters).
+    direction : sequence of float
+        The chirp's direction (unit vector, world axes).
+    filter_hz : float
+        Cut-off of the zero-phase low-pass on angles and torques, Hz.
+    prior_scale, prior_sd_nm, noise_sd_nm : float
+        The a priori model (:meth:`~study.control.regressor.BaseRegressor.a_priori`), its
+        uncertainty and the measured torque's noise, N m, as the ``adaptive_cancellation``
+        stage takes them: the least squares is regularised towards the a priori model, so that
+        the parameters the run does not excite stay there (001's Eq. 12, the minimum-norm
+        pseudo-inverse, regularises towards zero instead).
+
+    Raises
+    ------
+    study.errors.StudyError
+        If a field is missing, the run is too short, or the filter's cut-off is not below the
+        Nyquist frequency.
+    """
+    from study.control.regressor import BaseRegressor
+
+    n_joints = min(device.n, 3)
+    if device.n > 3:
+        raise StudyError(f"offline cancellation: {device.config.model} has {device.n} joints; "
+                         "the recording holds three")
+    names = ([f"encoder_angle_{j}" for j in range(1, n_joints + 1)]
+             + [f"motor_torque_{j}" for j in range(1, n_joints + 1)]
+             + [f"stage_torque_{j}" for j in range(1, n_joints + 1)]
+             + [f"sensor_force_{a}" for a in "xyz"] + ["measured_force_n"])
+    missing = [name for name in names if name not in samples]
+    if missing:
+        raise StudyError(f"offline cancellation: the recording has no field {missing[0]} (a "
+                         "transparency_chirp recording has it)")
+    if not 0.0 < filter_hz < rate_hz / 2.0:
+        raise StudyError(f"offline cancellation: filter {filter_hz:g} Hz is not below the "
+                         f"Nyquist frequency {rate_hz / 2.0:g} Hz")
+    q = np.column_stack([samples[f"encoder_angle_{j}"] for j in range(1, n_joints + 1)])
+    tau = np.column_stack([samples[f"motor_torque_{j}"] for j in range(1, n_joints + 1)])
+    stage = np.column_stack([samples[f"stage_torque_{j}"] for j in range(1, n_joints + 1)])
+    force = np.column_stack([samples[f"sensor_force_{a}"] for a in "xyz"])
+    n = q.shape[0]
+    edge = int(round(_EDGE_S * rate_hz))
+    if n < 4 * edge + 10:
+        raise StudyError(f"offline cancellation: {n} samples are too few (at least "
+                         f"{4 * edge + 10} at {rate_hz:g} Hz)")
+    if not (np.isfinite(q).all() and np.isfinite(tau).all() and np.isfinite(force).all()):
+        raise StudyError("offline cancellation: the recording holds NaN samples (an unstable "
+                         "trial)")
+    period = 1.0 / rate_hz
+    jac = np.array([device.handle_jacobian(qk) for qk in q])
+    # the torque the arm absorbed: the motors' torque minus the handle's force on the hand taken
+    # to the joints (001 Eq. 4-5 with the motors' own torques). The command switches at each
+    # sample, so around sample k the arm felt the mean of the torques before and after it.
+    around = np.vstack([tau[:1], 0.5 * (tau[:-1] + tau[1:])])
+    absorbed = around - np.einsum("krj,kr->kj", jac, force)
+    q_f = _zero_phase(q, filter_hz, rate_hz)
+    qd_f = np.gradient(q_f, period, axis=0)
+    qdd_f = np.gradient(qd_f, period, axis=0)
+    target = _zero_phase(absorbed, filter_hz, rate_hz)
+    reg = BaseRegressor(device)
+    rows = np.array([reg.base(a, b, c) for a, b, c in zip(q_f, qd_f, qdd_f)])  # n x joints x r
+    keep = slice(edge, n - edge)
+    w = rows[keep].reshape(-1, reg.size)
+    y = target[keep].reshape(-1)
+    scale = reg.column_rms
+    prior = reg.a_priori(device, prior_scale) * scale
+    design = np.vstack([w / scale / noise_sd_nm, np.eye(reg.size) / prior_sd_nm])
+    theta, *_ = np.linalg.lstsq(design, np.concatenate([y / noise_sd_nm, prior / prior_sd_nm]),
+                                rcond=None)  # Eq. 12, columns normalised, with the prior's rows
+    estimate = theta / scale
+    fit = float(np.sqrt(np.mean((w @ estimate - y) ** 2)))
+    truth = reg.base_parameters(reg.full_parameters(device))
+    predicted = rows @ estimate  # n x joints: the estimated manipulator torque
+    stage_around = np.vstack([stage[:1], 0.5 * (stage[:-1] + stage[1:])])
+    f_p = np.linalg.solve(np.transpose(jac, (0, 2, 1)),
+                          (predicted - stage_around)[..., None])[..., 0]
+    u = np.asarray(direction, dtype=float)
+    compensated = np.asarray(samples["measured_force_n"], dtype=float) + f_p @ u
+    return OfflineCancellation(reg.names, estimate, truth, reg.torque_error(estimate, truth),
+                               fit, compensated)
