@@ -1,5 +1,5 @@
-"""The stability commands of ``study``: ``design-coupling`` and ``zwidth`` (thin: parse, call
-:mod:`study.stability`, print)."""
+"""The stability commands of ``study``: ``design-coupling``, ``zwidth``, ``posture``,
+``switching`` and ``transparency`` (thin: parse, call :mod:`study.stability`, print)."""
 
 from __future__ import annotations
 
@@ -385,10 +385,16 @@ def _cmd_transparency(args: argparse.Namespace) -> int:
                          "below HIGH")
     if not 0.0 < args.resolution <= 10.0:
         raise StudyError(f"--resolution {args.resolution:g}: must lie in (0, 10] Hz")
+    skipped: list = []
     trials = recorded_transparency(args.path, band_hz=tuple(args.band) if args.band else None,
-                                   trial=args.trial, resolution_hz=args.resolution)
+                                   trial=args.trial, resolution_hz=args.resolution,
+                                   skipped=skipped)
     if not trials:
-        raise StudyError(f"{args.path}: no finished chirp to estimate (every trial unstable?)")
+        why = f" ({skipped[0].reason})" if skipped else ""
+        raise StudyError(f"{args.path}: no finished chirp to estimate{why}")
+    for s in skipped:
+        _err.print(f"note: {s.participant} trial {s.trial} ({s.condition}) left out: {s.reason}",
+                   markup=False)
     if args.plot:
         from study.reports.transparency_figure import bode_figure
 
@@ -398,6 +404,9 @@ def _cmd_transparency(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"trials": [{k: (None if isinstance(v, float) and v != v else v)
                                       for k, v in r.items()} for r in rows],
+                          "skipped": [{"recording": str(s.recording), "participant":
+                                       s.participant, "trial": s.trial, "condition": s.condition,
+                                       "reason": s.reason} for s in skipped],
                           "published_bandwidth_hz": PUBLISHED_BANDWIDTH_HZ}, indent=2))
         return 0
     table = Table(title="Transparency G_T = F_M / F_D, +-3 dB bandwidth (001)")

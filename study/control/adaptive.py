@@ -9,14 +9,20 @@ itself absorbed is the applied motor torque minus the torque of the force measur
 
 The estimate is the arm's base parameters (:class:`~study.control.regressor.BaseRegressor`),
 updated each tick by recursive least squares with an exponential forgetting factor ``lambda =
-exp(-T / memory_s)``; the covariance is not inflated beyond its initial trace, so that directions
-the motion does not excite do not wind up. Both sides of the regression go through the same
-first-order low-pass (cut-off ``acceleration_filter_hz``): the regressor holds the backward
-difference of the velocity estimate, whose noise the filter takes out, and filtering the measured
-torque alike keeps the two in phase, so the lag does not bias the estimate. The feed-forward uses
-the filtered acceleration in the regressor of the current state: it lags the true acceleration by
-about ``1 / (2 pi f_a)`` plus the velocity filter's lag, which sets how far up in frequency the
-cancellation holds.
+exp(-T / memory_s)`` (:class:`RecursiveLeastSquares`). It forgets towards the a priori model
+rather than towards nothing, so that directions the motion does not excite return to the prior
+instead of drifting. The regressor and the measured torque go through one third-order low-pass,
+``estimation_filter_hz``: the encoder angles' filtered value and first two derivatives fill the
+regressor, and the measured torque's filtered value is the target. All three are states of the
+same filter, so both sides are delayed alike and the lag does not bias the estimate. The
+regression runs one tick behind, on the previous sample, with the mean of the torques before and
+after it, which is the value the zero-order hold applied around that sample.
+
+The feed-forward is separate. It evaluates the regressor at the current measured state, with the
+acceleration from the backward difference of the velocity estimate through a first-order
+low-pass (``acceleration_filter_hz``). That acceleration lags the true one by about ``1 / (2 pi
+f_a)`` plus the velocity filter's lag, which sets how far up in frequency the cancellation holds
+and how much of it (``gain``) stays stable.
 
 The estimate starts from an a priori model, the device's rigid bodies and rotors (URDF inertias
 and armature) times ``prior_scale``, with no joint friction, damping or stiffness: what a CAD
@@ -177,9 +183,10 @@ class AdaptiveCancellation(_Batched):
     def reset(self) -> None:
         """Back to the a priori model; forget the filters."""
         r = self.regressor.size
-        # in units of the measured torque's noise: the prior's weight against the data's
+        # observations are divided by the torque's noise (apply), so the prior's covariance is
+        # its own: the prior weighs 1 / initial_sd^2 against each observation's 1 / noise^2
         self._rls = [RecursiveLeastSquares(prior * self._scale,
-                                           np.eye(r) * (c.initial_sd_nm / c.noise_sd_nm) ** 2, lam)
+                                           np.eye(r) * c.initial_sd_nm ** 2, lam)
                      for prior, c, lam in zip(self._priors, self.configs, self._forgetting)]
         self._ticks = 0
         for a in (self._previous_qd, self._qdd, self._last_q, self._last_sensed,

@@ -239,7 +239,9 @@ class ControllerChain:
             w.f_sensor[...] = sensed_force
             w.tau_applied[...] = applied_torque
             w.has_sensor = True
-        elif self._needs_sensor:
+        else:
+            w.has_sensor = False
+        if self._needs_sensor and not w.has_sensor:
             raise ValueError("a stage of this chain reads the handle force sensor: compute() "
                              "needs sensed_force and applied_torque")
         _begin_tick(jac, w.qd, w.v_h, w.command, w.tau_parts, w.port_parts)

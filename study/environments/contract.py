@@ -17,18 +17,7 @@ from typing import Protocol, runtime_checkable
 
 from pydantic import BaseModel
 
-__all__ = ["EnvironmentSpec", "ContactEnvironment", "Plant"]
-
-
-@dataclass(frozen=True)
-class Plant:
-    """What an environment may know of the display it is rendered on: the device and the hand
-    holding it, lumped (for a guard that reasons about the closed loop)."""
-
-    mass_kg: float
-    """Moving mass of the device and the hand, kg."""
-    damping_n_s_m: float
-    """Damping of the device and the hand, N s/m."""
+__all__ = ["EnvironmentSpec", "ContactEnvironment"]
 
 
 @runtime_checkable
@@ -61,18 +50,22 @@ class EnvironmentSpec:
     config: type[BaseModel]
     """Its configuration model (``type: Literal[name]``; light: pydantic only)."""
     implementation: str
-    """``"module:Class"``; ``Class(config, period_s, plant)`` renders one trial's environment."""
+    """``"module:Class"``; ``Class(config, period_s)`` renders one trial's environment."""
     tasks: tuple[str, ...]
     """The tasks whose ``environment`` section it can be."""
     state_fields: tuple[tuple[str, str], ...] = ()
     """(name, description with unit) of each per-sample field it records after the task's."""
     measures: tuple[str, ...] = ()
     """Summary measures it reports after the task's (``trials.csv`` columns)."""
+    impedances: str | None = None
+    """``"module:function"``: ``function(config, period_s) -> {label: H}``, each impedance
+    ``H(z)`` it renders at the handle (force per sampled position), for the passivity
+    prediction of ``study plan --stability``; None: it predicts none."""
     description: str = ""
     """One line for listings."""
 
-    def build(self, config: BaseModel, period_s: float, plant: Plant) -> ContactEnvironment:
+    def build(self, config: BaseModel, period_s: float) -> ContactEnvironment:
         """The environment of one trial (its class imported now)."""
         from study.plugins import resolve
 
-        return resolve(self.implementation)(config, period_s, plant)
+        return resolve(self.implementation)(config, period_s)

@@ -22,10 +22,12 @@ def _builtins() -> tuple[EnvironmentSpec, ...]:
     return (
         EnvironmentSpec("virtual_wall", VirtualWallConfig,
                         "study.environments.virtual_wall:VirtualWall", ("wall_reach",),
+                        impedances="study.environments.impedances:virtual_wall",
                         description="000's wall, optionally through a virtual coupling"),
         EnvironmentSpec("switched_environment", SwitchedEnvironmentConfig,
                         "study.environments.switched:SwitchedEnvironment", ("wall_reach",),
                         state_fields=SWITCHED_STATE_FIELDS, measures=SWITCHED_MEASURES,
+                        impedances="study.environments.impedances:switched_environment",
                         description="002's two environments switched, with or without its "
                                     "hybrid-passivity guard"),
     )

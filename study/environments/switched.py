@@ -7,9 +7,12 @@ b*)`` through the damper coupling ``b*``, with the device's force ``u = -(x2 + B
 velocity estimate ``v`` drives it; before the surface it is disconnected (``y = 0``, no force)
 and relaxes. Between samples each regime's linear dynamics are integrated exactly with ``y``
 held. Which regime runs is decided each sample by a
-:class:`~study.stability.switching.SwitchScheduler`; its guard's storage is the Lyapunov
-function of 002's closed loop with the trial's device and hand lumped (mass and damping; the
-hand's stiffness left out: an estimate).
+:class:`~study.stability.switching.SwitchScheduler`. Here the environment has an input, the
+hand, so its guard reasons in energy: each regime's storage is the environment's own mechanical
+energy, ``x2^2 / (2 K_i) + M_i x3^2 / 2`` (its spring and its mass), and the energy supplied is
+the work the handle did on it through the coupling, ``-u v T`` per sample. A switch into ``i``
+waits until ``i``'s energy is at most its value at ``i``'s last activation plus the work done
+since: the switch itself may not create energy.
 """
 
 from __future__ import annotations
@@ -18,9 +21,8 @@ import math
 
 import numpy as np
 
-from study.environments.contract import Plant
 from study.environments.switched_config import SwitchedEnvironmentConfig
-from study.stability.switching import Environment002, SwitchScheduler, closed_loop
+from study.stability.switching import Environment002, SwitchScheduler
 
 __all__ = ["SwitchedEnvironment"]
 
@@ -38,18 +40,15 @@ class SwitchedEnvironment:
         Environments, coupling, guard, policy and requests.
     period_s : float
         Controller period T, s.
-    plant : Plant
-        The device and hand, lumped, for the guard's storage.
     """
 
-    def __init__(self, config: SwitchedEnvironmentConfig, period_s: float, plant: Plant) -> None:
+    def __init__(self, config: SwitchedEnvironmentConfig, period_s: float) -> None:
         from scipy.linalg import expm
 
         self.config = config
         self.period_s = period_s
         self._envs = [_environment(config.a), _environment(config.b)]
-        self._loops = [closed_loop(e, m=plant.mass_kg, b=plant.damping_n_s_m,
-                                   b_coupling=config.coupling_damping) for e in self._envs]
+        self._energy = [np.diag([0.5 / e.K, 0.5 * e.M]) for e in self._envs]
         self._steps = []
         for e in self._envs:  # z = (x2, x3): z' = F z + g y, exact with y held (zero-order hold)
             big = np.zeros((3, 3))
@@ -66,9 +65,10 @@ class SwitchedEnvironment:
         self._last = self._z
         self._k = 0
         c = self.config
-        self._scheduler = SwitchScheduler(self._loops, c.guard, c.policy, c.request_period_s,
-                                          self.period_s, np.zeros(3))
+        self._scheduler = SwitchScheduler(self._energy, c.guard, c.policy, c.request_period_s,
+                                          self.period_s, np.zeros(2), rule_states=(0, 1))
         self._regime = self._scheduler.current
+        self._work = 0.0  # done on the environment over the last period, J
 
     def force(self, x_m: float, v_m_s: float) -> float:
         """The force on the handle for this sample; the environment advances one period."""
@@ -76,7 +76,7 @@ class SwitchedEnvironment:
         x2, x3 = self._last = self._z
         contact = x_m >= c.position
         v = v_m_s if contact else 0.0
-        self._regime = self._scheduler.tick(self._k, np.array([v, x2, x3]))
+        self._regime = self._scheduler.tick(self._k, self._z, self._work)
         self._k += 1
         env = self._envs[self._regime]
         if contact:
@@ -86,17 +86,22 @@ class SwitchedEnvironment:
             y = u = 0.0
         a, g = self._steps[self._regime]
         self._z = a @ self._z + g * y
+        self._work = -u * v * self.period_s
         return float(u)
 
     def sample_values(self) -> dict[str, float]:
         """Regime and states of this sample (before the period's advance)."""
-        return {"environment_regime": float(self._regime),
+        return {"environment_regime_1": float(self._regime),
                 "environment_spring_force_n": float(self._last[0]),
                 "environment_velocity_m_s": float(self._last[1])}
 
     def measures(self) -> dict[str, float]:
-        """Switches carried out, missed, and the longest wait, s."""
-        delays = self._scheduler.delays_s
-        return {"switches": float(len(delays)),
-                "missed_switches": float(self._scheduler.missed_switches),
-                "max_switch_delay_s": float(max(delays)) if delays else 0.0}
+        """Switches carried out, missed, and the longest wait, s (a request still pending at
+        the end counts with the time it has waited)."""
+        scheduler = self._scheduler
+        waits = list(scheduler.delays_s)
+        if scheduler.pending_since_s is not None:
+            waits.append(self._k * self.period_s - scheduler.pending_since_s)
+        return {"switches": float(len(scheduler.delays_s)),
+                "missed_switches": float(scheduler.missed_switches),
+                "max_switch_delay_s": float(max(waits)) if waits else 0.0}

@@ -12,7 +12,7 @@ __all__ = ["Environment002Config", "SwitchedEnvironmentConfig", "SWITCHED_STATE_
            "SWITCHED_MEASURES"]
 
 SWITCHED_STATE_FIELDS: tuple[tuple[str, str], ...] = (
-    ("environment_regime", "Active environment: 0 for A, 1 for B"),
+    ("environment_regime_1", "Active environment: 0 for A, 1 for B"),
     ("environment_spring_force_n", "State x2 of the environment: its spring's force, N"),
     ("environment_velocity_m_s", "State x3 of the environment: its mass's velocity, m/s"),
 )
@@ -63,6 +63,18 @@ class SwitchedEnvironmentConfig(BaseModel):
         None, le=600.0, description="null: 002's state-dependent rule (A when x2 x3 >= 0, "
                                     "else B); a period: the user asks for the other "
                                     "environment every that many seconds, s.")
+
+    def check_rate(self, rate_hz: float) -> None:
+        """Refuse requests faster than the controller samples (a task's parameters call it).
+
+        Raises
+        ------
+        study.quantities.KeyProblem
+            On ``request_period_s``.
+        """
+        if self.request_period_s is not None and self.request_period_s * rate_hz < 1.0:
+            raise KeyProblem("request_period_s", f"{self.request_period_s:g} s is shorter than "
+                                                 f"the controller's period {1.0 / rate_hz:g} s")
 
     @model_validator(mode="after")
     def _loop_solvable(self) -> SwitchedEnvironmentConfig:

@@ -19,7 +19,6 @@ import math
 
 import pymunk
 
-from study.environments.contract import Plant
 from study.environments.virtual_wall_config import VirtualWallConfig
 
 __all__ = ["VirtualWall"]
@@ -37,13 +36,9 @@ class VirtualWall:
         Wall and coupling parameters.
     period_s : float
         Controller period T, s.
-    plant : Plant, optional
-        The device and hand (:class:`~study.environments.contract.ContactEnvironment`'s
-        construction; the wall does not use it).
     """
 
-    def __init__(self, config: VirtualWallConfig, period_s: float,
-                 plant: Plant | None = None) -> None:
+    def __init__(self, config: VirtualWallConfig, period_s: float) -> None:
         self.config = config
         self.period_s = period_s
         self.space = pymunk.Space()

@@ -496,6 +496,9 @@ def _apply_overrides(tree: dict[str, Any], overrides: typing.Sequence[str],
         if dotted(parts) in bound:
             raise ProtocolError(f"this parameter is the factor {bound[dotted(parts)]!r}; change "
                                 "its levels in the protocol instead", path=where)
+        if tuple(parts) == ("device", "model"):  # its parameters were read from the model file
+            raise ProtocolError("the device model is chosen in the protocol (device.model); "
+                                "--set changes its parameters", path=where)
         value = _parse_value(text)
         if isinstance(value, float) and not math.isfinite(value):
             raise ProtocolError(f"{text} is not a finite number", path=where)

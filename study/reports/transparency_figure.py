@@ -39,8 +39,9 @@ def bode_figure(curves: Mapping[str, TransparencyEstimate], path: str | Path,
         trusted = estimate.trusted[band]
         m = estimate.magnitude_db[band]
         p = estimate.phase_deg[band]
+        at_least = ">= " if estimate.direction == "coherence" else ""
         line, = magnitude.plot(f, np.where(trusted, m, np.nan), linewidth=1.2,
-                               label=f"{label}: {estimate.bandwidth_hz:.1f} Hz")
+                               label=f"{label}: {at_least}{estimate.bandwidth_hz:.1f} Hz")
         magnitude.plot(f, m, color=line.get_color(), linewidth=0.6, alpha=0.3)
         phase.plot(f, np.where(trusted, p, np.nan), color=line.get_color(), linewidth=1.2)
         phase.plot(f, p, color=line.get_color(), linewidth=0.6, alpha=0.3)

@@ -24,12 +24,15 @@ import numpy as np
 
 from study.errors import StudyError
 
-__all__ = ["OfflineCancellation", "offline_cancellation", "OFFLINE_FIELDS"]
+__all__ = ["OfflineCancellation", "offline_cancellation", "OFFLINE_FIELDS", "MIN_DURATION_S"]
 
-OFFLINE_FIELDS = ("encoder_angle_{j}", "motor_torque_{j}", "stage_torque_{j}",
-                  "sensor_force_{a}", "desired_force_n", "measured_force_n")
+OFFLINE_FIELDS = ("encoder_angle_{j}_rad", "motor_torque_{j}_n_m", "stage_torque_{j}_n_m",
+                  "sensor_force_{a}_n", "measured_force_n")
 """Fields of a recording the evaluation reads (``j`` a joint 1-3, ``a`` an axis x, y, z)."""
 _EDGE_S = 0.5  # s left out at each end: the zero-phase filter's start-up and run-out
+MIN_DURATION_S = 4 * _EDGE_S + 0.01
+"""The shortest recording the evaluation takes, s (its edges left out twice over, and a few
+samples)."""
 
 
 @dataclass(frozen=True)
@@ -69,7 +72,7 @@ def _zero_phase(values: np.ndarray, cutoff_hz: float, rate_hz: float) -> np.ndar
 
 
 def offline_cancellation(samples: Mapping[str, np.ndarray], rate_hz: float, device,
-                         direction, *, filter_hz: float = 30.0, prior_scale: float = 1.0,
+                         direction, *, filter_hz: float = 50.0, prior_scale: float = 1.0,
                          prior_sd_nm: float = 0.05,
                          noise_sd_nm: float = 0.005) -> OfflineCancellation:
     """Estimate the arm's base parameters from a recorded chirp by batch least squares and
@@ -106,10 +109,10 @@ def offline_cancellation(samples: Mapping[str, np.ndarray], rate_hz: float, devi
     if device.n > 3:
         raise StudyError(f"offline cancellation: {device.config.model} has {device.n} joints; "
                          "the recording holds three")
-    names = ([f"encoder_angle_{j}" for j in range(1, n_joints + 1)]
-             + [f"motor_torque_{j}" for j in range(1, n_joints + 1)]
-             + [f"stage_torque_{j}" for j in range(1, n_joints + 1)]
-             + [f"sensor_force_{a}" for a in "xyz"] + ["measured_force_n"])
+    names = ([f"encoder_angle_{j}_rad" for j in range(1, n_joints + 1)]
+             + [f"motor_torque_{j}_n_m" for j in range(1, n_joints + 1)]
+             + [f"stage_torque_{j}_n_m" for j in range(1, n_joints + 1)]
+             + [f"sensor_force_{a}_n" for a in "xyz"] + ["measured_force_n"])
     missing = [name for name in names if name not in samples]
     if missing:
         raise StudyError(f"offline cancellation: the recording has no field {missing[0]} (a "
@@ -117,15 +120,15 @@ def offline_cancellation(samples: Mapping[str, np.ndarray], rate_hz: float, devi
     if not 0.0 < filter_hz < rate_hz / 2.0:
         raise StudyError(f"offline cancellation: filter {filter_hz:g} Hz is not below the "
                          f"Nyquist frequency {rate_hz / 2.0:g} Hz")
-    q = np.column_stack([samples[f"encoder_angle_{j}"] for j in range(1, n_joints + 1)])
-    tau = np.column_stack([samples[f"motor_torque_{j}"] for j in range(1, n_joints + 1)])
-    stage = np.column_stack([samples[f"stage_torque_{j}"] for j in range(1, n_joints + 1)])
-    force = np.column_stack([samples[f"sensor_force_{a}"] for a in "xyz"])
+    q = np.column_stack([samples[f"encoder_angle_{j}_rad"] for j in range(1, n_joints + 1)])
+    tau = np.column_stack([samples[f"motor_torque_{j}_n_m"] for j in range(1, n_joints + 1)])
+    stage = np.column_stack([samples[f"stage_torque_{j}_n_m"] for j in range(1, n_joints + 1)])
+    force = np.column_stack([samples[f"sensor_force_{a}_n"] for a in "xyz"])
     n = q.shape[0]
     edge = int(round(_EDGE_S * rate_hz))
-    if n < 4 * edge + 10:
+    if n < int(round(MIN_DURATION_S * rate_hz)):
         raise StudyError(f"offline cancellation: {n} samples are too few (at least "
-                         f"{4 * edge + 10} at {rate_hz:g} Hz)")
+                         f"{MIN_DURATION_S:g} s at {rate_hz:g} Hz)")
     if not (np.isfinite(q).all() and np.isfinite(tau).all() and np.isfinite(force).all()):
         raise StudyError("offline cancellation: the recording holds NaN samples (an unstable "
                          "trial)")

@@ -19,8 +19,8 @@ import numpy as np
 from study.errors import StudyError
 from study.stability.transparency import TransparencyEstimate, estimate_transparency
 
-__all__ = ["RecordedTrial", "recordings_of", "recorded_transparency", "condition_means",
-           "DESIRED", "MEASURED"]
+__all__ = ["RecordedTrial", "SkippedTrial", "recordings_of", "recorded_transparency",
+           "condition_means", "DESIRED", "MEASURED"]
 
 DESIRED = "desired_force_n"
 MEASURED = "measured_force_n"
@@ -41,18 +41,22 @@ class RecordedTrial:
     def row(self) -> dict[str, object]:
         """The trial's numbers for a table or ``--json``."""
         e = self.estimate
-
-        def db(f: float) -> float:
-            if not e.band_hz[0] <= f <= e.band_hz[1]:
-                return math.nan
-            g = abs(e.at(f))
-            return 20.0 * math.log10(g) if g > 0 else math.nan
-
         return {"recording": str(self.recording), "participant": self.participant,
                 "trial": self.trial, "condition": self.condition,
                 "bandwidth_hz": e.bandwidth_hz, "left_by": e.direction or "band top",
-                "gain_db_at_10hz": db(10.0), "gain_db_at_30hz": db(30.0),
+                "gain_db_at_10hz": e.gain_db(10.0), "gain_db_at_30hz": e.gain_db(30.0),
                 "band_low_hz": e.band_hz[0], "band_high_hz": e.band_hz[1]}
+
+
+@dataclass(frozen=True)
+class SkippedTrial:
+    """A recorded trial that gave no estimate, and why."""
+
+    recording: Path
+    participant: str
+    trial: int
+    condition: str
+    reason: str
 
 
 def recordings_of(path: str | Path) -> tuple[list[Path], Path | None]:
@@ -93,10 +97,12 @@ def _chirp_bands(folder: Path) -> dict[str, tuple[float, float]]:
 
 
 def recorded_transparency(path: str | Path, *, band_hz: tuple[float, float] | None = None,
-                          trial: int | None = None,
-                          resolution_hz: float = 1.0) -> list[RecordedTrial]:
+                          trial: int | None = None, resolution_hz: float = 1.0,
+                          skipped: list[SkippedTrial] | None = None) -> list[RecordedTrial]:
     """``G_T`` of every qualifying trial of a run folder or MCAP file (or only trial number
-    ``trial`` of each recording), in recording and trial order.
+    ``trial`` of each recording), in recording and trial order. A trial that did not end ``ok``
+    (an unstable one stops early) or is too short to estimate is left out, and appended to
+    ``skipped`` with the reason when a list is given.
 
     Raises
     ------
@@ -131,6 +137,8 @@ def recorded_transparency(path: str | Path, *, band_hz: tuple[float, float] | No
         events = frames.get(EVENTS)
         starts = ({} if events is None else
                   {int(r.trial): r for r in events.itertuples() if r.event == "trial_start"})
+        ends = ({} if events is None else
+                {int(r.trial): r for r in events.itertuples() if r.event == "trial_end"})
         numbers = sorted(int(t) for t in state["trial"].unique())
         if trial is not None:
             if trial not in numbers:
@@ -150,11 +158,23 @@ def recorded_transparency(path: str | Path, *, band_hz: tuple[float, float] | No
             if band is None:
                 raise StudyError(f"{file}: trial {number}'s condition {condition!r} is not in "
                                  "the run's protocol")
+            end = ends.get(number)
+            status = str(end.status) if end is not None else "unfinished"
+
+            def skip(reason: str) -> None:
+                if skipped is not None:
+                    skipped.append(SkippedTrial(file, participant, number, condition, reason))
+
+            if status != "ok":
+                skip(f"status {status}")
+                continue
             d, m = rows[DESIRED].to_numpy(float), rows[MEASURED].to_numpy(float)
-            if not (np.isfinite(d).all() and np.isfinite(m).all()):
-                continue  # an unstable trial stopped early: nothing to estimate
-            estimate = estimate_transparency(d, m, round(rate, 6), band_hz=band,
-                                             resolution_hz=resolution_hz)
+            try:
+                estimate = estimate_transparency(d, m, round(rate, 6), band_hz=band,
+                                                 resolution_hz=resolution_hz)
+            except StudyError as exc:  # too short, not finite: this trial only
+                skip(str(exc))
+                continue
             out.append(RecordedTrial(file, participant, number, condition, rate, estimate))
     return out
 
@@ -163,7 +183,9 @@ def condition_means(trials: list[RecordedTrial]) -> dict[str, TransparencyEstima
     """One curve per condition, labelled ``"condition (n=K)"``, for a figure: the mean over its
     trials of ``|G_T|`` in dB and of the unwrapped phase, the mean coherence, and as its
     ``bandwidth_hz`` the mean of the trials' bandwidths (the mean curve's own crossover would
-    differ where the trials' resonances lie apart)."""
+    differ where the trials' resonances lie apart). If any trial's bandwidth is only a lower
+    bound (its reading stopped at an untrusted bin), so is the mean: ``direction`` is then
+    ``"coherence"``."""
     from dataclasses import replace
 
     by: dict[str, list[TransparencyEstimate]] = {}
@@ -173,12 +195,14 @@ def condition_means(trials: list[RecordedTrial]) -> dict[str, TransparencyEstima
     for label, estimates in by.items():
         first = estimates[0]
         magnitude_db = np.mean([e.magnitude_db for e in estimates], axis=0)
-        phase = np.mean([np.unwrap(np.angle(e.response)) for e in estimates], axis=0)
+        phase = np.radians(np.mean([e.phase_deg for e in estimates], axis=0))
         response = 10.0 ** (magnitude_db / 20.0) * np.exp(1j * phase)
         coherence = np.mean([e.coherence for e in estimates], axis=0)
         bandwidths = [e.bandwidth_hz for e in estimates if np.isfinite(e.bandwidth_hz)]
+        bound = any(e.direction == "coherence" for e in estimates)
         out[f"{label} (n={len(estimates)})"] = replace(
             first, response=response, coherence=coherence,
             bandwidth_hz=float(np.mean(bandwidths)) if bandwidths else math.nan,
-            within_band=all(e.within_band for e in estimates), direction="")
+            within_band=all(e.within_band for e in estimates),
+            direction="coherence" if bound else "")
     return out

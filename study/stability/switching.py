@@ -130,21 +130,28 @@ class SwitchScheduler:
     """When a switched display changes environment: the requests (002's state-dependent rule, or
     a user asking every ``request_period_s``), the pending ones under a policy, and the guard.
 
+    The guard is 002's hybrid passivity (Definition 1, Eq. 9-10) with multiple storage
+    functions ``V_i = x' S_i x``: a switch into regime ``i`` is carried out only once ``V_i(x)``
+    is at most its value at ``i``'s previous activation plus the energy supplied to the system
+    since then (zero in 002's example, which has no input). A regime's first activation is free.
+
     Parameters
     ----------
-    loops : sequence of two numpy.ndarray
-        The closed-loop matrices of regimes A and B (:func:`closed_loop`): the guard's storage
-        of each is its quadratic Lyapunov function ``x' P_i x``, ``A_i' P_i + P_i A_i = -I``.
+    storages : sequence of two numpy.ndarray
+        ``S_A`` and ``S_B`` (square, on the state ``x`` that :meth:`tick` is given).
     guard, policy : str
         See :data:`GUARDS` and :data:`POLICIES`.
     request_period_s : float or None
-        None: "A when ``x2 x3 >= 0``, else B" evaluated each sample; a period: the user asks for
-        the other environment than the one asked for last every that many seconds.
+        None: "A when ``x[i] x[j] >= 0``, else B" (``rule_states = (i, j)``) evaluated each
+        sample; a period: the user asks for the other environment than the one asked for last
+        every that many seconds.
     period_s : float
         Sampling period, s.
     x0 : numpy.ndarray
-        The state ``(x1, x2, x3)`` at the start: it sets the first regime (by the rule; A for
-        periodic requests when the rule says so) and that regime's stored energy.
+        The state at the start: it sets the first regime (by the rule) and that regime's stored
+        value.
+    rule_states : tuple of int
+        The two states whose product the state-dependent rule reads (002: ``x2`` and ``x3``).
 
     Attributes
     ----------
@@ -154,19 +161,20 @@ class SwitchScheduler:
         For each switch carried out, the time from its request to it, s.
     """
 
-    def __init__(self, loops, guard: str, policy: str, request_period_s: float | None,
-                 period_s: float, x0) -> None:
-        from scipy.linalg import solve_continuous_lyapunov
-
+    def __init__(self, storages, guard: str, policy: str, request_period_s: float | None,
+                 period_s: float, x0, rule_states: tuple[int, int] = (1, 2)) -> None:
         check_switching(guard, policy, request_period_s, period_s)
-        self._storage = [solve_continuous_lyapunov(a.T, -np.eye(3)) for a in loops]
+        self._storage = [np.asarray(m, dtype=float) for m in storages]
         self.guard, self.policy, self.period_s = guard, policy, period_s
+        self._rule = rule_states
         self._every = (None if request_period_s is None
                        else max(int(round(request_period_s / period_s)), 1))
         x = np.asarray(x0, dtype=float)
-        self.current = 0 if x[1] * x[2] >= 0 else 1
+        self.current = 0 if x[rule_states[0]] * x[rule_states[1]] >= 0 else 1
         self._stored: list[float | None] = [None, None]
         self._stored[self.current] = float(x @ self._storage[self.current] @ x)
+        self._supplied = 0.0  # energy supplied since the start, J
+        self._supplied_at = [0.0, 0.0]  # ... at each regime's last activation
         self._pending: list[tuple[int, float]] = []  # (regime asked for, time of the request)
         self._asked = self.current
         self._dropped = 0
@@ -177,13 +185,20 @@ class SwitchScheduler:
         """Requests not carried out: dropped by ``skip``, or still pending."""
         return self._dropped + len(self._pending)
 
-    def tick(self, k: int, x: np.ndarray) -> int:
-        """Take sample ``k`` with state ``x``: make this sample's request, carry out what the
-        guard allows, and return the regime for the period to come."""
+    @property
+    def pending_since_s(self) -> float | None:
+        """When the oldest request still pending was made, s (None: none pends)."""
+        return self._pending[0][1] if self._pending else None
+
+    def tick(self, k: int, x: np.ndarray, supplied_j: float = 0.0) -> int:
+        """Take sample ``k`` with state ``x`` and the energy supplied to the system over the last
+        period (J): make this sample's request, carry out what the guard allows, and return
+        the regime for the period to come."""
         t = k * self.period_s
+        self._supplied += supplied_j
         request = None
         if self._every is None:
-            wanted = 0 if x[1] * x[2] >= 0 else 1
+            wanted = 0 if x[self._rule[0]] * x[self._rule[1]] >= 0 else 1
             last = self._pending[-1][0] if self._pending else self.current
             if wanted != last:
                 request = wanted
@@ -202,10 +217,13 @@ class SwitchScheduler:
                 continue
             storage = float(x @ self._storage[target] @ x)
             stored = self._stored[target]
-            if self.guard == "passive_hybrid" and stored is not None and storage > stored:
+            allowed = (math.inf if stored is None
+                       else stored + self._supplied - self._supplied_at[target])
+            if self.guard == "passive_hybrid" and storage > allowed:
                 break  # Eq. 10 does not hold yet: wait
             self.current = target
             self._stored[target] = storage
+            self._supplied_at[target] = self._supplied
             self.delays_s.append(t - since)
             self._pending.pop(0)
         return self.current
@@ -235,7 +253,7 @@ def simulate_switched_environments(guard: Literal["none", "passive_hybrid"] = "n
     StudyError
         On an unknown guard or policy, or a period or duration out of range.
     """
-    from scipy.linalg import expm
+    from scipy.linalg import expm, solve_continuous_lyapunov
 
     T = EXAMPLE_002["T"]
     if not (isinstance(duration_s, (int, float)) and T <= duration_s <= 600):
@@ -245,7 +263,8 @@ def simulate_switched_environments(guard: Literal["none", "passive_hybrid"] = "n
     step = [expm(a * T) for a in A]
     n = int(round(duration_s / T))
     x = np.array(EXAMPLE_002["initial_state"], dtype=float)
-    scheduler = SwitchScheduler(A, guard, policy, request_period_s, T, x)
+    storages = [solve_continuous_lyapunov(a.T, -np.eye(3)) for a in A]
+    scheduler = SwitchScheduler(storages, guard, policy, request_period_s, T, x)
     states = np.empty((n, 3))
     regime = np.empty(n, dtype=int)
     for k in range(n):

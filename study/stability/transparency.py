@@ -78,8 +78,19 @@ class TransparencyEstimate:
 
     @property
     def phase_deg(self) -> np.ndarray:
-        """Phase of ``G_T`` per bin, unwrapped, degrees."""
-        return np.degrees(np.unwrap(np.angle(self.response)))
+        """Phase of ``G_T`` per bin, unwrapped over the finite bins, degrees (NaN elsewhere)."""
+        angle = np.angle(self.response)
+        finite = np.isfinite(angle)
+        out = np.full(angle.shape, np.nan)
+        out[finite] = np.degrees(np.unwrap(angle[finite]))
+        return out
+
+    def gain_db(self, frequency_hz: float) -> float:
+        """``|G_T|`` at a frequency inside the band, dB (NaN outside it or where it is zero)."""
+        if not self.band_hz[0] <= frequency_hz <= self.band_hz[1]:
+            return math.nan
+        g = abs(self.at(frequency_hz))
+        return 20.0 * math.log10(g) if g > 0.0 else math.nan
 
     @property
     def trusted(self) -> np.ndarray:

@@ -28,8 +28,9 @@ from study.errors import StudyError
 
 __all__ = ["ContractError", "UNIT_SUFFIXES", "check_task", "task_declaration_problems"]
 
-UNIT_SUFFIXES = ("_m", "_m_s", "_m_s2", "_n", "_n_m", "_n_s_m", "_n_per_m", "_rad", "_rad_s",
-                 "_rad_s2", "_s", "_kg", "_j", "_w", "_hz", "_1")
+UNIT_SUFFIXES = ("_m", "_m_s", "_m_s2", "_n", "_n_m", "_n_s_m", "_n_per_m", "_n_m_per_rad",
+                 "_n_m_s_per_rad", "_rad", "_rad_s", "_rad_s2", "_s", "_kg", "_j", "_w", "_hz",
+                 "_1")
 """Endings of a per-sample field's name that give its SI unit (``_1``: dimensionless)."""
 
 
@@ -79,6 +80,16 @@ def task_declaration_problems(spec: Any) -> list[str]:
         if value is not None and (not isinstance(value, str) or ":" not in value):
             problems.append(f"{name} is not an import string 'module:function', found {value!r}")
     return problems
+
+
+def _environment_fields(spec: Any, params: BaseModel) -> tuple[tuple[str, str], ...]:
+    """The state fields the trial's registered environment records after the task's."""
+    from study.protocol.load import environment_of
+
+    environment = getattr(params, "environment", None)
+    dumped = environment.model_dump() if isinstance(environment, BaseModel) else None
+    env = environment_of(spec, dumped)
+    return env.state_fields if env is not None else ()
 
 
 def check_task(spec: Any, *, params: BaseModel | None = None, participant: str = "synthetic",
@@ -143,7 +154,8 @@ def check_task(spec: Any, *, params: BaseModel | None = None, participant: str =
         problems.append(f"status {first.status!r} is not ok, unstable or time_limit")
     if first.period_ns <= 0:
         problems.append(f"period_ns {first.period_ns} is not positive")
-    if set(first.samples) != {name for name, _ in spec.state_fields}:
+    fields = spec.state_fields + _environment_fields(spec, params)
+    if set(first.samples) != {name for name, _ in fields}:
         problems.append(f"samples hold {sorted(first.samples)}, not the state fields")
     lengths = {len(np.asarray(v)) for v in first.samples.values()}
     if len(lengths) != 1 or 0 in lengths:

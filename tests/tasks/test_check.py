@@ -150,3 +150,13 @@ def test_check_task_finds_broken_records() -> None:
     noisy = dataclasses.replace(spec, simulate="tests.tasks.test_check:_noisy")
     with pytest.raises(ContractError, match="two runs with one seed differ"):
         check_task(noisy, params=_short_params("wall_reach"))
+
+
+@pytest.mark.parametrize("name", ["transparency", "switching"])
+def test_the_new_shipped_protocols_pass_study_check(name, capsys) -> None:
+    """The task, participant model, stages and environment of each protocol keep their
+    contracts (a short trial of its first condition, twice with one seed)."""
+    from study.cli import main
+    from tests.helpers import REPO
+
+    assert main(["check", str(REPO / "protocols" / f"{name}.yaml")]) == 0, capsys.readouterr().err

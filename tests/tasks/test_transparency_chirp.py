@@ -85,8 +85,8 @@ def test_cancellation_widens_the_bandwidth_and_001s_offline_evaluation_widens_it
     assert none.measures["offline_bandwidth_hz"] > 4.0 * none.measures["bandwidth_hz"]
     assert adaptive.measures["estimate_run_error"] < 0.1
     s = adaptive.samples
-    assert np.isfinite(s["estimate_error"]).all() and np.isfinite(s["damping_estimate_1"]).all()
-    assert np.isnan(none.samples["estimate_error"]).all()  # no adaptive stage: no estimate
+    assert np.isfinite(s["estimate_error_1"]).all() and np.isfinite(s["damping_estimate_1_n_m_s_per_rad"]).all()
+    assert np.isnan(none.samples["estimate_error_1"]).all()  # no adaptive stage: no estimate
 
 
 def test_the_protocol_validates_with_its_three_conditions(capsys) -> None:
@@ -99,11 +99,25 @@ def test_the_protocol_validates_with_its_three_conditions(capsys) -> None:
     ("task.start_hz=120", "task.end_hz: 100 Hz must exceed start_hz 120 Hz"),
     ("task.direction=[0, 0, 0]", "task.direction: must not be the zero vector"),
     ("task.offline_filter_hz=700", "task.offline_filter_hz: 700 Hz is not below"),
+    ("task.duration_s=2.0", "task.duration_s: 2 s is shorter than the 2.01 s 001's offline "
+                            "evaluation needs"),
+    ("device.model=redundant_7dof", "the device model is chosen in the protocol"),
 ])
 def test_bad_chirps_get_one_line_and_exit_2(override, fragment, capsys) -> None:
     assert main(["validate", str(TRANSPARENCY_PROTOCOL), "--set", override]) == 2
     err = capsys.readouterr().err
     assert fragment in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_an_arm_of_other_than_three_joints_is_refused(write_protocol, capsys) -> None:
+    text = TRANSPARENCY_PROTOCOL.read_text().replace("model: phantom_premium ",
+                                                     "model: redundant_7dof ")
+    text = text.replace("[0.3, 0.3, 0.3]", "[0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]")
+    text = text.replace("[0.01, 0.01, 0.005]", "[0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01]")
+    assert main(["validate", str(write_protocol(text))]) == 2
+    err = capsys.readouterr().err
+    assert "device.model: redundant_7dof has 7 joints; the chirp test records and evaluates " \
+           "three" in err and len(err.strip().splitlines()) == 1, err
 
 
 def test_a_stage_that_needs_a_force_sensor_is_refused_in_a_task_without_one(capsys) -> None:

@@ -16,21 +16,21 @@ STATE_FIELDS: tuple[tuple[str, str], ...] = (
     ("position_m", "Handle displacement from its start along the chirp's direction (true), m"),
     ("cancellation_force_n", "Handle force of the compensation stages' torques along the "
                              "chirp's direction, N"),
-    ("estimate_error", "Torque error of the adaptive estimate relative to the true parameters' "
+    ("estimate_error_1", "Torque error of the adaptive estimate relative to the true parameters' "
                        "torque over the arm's reference states (NaN without the stage)"),
-    ("damping_estimate_1", "Adaptive estimate of joint 1's damping and friction, N m s/rad"),
-    ("damping_estimate_2", "Adaptive estimate of joint 2's damping and friction, N m s/rad"),
-    ("damping_estimate_3", "Adaptive estimate of joint 3's damping and friction, N m s/rad"),
-    ("stiffness_estimate_1", "Adaptive estimate of joint 1's stiffness, N m/rad"),
-    ("stiffness_estimate_2", "Adaptive estimate of joint 2's stiffness, N m/rad"),
-    ("stiffness_estimate_3", "Adaptive estimate of joint 3's stiffness, N m/rad"),
-    *((f"encoder_angle_{j}", f"Encoder angle of device joint {j}, rad") for j in (1, 2, 3)),
-    *((f"motor_torque_{j}", f"Motor torque of device joint {j} applied from this sample to the "
+    ("damping_estimate_1_n_m_s_per_rad", "Adaptive estimate of joint 1's damping and friction, N m s/rad"),
+    ("damping_estimate_2_n_m_s_per_rad", "Adaptive estimate of joint 2's damping and friction, N m s/rad"),
+    ("damping_estimate_3_n_m_s_per_rad", "Adaptive estimate of joint 3's damping and friction, N m s/rad"),
+    ("stiffness_estimate_1_n_m_per_rad", "Adaptive estimate of joint 1's stiffness, N m/rad"),
+    ("stiffness_estimate_2_n_m_per_rad", "Adaptive estimate of joint 2's stiffness, N m/rad"),
+    ("stiffness_estimate_3_n_m_per_rad", "Adaptive estimate of joint 3's stiffness, N m/rad"),
+    *((f"encoder_angle_{j}_rad", f"Encoder angle of device joint {j}, rad") for j in (1, 2, 3)),
+    *((f"motor_torque_{j}_n_m", f"Motor torque of device joint {j} applied from this sample to the "
                             "next (saturated), N m") for j in (1, 2, 3)),
-    *((f"stage_torque_{j}", f"Torque of the controller chain's stages on device joint {j} "
+    *((f"stage_torque_{j}_n_m", f"Torque of the controller chain's stages on device joint {j} "
                             "(the command without the environment's force), N m")
       for j in (1, 2, 3)),
-    *((f"sensor_force_{a}", f"Force of the handle on the hand along world {a}, as the sensor "
+    *((f"sensor_force_{a}_n", f"Force of the handle on the hand along world {a}, as the sensor "
                             "reads it, N") for a in "xyz"),
 )
 """Per-sample fields of the arm state topic, with units (joints 1-3: the device's first three

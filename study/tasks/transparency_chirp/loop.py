@@ -29,6 +29,8 @@ from study.tasks.transparency_chirp.params import TransparencyChirpParams
 __all__ = ["simulate", "transparency_measures"]
 
 _ESCAPE_M = 0.3  # a handle this far from its start has diverged
+_UNITS = {"damping": "n_m_s_per_rad", "stiffness": "n_m_per_rad"}
+"""Unit endings of the recorded joint estimates."""
 _GRIP_STEPS = 2
 """Steps per controller period at which the grip's force is evaluated again (the motors' torque
 held). The grip is a spring and damper of the hand, not a sampled force: holding it over a step
@@ -93,19 +95,19 @@ def simulate(params: TransparencyChirpParams, participant, rng: np.random.Genera
         out["position_m"][k] = (x - x0) @ u
         out["cancellation_force_n"][k] = (np.asarray(command.force_map) @ command.tau) @ u
         for j in range(min(device.n, 3)):
-            out[f"encoder_angle_{j + 1}"][k] = q_m[j]
-            out[f"motor_torque_{j + 1}"][k] = tau[j]
-            out[f"stage_torque_{j + 1}"][k] = command.tau[j]
+            out[f"encoder_angle_{j + 1}_rad"][k] = q_m[j]
+            out[f"motor_torque_{j + 1}_n_m"][k] = tau[j]
+            out[f"stage_torque_{j + 1}_n_m"][k] = command.tau[j]
         for a, axis in enumerate("xyz"):
-            out[f"sensor_force_{axis}"][k] = f_m[a]
+            out[f"sensor_force_{axis}_n"][k] = f_m[a]
         if adaptive is not None:
             beta = adaptive.estimate
-            out["estimate_error"][k] = reg.torque_error(beta, truth)
+            out["estimate_error_1"][k] = reg.torque_error(beta, truth)
             for j, joint in enumerate(joints):
                 for kind in ("damping", "stiffness"):
                     i = names.get(f"{kind}.{joint}")
                     if i is not None:
-                        out[f"{kind}_estimate_{j + 1}"][k] = beta[i]
+                        out[f"{kind}_estimate_{j + 1}_{_UNITS[kind]}"][k] = beta[i]
         h = period / _GRIP_STEPS
         for _ in range(_GRIP_STEPS):
             f_step, _ = _grip_force(device, x0, grip_k, grip_b, h / 2.0)
@@ -125,7 +127,7 @@ def simulate(params: TransparencyChirpParams, participant, rng: np.random.Genera
             band_hz=(task.start_hz, task.end_hz), resolution_hz=task.resolution_hz).bandwidth_hz
         measures["offline_estimate_error"] = offline.torque_error
     if adaptive is not None:
-        measures["estimate_error"] = float(out["estimate_error"][-1])
+        measures["estimate_error"] = float(out["estimate_error_1"][-1])
         measures["estimate_run_error"] = _run_error(reg, adaptive.estimate, truth, out, period)
     measures["max_displacement_m"] = float(np.nanmax(np.abs(out["position_m"])))
     return TrialRecord(status, ctrl.period_ns, out, measures)
@@ -137,7 +139,7 @@ def _run_error(reg, estimate: np.ndarray, truth: np.ndarray, samples, period_s: 
     Savitzky-Golay filter over 31 samples): the estimate's error where it was used."""
     from scipy.signal import savgol_filter
 
-    q = np.column_stack([samples[f"encoder_angle_{j}"] for j in range(1, reg.n + 1)])
+    q = np.column_stack([samples[f"encoder_angle_{j}_rad"] for j in range(1, reg.n + 1)])
     q = q[np.isfinite(q).all(axis=1)]
     if len(q) < 31:
         return math.nan
@@ -155,12 +157,6 @@ def transparency_measures(samples, rate_hz: float, task) -> dict[str, float]:
     est = estimate_transparency(d, m, rate_hz, band_hz=(task.start_hz, task.end_hz),
                                 resolution_hz=task.resolution_hz)
 
-    def gain_db(f: float) -> float:
-        g = abs(est.at(f))
-        if not (est.band_hz[0] <= f <= est.band_hz[1] and g > 0.0):
-            return math.nan
-        return 20.0 * math.log10(g)
-
     return {"bandwidth_hz": est.bandwidth_hz, "within_band": float(est.within_band),
-            "gain_db_at_10hz": gain_db(10.0), "gain_db_at_30hz": gain_db(30.0),
+            "gain_db_at_10hz": est.gain_db(10.0), "gain_db_at_30hz": est.gain_db(30.0),
             "rms_force_error_n": float(np.sqrt(np.mean((d - m) ** 2)))}

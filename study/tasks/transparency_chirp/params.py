@@ -58,6 +58,12 @@ class TransparencyChirpTask(BaseModel):
             raise KeyProblem("duration_s", f"{self.duration_s:g} s holds fewer than two "
                                            f"segments of 1/resolution_hz = "
                                            f"{1.0 / self.resolution_hz:g} s")
+        from study.stability.cancellation import MIN_DURATION_S
+
+        if self.duration_s < MIN_DURATION_S:
+            raise KeyProblem("duration_s", f"{self.duration_s:g} s is shorter than the "
+                                           f"{MIN_DURATION_S:g} s 001's offline evaluation "
+                                           "needs")
         return self
 
     @property
@@ -95,5 +101,9 @@ class TransparencyChirpParams(BaseModel):
             raise KeyProblem("task.end_hz", f"{self.task.end_hz:g} Hz is not below the Nyquist "
                                             f"frequency {nyquist:g} Hz of controller.rate_hz "
                                             f"{ctrl.rate_hz:g}")
+        if len(self.device.joints) != 3:
+            raise KeyProblem("device.model", f"{self.device.model} has "
+                                             f"{len(self.device.joints)} joints; the chirp test "
+                                             "records and evaluates three (001's PHANTOM)")
         self.controller.check_device(self.device)
         return self

@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from study.devices.one_dof import OneDofDevice
-from study.environments.contract import Plant
 from study.environments.registry import environment_spec
 from study.participants.perception import wall_features
 from study.participants.synthetic import SyntheticParticipant
@@ -52,9 +51,7 @@ def simulate(params: TrialParams, participant: SyntheticParticipant,
     device = OneDofDevice(params.device, period_s, ctrl.velocity_filter_hz, traits["hand_mass"],
                           traits["hand_damping"], traits["hand_stiffness"])
     spec = environment_spec(params.environment.type)
-    plant = Plant(params.device.mass + traits["hand_mass"],
-                  params.device.damping + traits["hand_damping"])
-    wall = spec.build(params.environment, period_s, plant)
+    wall = spec.build(params.environment, period_s)
     device.reset(task.start)
     wall.reset(task.start)
     wall_x = params.environment.position

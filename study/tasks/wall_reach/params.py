@@ -64,6 +64,12 @@ class TrialParams(BaseModel):
                                         f"(device.travel: |x| < {travel} m)")
         check_sampling(self.controller.rate_hz, self.task.time_limit_s, MOVEMENT_RATE_HZ,
                        "the participant's reach must be sampled")
+        check_rate = getattr(self.environment, "check_rate", None)  # an environment with timing
+        if check_rate is not None:
+            try:
+                check_rate(self.controller.rate_hz)
+            except KeyProblem as problem:
+                raise KeyProblem(f"environment.{problem.key}", problem.message) from None
         return self
 
 

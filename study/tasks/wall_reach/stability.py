@@ -1,32 +1,27 @@
-"""The predicted passivity of a wall-reach trial's wall (``study plan --stability``)."""
+"""The predicted passivity of a wall-reach trial's environment (``study plan --stability``)."""
 
 from __future__ import annotations
 
-from study.stability import passivity_margin, wall_impedance
+from study.stability import passivity_margin
 from study.tasks.wall_reach.params import TrialParams
 
 __all__ = ["margins"]
 
 
 def margins(params: TrialParams, hand_damping: float = 0.0) -> dict[str, float]:
-    """Colgate's margin of the wall the device renders, N s/m: ``{"wall": margin}``, with
-    ``hand_damping`` (N s/m) added to the device's when a hand holds the handle.
-
-    Without a coupling the wall is ``K + B (1 - 1/z) / T`` and the margin is
-    ``b - K T/2 - |B|``. With a spring-damper coupling ``(K_c, B_c)`` between handle and wall
-    the device renders the two in series, ``H_c H_w / (H_c + H_w)`` (each sampled as the wall is;
-    the massless proxy between them), which is what the margin is taken of.
+    """Colgate's margin of each impedance the environment renders, N s/m (``{"wall": margin}``
+    for the wall; one per regime, ``{"A": ..., "B": ...}``, for 002's switched environments),
+    with ``hand_damping`` (N s/m) added to the device's when a hand holds the handle. The
+    impedances come from the environment's registry record
+    (:mod:`study.environments.impedances`); an environment that declares none predicts none.
     """
-    T = params.controller.period_s
-    env = params.environment
-    wall = wall_impedance(env.stiffness, env.damping, T)
-    if env.coupling is None:
-        rendered = wall
-    else:
-        coupling = wall_impedance(env.coupling.stiffness, env.coupling.damping, T)
+    from study.environments.registry import environment_spec
+    from study.plugins import resolve
 
-        def rendered(z):
-            hw, hc = wall(z), coupling(z)
-            total = hw + hc
-            return hw * hc / (total + (total == 0))  # both zero: nothing rendered
-    return {"wall": passivity_margin(params.device.damping + hand_damping, T, rendered)}
+    spec = environment_spec(params.environment.type)
+    if spec.impedances is None:
+        return {}
+    T = params.controller.period_s
+    rendered = resolve(spec.impedances)(params.environment, T)
+    b = params.device.damping + hand_damping
+    return {label: passivity_margin(b, T, h) for label, h in rendered.items()}
