@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from study.protocol.load import Protocol
     from study.protocol.schedule import PlannedTrial
 
-__all__ = ["LOCK_FILE", "REPLACED_FOLDER", "RunLock", "PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "RESERVED_COLUMNS", "PROTOCOL_FILE",
+__all__ = ["load_run_protocol", "LOCK_FILE", "REPLACED_FOLDER", "RunLock", "PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "RESERVED_COLUMNS", "PROTOCOL_FILE",
            "PLAN_FILE", "MANIFEST_FILE", "TRIALS_FILE", "trial_columns", "recording_path",
            "session_recording", "atomic_write", "csv_line", "read_trial_rows", "load_trials"]
 
@@ -241,3 +241,19 @@ class RunLock:
         if self._fd is not None:
             os.close(self._fd)  # closing the descriptor releases the lock
             self._fd = None
+
+
+def load_run_protocol(folder: Path) -> "Protocol":
+    """The protocol a run folder was run with: its ``protocol.yaml`` with the participant count,
+    seed and ``--set`` overrides its manifest records."""
+    import json
+
+    from study.protocol.load import load_protocol
+
+    try:
+        manifest = json.loads((Path(folder) / MANIFEST_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise RunFolderError(f"{folder}: {MANIFEST_FILE} cannot be read ({exc})") from None
+    return load_protocol(Path(folder) / PROTOCOL_FILE, participants=manifest.get("participants"),
+                         seed=manifest.get("seed"),
+                         overrides=tuple(manifest.get("overrides") or ()))

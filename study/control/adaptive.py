@@ -76,7 +76,6 @@ class RecursiveLeastSquares:
         self.information = self._prior_information.copy()
         self.vector = self._prior_vector.copy()
         self.estimate = np.array(initial, dtype=float)
-        self.updates = 0
 
     @property
     def covariance(self) -> np.ndarray:
@@ -97,7 +96,6 @@ class RecursiveLeastSquares:
         vec += renew * self._prior_vector
         vec += phi.T @ y
         self.estimate = cho_solve(cho_factor(info), vec)
-        self.updates += 1
 
 
 class _StateVariableFilter:
@@ -176,8 +174,6 @@ class AdaptiveCancellation(_Batched):
         self._last_q = np.zeros((trials, n))
         self._last_sensed = np.zeros((trials, n))
         self._last_tau = np.zeros((trials, n))
-        self.torque = np.zeros((trials, n))
-        """The feed-forward torques of the last tick, N m."""
         self.reset()
 
     def reset(self) -> None:
@@ -190,7 +186,7 @@ class AdaptiveCancellation(_Batched):
                      for prior, c, lam in zip(self._priors, self.configs, self._forgetting)]
         self._ticks = 0
         for a in (self._previous_qd, self._qdd, self._last_q, self._last_sensed,
-                  self._last_tau, self.torque):
+                  self._last_tau):
             a.fill(0.0)
 
     @property
@@ -234,5 +230,4 @@ class AdaptiveCancellation(_Batched):
             beta = rls.estimate / self._scale
             static = reg.base(q, self._zero, self._zero) @ beta
             dynamic = reg.base(q, qd, self._qdd[i]) @ beta - static
-            self.torque[i] = self._gain[i] * dynamic + self._static_gain[i] * static
-            w.tau[i] += self.torque[i]
+            w.tau[i] += self._gain[i] * dynamic + self._static_gain[i] * static

@@ -7,9 +7,9 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-from scipy.linalg import expm
 
 from study.stability.passivity import wall_impedance
+from study.stability.switching import environment_step
 
 __all__ = ["virtual_wall", "switched_environment"]
 
@@ -41,11 +41,7 @@ def switched_environment(config, period_s: float) -> dict[str, Impedance]:
     out = {}
     for label, env in (("A", config.a), ("B", config.b)):
         c = 1.0 / (1.0 + env.B1 / config.coupling_damping)
-        big = np.zeros((3, 3))
-        big[:2, :2] = [[-env.K / env.B2, -env.K], [1.0 / env.M, -env.B3 / env.M]]
-        big[0, 2] = env.K
-        m = expm(big * period_s)
-        a, g = m[:2, :2], m[:2, 2]
+        a, g = environment_step(env, period_s)
         # z_{k+1} = (a - g c/b* e1') z_k + g c v_k; F_k = (1 - B1 c / b*) x2_k + B1 c v_k
         a_v = a - np.outer(g, [c / config.coupling_damping, 0.0])
         b_v = g * c

@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from study.environments.switched_config import SwitchedEnvironmentConfig
-from study.stability.switching import Environment002, SwitchScheduler
+from study.stability.switching import Environment002, SwitchScheduler, environment_step
 
 __all__ = ["SwitchedEnvironment"]
 
@@ -43,19 +43,11 @@ class SwitchedEnvironment:
     """
 
     def __init__(self, config: SwitchedEnvironmentConfig, period_s: float) -> None:
-        from scipy.linalg import expm
-
         self.config = config
         self.period_s = period_s
         self._envs = [_environment(config.a), _environment(config.b)]
         self._energy = [np.diag([0.5 / e.K, 0.5 * e.M]) for e in self._envs]
-        self._steps = []
-        for e in self._envs:  # z = (x2, x3): z' = F z + g y, exact with y held (zero-order hold)
-            big = np.zeros((3, 3))
-            big[:2, :2] = [[-e.K / e.B2, -e.K], [1.0 / e.M, -e.B3 / e.M]]
-            big[0, 2] = e.K
-            m = expm(big * period_s)
-            self._steps.append((m[:2, :2], m[:2, 2]))
+        self._steps = [environment_step(e, period_s) for e in self._envs]
         self.proxy_m = math.nan
         self.reset(0.0)
 

@@ -24,11 +24,8 @@ import numpy as np
 
 from study.errors import StudyError
 
-__all__ = ["OfflineCancellation", "offline_cancellation", "OFFLINE_FIELDS", "MIN_DURATION_S"]
+__all__ = ["OfflineCancellation", "offline_cancellation", "MIN_DURATION_S"]
 
-OFFLINE_FIELDS = ("encoder_angle_{j}_rad", "motor_torque_{j}_n_m", "stage_torque_{j}_n_m",
-                  "sensor_force_{a}_n", "measured_force_n")
-"""Fields of a recording the evaluation reads (``j`` a joint 1-3, ``a`` an axis x, y, z)."""
 _EDGE_S = 0.5  # s left out at each end: the zero-phase filter's start-up and run-out
 MIN_DURATION_S = 4 * _EDGE_S + 0.01
 """The shortest recording the evaluation takes, s (its edges left out twice over, and a few
@@ -81,7 +78,9 @@ def offline_cancellation(samples: Mapping[str, np.ndarray], rate_hz: float, devi
     Parameters
     ----------
     samples : mapping of str to numpy.ndarray
-        The trial's recorded fields (:data:`OFFLINE_FIELDS`).
+        The trial's recorded fields: ``encoder_angle_J_rad``, ``motor_torque_J_n_m`` and
+        ``stage_torque_J_n_m`` of joints 1-3, ``sensor_force_A_n`` of x, y, z and
+        ``measured_force_n`` (task ``transparency_chirp``).
     rate_hz : float
         Controller rate, Hz.
     device : ArmDevice

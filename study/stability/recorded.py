@@ -9,7 +9,6 @@ condition) when the recording lies in a run folder, or given by the caller.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -77,15 +76,9 @@ def recordings_of(path: str | Path) -> tuple[list[Path], Path | None]:
 
 def _chirp_bands(folder: Path) -> dict[str, tuple[float, float]]:
     """``condition -> (start_hz, end_hz)`` of a run folder's protocol."""
-    from study.protocol.load import load_protocol
+    from study.run_folder import load_run_protocol
 
-    manifest = {}
-    try:
-        manifest = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        pass
-    protocol = load_protocol(folder / "protocol.yaml",
-                             overrides=tuple(manifest.get("overrides") or ()))
+    protocol = load_run_protocol(folder)
     bands = {}
     for condition in protocol.conditions:
         task = protocol.trial_params(condition).task

@@ -35,7 +35,7 @@ import numpy as np
 from study.errors import StudyError
 
 __all__ = ["Environment002", "ENVIRONMENT_A", "ENVIRONMENT_B", "EXAMPLE_002", "SwitchedRun",
-           "SwitchScheduler", "closed_loop", "check_switching", "simulate_switched_environments",
+           "SwitchScheduler", "closed_loop", "environment_step", "check_switching", "simulate_switched_environments",
            "GUARDS", "POLICIES"]
 
 GUARDS = ("none", "passive_hybrid")
@@ -76,6 +76,19 @@ def closed_loop(env: Environment002, m: float = EXAMPLE_002["m"], b: float = EXA
     return np.vstack([-(b / m) * np.array([1.0, 0.0, 0.0]) + u_top / m,
                       np.array([0.0, -env.K / env.B2, -env.K]) + env.K * y_top,
                       np.array([0.0, 1.0 / env.M, -env.B3 / env.M])])
+
+
+def environment_step(env: Environment002, period_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The environment's own states ``z = (x2, x3)`` driven by the coupled velocity ``y``, held
+    over a period: ``z(k+1) = F z(k) + g y(k)`` (exact; ``z' = [[-K/B2, -K], [1/M, -B3/M]] z +
+    [K, 0] y``, 002's Eq. 6). Returns ``(F, g)``."""
+    from scipy.linalg import expm
+
+    big = np.zeros((3, 3))
+    big[:2, :2] = [[-env.K / env.B2, -env.K], [1.0 / env.M, -env.B3 / env.M]]
+    big[0, 2] = env.K
+    m = expm(big * period_s)
+    return m[:2, :2], m[:2, 2]
 
 
 @dataclass(frozen=True)

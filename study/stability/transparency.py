@@ -104,17 +104,6 @@ class TransparencyEstimate:
         return complex(np.interp(frequency_hz, f, self.response.real)
                        + 1j * np.interp(frequency_hz, f, self.response.imag))
 
-    def summary(self) -> dict[str, float | bool | str]:
-        """The numbers a table or ``--json`` shows."""
-        low = self.trusted
-        first = float(self.frequency_hz[low][0]) if low.any() else math.nan
-        return {"bandwidth_hz": self.bandwidth_hz, "within_band": self.within_band,
-                "left_by": self.direction, "band_low_hz": self.band_hz[0],
-                "band_high_hz": self.band_hz[1], "first_trusted_hz": first,
-                "trusted_fraction": float(low.sum() / max(1, np.count_nonzero(
-                    (self.frequency_hz >= self.band_hz[0])
-                    & (self.frequency_hz <= self.band_hz[1]))))}
-
 
 def linear_chirp(t_s: np.ndarray, amplitude: float, f0_hz: float, f1_hz: float,
                  duration_s: float) -> np.ndarray:

@@ -181,3 +181,13 @@ def test_study_plan_predicts_both_regimes(capsys) -> None:
     assert main(["plan", str(PROTOCOL), "--stability"]) == 0
     out = capsys.readouterr().out
     assert "A, device" in out and "B, device" in out  # one column per regime
+
+
+def test_the_regimes_margins_are_the_readmes() -> None:
+    """The README's numbers: Colgate's margin of A and B on the 1-DOF device alone (0.5 N s/m)."""
+    from study.environments.impedances import switched_environment
+    from study.stability import passivity_margin
+
+    rendered = switched_environment(_config(), 1e-3)
+    assert passivity_margin(0.5, 1e-3, rendered["A"]) == pytest.approx(0.36, abs=0.005)
+    assert passivity_margin(0.5, 1e-3, rendered["B"]) == pytest.approx(0.32, abs=0.005)

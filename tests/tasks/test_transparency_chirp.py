@@ -169,3 +169,21 @@ def test_a_transparency_run_reports_bandwidth_per_condition(tmp_path, capsys) ->
     assert rows["adaptive"]["extension"] > 1.2
     assert (out / "bandwidth.csv").read_text().startswith("condition,n,bandwidth_hz")
     assert (out / "figures" / "transparency.png").stat().st_size > 10_000
+
+
+def test_001s_offline_bandwidth_follows_the_filters_cut_off() -> None:
+    """The README's reading of 001's offline evaluation: its bandwidth is set by the zero-phase
+    filter's cut-off (about 0.88 of it), not by the device."""
+    from study.stability.cancellation import offline_cancellation
+
+    params, record = _run("none")
+    device = ArmDevice(params.device, None)
+    ratios = []
+    for cutoff in (30.0, 50.0):
+        result = offline_cancellation(record.samples, 1000.0, device, params.task.unit_direction,
+                                      filter_hz=cutoff)
+        bandwidth = estimate_transparency(record.samples["desired_force_n"],
+                                          result.compensated_force, 1000.0,
+                                          band_hz=(0.0, 66.0)).bandwidth_hz
+        ratios.append(bandwidth / cutoff)
+    assert all(0.8 < r < 0.95 for r in ratios), ratios

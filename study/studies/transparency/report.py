@@ -161,20 +161,16 @@ def _figure(folder: Path, reference: str, path: Path) -> None:
 def _offline_curves(folder: Path, trials) -> list:
     """001's offline compensated ``G_T`` of each of ``trials`` (recomputed from the recording
     with the trial's device and chirp direction)."""
-    import json
-
     from study.devices.arm import ArmDevice
-    from study.protocol.load import load_protocol
     from study.recording import read_topics
+    from study.run_folder import load_run_protocol
     from study.stability.cancellation import offline_cancellation
     from study.stability.recorded import RecordedTrial
     from study.stability.transparency import estimate_transparency
 
     if not trials:
         return []
-    manifest = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
-    protocol = load_protocol(folder / PROTOCOL_FILE,
-                             overrides=tuple(manifest.get("overrides") or ()))
+    protocol = load_run_protocol(folder)
     condition = next(c for c in protocol.conditions if c.name == trials[0].condition)
     params = protocol.trial_params(condition)
     device = ArmDevice(params.device, None)

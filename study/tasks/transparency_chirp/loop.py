@@ -38,14 +38,10 @@ of length h would delay it by h / 2 (a negative damping ``k h / 2``), so each st
 force of the step's midpoint, predicted from the handle's velocity."""
 
 
-def _grip_force(device: ArmDevice, x0: np.ndarray, stiffness: float, damping: float,
-                ahead_s: float = 0.0):
-    """The grip's force on the hand (N, world axes) ``ahead_s`` after the arm's current state
-    (extrapolated at its velocity), and the handle's position now."""
+def _handle_motion(device: ArmDevice) -> tuple[np.ndarray, np.ndarray]:
+    """The handle's true position (m) and velocity (m/s), world axes."""
     q = device.q
-    x = device.handle_position(q)
-    v = device.handle_jacobian(q) @ device.qd
-    return stiffness * (x + v * ahead_s - x0) + damping * v, x
+    return device.handle_position(q), device.handle_jacobian(q) @ device.qd
 
 
 def _adaptive(chain: ControllerChain):
@@ -82,7 +78,8 @@ def simulate(params: TransparencyChirpParams, participant, rng: np.random.Genera
     status = "ok"
     for k in range(n):
         q_m, qd_m = device.sample()
-        f_true, x = _grip_force(device, x0, grip_k, grip_b)
+        x, v = _handle_motion(device)
+        f_true = grip_k * (x - x0) + grip_b * v  # the grip's force on the hand
         f_m = np.round(f_true / resolution) * resolution if resolution > 0.0 else f_true
         command = chain.compute(q_m, qd_m, sensed_force=f_m, applied_torque=tau_applied)
         x_h = np.asarray(command.handle_position)
@@ -109,9 +106,10 @@ def simulate(params: TransparencyChirpParams, participant, rng: np.random.Genera
                     if i is not None:
                         out[f"{kind}_estimate_{j + 1}_{_UNITS[kind]}"][k] = beta[i]
         h = period / _GRIP_STEPS
-        for _ in range(_GRIP_STEPS):
-            f_step, _ = _grip_force(device, x0, grip_k, grip_b, h / 2.0)
-            device.step(tau, -f_step, h)
+        for step in range(_GRIP_STEPS):
+            if step:  # the sample's motion serves the first step
+                x, v = _handle_motion(device)
+            device.step(tau, -(grip_k * (x + v * (h / 2.0) - x0) + grip_b * v), h)
         tau_applied = tau
         if device.diverged or not np.linalg.norm(device.handle_position() - x0) < _ESCAPE_M:
             status, n = "unstable", k + 1
