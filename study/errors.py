@@ -16,6 +16,7 @@ __all__ = [
     "DataError",
     "RunFolderError",
     "RecordingError",
+    "LogError",
     "PluginError",
     "MachineError",
     "ENVIRONMENT_ERRNOS",
@@ -67,6 +68,11 @@ class RunFolderError(StudyError, FileExistsError):
 
 class RecordingError(StudyError, OSError):
     """A recording file cannot be read or repaired."""
+
+
+class LogError(StudyError, ValueError):
+    """A log of a participant (a recording or a CSV file) cannot be replayed: the message names
+    the file and the problem."""
 
 
 class PluginError(StudyError, ImportError):

@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from study.protocol.load import Protocol
     from study.protocol.schedule import PlannedTrial
 
-__all__ = ["load_run_protocol", "LOCK_FILE", "REPLACED_FOLDER", "RunLock", "PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "RESERVED_COLUMNS", "PROTOCOL_FILE",
+__all__ = ["load_run_protocol", "LOCK_FILE", "REPLACED_FOLDER", "RunLock", "PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "RESERVED_COLUMNS", "PARTICIPANT_KIND_COLUMN", "PROTOCOL_FILE",
            "PLAN_FILE", "MANIFEST_FILE", "TRIALS_FILE", "trial_columns", "recording_path",
            "session_recording", "atomic_write", "csv_line", "read_trial_rows", "load_trials"]
 
@@ -56,15 +56,22 @@ PLAN_COLUMNS_OF_TRIAL: tuple[str, ...] = ("participant", "session", "block", "tr
 OUTCOME_COLUMNS: tuple[str, ...] = ("seed", "status", "duration_s")
 """The columns after the factors' levels: the trial's seed, how it ended and how long it
 simulated (s)."""
-RESERVED_COLUMNS: tuple[str, ...] = (*PLAN_COLUMNS_OF_TRIAL, *OUTCOME_COLUMNS, "samples", "kind")
+PARTICIPANT_KIND_COLUMN = "participant_kind"
+"""The column that tells logged from synthetic participants (only in a run that has both
+kinds or logged ones)."""
+RESERVED_COLUMNS: tuple[str, ...] = (*PLAN_COLUMNS_OF_TRIAL, *OUTCOME_COLUMNS, "samples", "kind",
+                                     PARTICIPANT_KIND_COLUMN)
 """Columns of ``trials.csv`` that factor, question and measure names may not take."""
 
 
 def trial_columns(protocol: Protocol) -> list[str]:
     """Columns of ``trials.csv`` for ``protocol``, in order: the plan's identification, ``kind``
-    for a protocol with reference trials, the factors' levels, the seed, status and simulated
+    for a protocol with reference trials, ``participant_kind`` (``logged`` or ``synthetic``)
+    for one with logged participants, the factors' levels, the seed, status and simulated
     duration, one column per question, the task's measures and the sample count."""
     kind = ["kind"] if protocol.spec.trial.reference != "none" else []
+    if protocol.logged:
+        kind.append(PARTICIPANT_KIND_COLUMN)
     return [*PLAN_COLUMNS_OF_TRIAL, *kind, *protocol.factors, *OUTCOME_COLUMNS,
             *(q.name for q in protocol.questions), *protocol.measures, "samples"]
 

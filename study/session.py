@@ -22,10 +22,11 @@ from study.protocol.load import Protocol
 from study.protocol.plan import condition_label
 from study.protocol.schedule import TRAITS_STREAM, PlannedTrial, seed_sequence
 from study.recording import SessionWriter, copy_messages
-from study.run_folder import recording_path
+from study.run_folder import PARTICIPANT_KIND_COLUMN, recording_path
 from study.tasks.result import TrialRecord, TrialResult, answer_trial
 
-__all__ = ["SessionJob", "trial_row", "draw_participant", "answer", "run_planned_trial",
+__all__ = ["SessionJob", "trial_row", "draw_participant", "participant_kind", "performer",
+           "answer", "run_planned_trial",
            "run_real_trials", "run_planned_trials", "simulate_trials", "run_session",
            "BATCH_TRIALS"]
 
@@ -54,24 +55,48 @@ class SessionJob:
 
 
 def draw_participant(protocol: Protocol, index: int) -> Any:
-    """Participant ``index`` of the protocol's population (its own generator), an instance of
-    the protocol's participant model (``participants.model`` for its task)."""
+    """Participant ``index`` of the study: a logged one for the first indices when the protocol
+    has ``participants.logged`` (answering through a participant of the protocol's model), else
+    one drawn from the protocol's population (its own generator), an instance of the protocol's
+    participant model (``participants.model`` for its task)."""
     rng = np.random.default_rng(seed_sequence(protocol.spec.seed, index, TRAITS_STREAM))
-    return protocol.participant_model.model.draw(protocol.spec.participants.population,
-                                                 list(protocol.questions), rng)
+    drawn = protocol.participant_model.model.draw(protocol.spec.participants.population,
+                                                  list(protocol.questions), rng)
+    cast = protocol.logged
+    if cast is None or index >= len(cast):
+        return drawn
+    from study.participants.registry import logged_spec
+
+    return logged_spec(protocol.task.name).model.from_log(
+        cast.people[index], protocol.spec.participants.logged, drawn,
+        cast.ratings_from_log[index])
+
+
+def participant_kind(participant: Any) -> str:
+    """``logged`` or ``synthetic``: the ``participant_kind`` of a participant."""
+    return getattr(participant, "kind", "synthetic")
+
+
+def performer(participant: Any, planned: PlannedTrial) -> Any:
+    """The participant as they perform ``planned`` (a logged one replays that trial's log)."""
+    bind = getattr(participant, "for_trial", None)
+    return participant if bind is None else bind(planned.trial)
 
 
 def _number(value: float) -> str:
     return repr(float(value)) if math.isfinite(value) else ""
 
 
-def trial_row(protocol: Protocol, planned: PlannedTrial, result: TrialResult) -> dict[str, str]:
-    """The ``trials.csv`` row of a finished trial, every value as text."""
+def trial_row(protocol: Protocol, planned: PlannedTrial, result: TrialResult,
+              kind: str = "synthetic") -> dict[str, str]:
+    """The ``trials.csv`` row of a finished trial, every value as text (``kind``: the
+    participant's, written for a protocol with logged participants)."""
     row = {
         "participant": planned.participant, "session": str(planned.session),
         "block": str(planned.block), "trial": str(planned.trial),
         "repetition": str(planned.repetition), "condition": condition_label(planned),
         **({"kind": planned.kind} if protocol.spec.trial.reference != "none" else {}),
+        **({PARTICIPANT_KIND_COLUMN: kind} if protocol.logged is not None else {}),
         **{f: planned.level(f) for f in protocol.factors},
         "seed": str(planned.seed), "status": result.status,
         "duration_s": _number(result.duration_s),
@@ -96,6 +121,10 @@ def _session_metadata(job: SessionJob, participant: Any) -> dict[str, str]:
     }
     meta.update({f"trait.{k}": repr(v) for k, v in participant.traits.items()})
     meta.update({f"bias.{k}": repr(v) for k, v in participant.biases.items()})
+    if job.protocol.logged is not None:
+        describe = getattr(participant, "metadata", None)
+        meta.update(describe() if describe is not None
+                    else {"participant_kind": participant_kind(participant)})
     return meta
 
 
@@ -164,6 +193,7 @@ def run_planned_trial(protocol: Protocol, participant: Any, questions: list,
     """
     task = protocol.task
     simulate = task.simulator()
+    participant = performer(participant, planned)
     rng = np.random.default_rng(planned.seed)
     if planned.kind == "real":
         record = simulate(protocol.reference_params(), participant, rng, kind="real")
@@ -237,7 +267,7 @@ def run_planned_trials(protocol: Protocol, participant: Any, questions: list,
     task = protocol.task
     results, virtual = run_real_trials(protocol, participant, questions, planned, reference)
     simulate_batch = task.batch_simulator()
-    if simulate_batch is not None and virtual:
+    if simulate_batch is not None and virtual and not hasattr(participant, "for_trial"):
         rngs = [np.random.default_rng(t.seed) for _, t, _ in virtual]
         records = simulate_batch([protocol.trial_params(t.condition) for _, t, _ in virtual],
                                  participant, rngs,
@@ -292,7 +322,7 @@ def run_session(job: SessionJob, report: Callable[[dict[str, str]], None]) -> No
                                _event(planned, "trial_end", protocol, result))
             writer.end_trial()
             offset_ns += result.n_samples * period
-            row = trial_row(protocol, planned, result)
+            row = trial_row(protocol, planned, result, participant_kind(participant))
             if i < len(job.expected):
                 _check_rebuilt(job, planned, row, job.expected[i])
             else:

@@ -130,7 +130,8 @@ class OneDofDevice:
         limit = self.config.force_limit
         return limit if force_n > limit else -limit if force_n < -limit else force_n
 
-    def step(self, motor_force_n: float, hand_target_m: float, hand_target_velocity_m_s: float) -> float:
+    def step(self, motor_force_n: float, hand_target_m: float, hand_target_velocity_m_s: float,
+             hand_push_n: float = 0.0) -> float:
         """Advance the continuous plant by one period with inputs held.
 
         Parameters
@@ -139,6 +140,9 @@ class OneDofDevice:
             Motor force after saturation, held over the period, N.
         hand_target_m, hand_target_velocity_m_s : float
             Equilibrium point of the hand impedance and its velocity, held over the period.
+        hand_push_n : float
+            Force the hand adds beyond its impedance, held over the period, N (a force-driven
+            hand: its impedance is then 0).
 
         Returns
         -------
@@ -148,7 +152,7 @@ class OneDofDevice:
         """
         p = self.plant
         u = (motor_force_n + self.hand_stiffness * hand_target_m
-             + self.hand_damping * hand_target_velocity_m_s)
+             + self.hand_damping * hand_target_velocity_m_s + hand_push_n)
         x, v = self.x, self.v
         x_new = p.a11 * x + p.a12 * v + p.b1 * u
         v_new = p.a21 * x + p.a22 * v + p.b2 * u

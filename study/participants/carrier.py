@@ -276,13 +276,16 @@ class CarrierParticipant(DrawnParticipant):
 
     def reach(self, start: tuple[float, float], via: tuple[float, float],
               end: tuple[float, float], rng: np.random.Generator,
-              movement_time_range: tuple[float, float] = (0.0, math.inf)) -> ViaPointReach:
+              movement_time_range: tuple[float, float] = (0.0, math.inf), *,
+              object_mass: float = 0.0, gravity: float = 9.81) -> ViaPointReach:
         """This trial's planned transfer from ``start`` over ``via`` to ``end`` (scene, m).
 
         The apex's height above the start is scaled by ``1 + motor_noise N(0, 1)`` (at least
         the start height), then the movement time is ``movement_time exp(motor_noise N(0, 1))``
         clipped to ``movement_time_range``: two standard normal draws from ``rng``, in that
-        order. The apex is reached when the horizontal movement passes ``via[0]``.
+        order. The apex is reached when the horizontal movement passes ``via[0]``. The object
+        the hand carries (``object_mass``, kg, under ``gravity``, m/s^2) does not change the
+        plan (a logged participant's replay needs it).
         """
         noise = self.traits["motor_noise"]
         rise = (via[1] - start[1]) * (1.0 + noise * float(rng.standard_normal()))

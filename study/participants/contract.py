@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 
 from study.participants.population import TraitDistribution, TraitRange
 
-__all__ = ["Question", "ParticipantModel", "ParticipantSpec"]
+__all__ = ["Question", "ParticipantModel", "ParticipantSpec", "LoggedSpec"]
 
 
 @dataclass(frozen=True)
@@ -92,6 +92,28 @@ class ParticipantSpec:
     """
 
     name: str
+    task: str
+    model: Any
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class LoggedSpec:
+    """A task's logged participant model in the registry (:mod:`study.participants.logged`):
+    it replays logged people through the task's motor interface.
+
+    Attributes
+    ----------
+    task : str
+        The task whose trials it performs.
+    model : type
+        The class: ``from_log(person, config, rater, ratings_from_log)`` makes a participant,
+        ``for_trial(k)`` binds it to planned trial ``k``, ``frame_of(params)`` gives the
+        geometry a log is laid onto, ``modes`` the modes the task can drive.
+    description : str
+        One line for listings.
+    """
+
     task: str
     model: Any
     description: str = ""

@@ -9,15 +9,16 @@ The built-in models are registered here; a lab's package adds its own through th
 from __future__ import annotations
 
 from study.participants.carrier import CarrierParticipant
-from study.participants.contract import ParticipantSpec
+from study.participants.contract import LoggedSpec, ParticipantSpec
 from study.participants.device_alone import DeviceAlone
+from study.participants.logged import LoggedCarrier, LoggedReacher
 from study.participants.passive_grip import PassiveGrip
 from study.participants.synthetic import SyntheticParticipant
 from study.plugins import Registry
 from study.participants.check import participant_declaration_problems
 
 __all__ = ["BUILTIN_PARTICIPANTS", "REGISTRY", "participant_specs",
-           "participant_spec"]
+           "participant_spec", "BUILTIN_LOGGED", "LOGGED_REGISTRY", "logged_spec"]
 
 BUILTIN_PARTICIPANTS: tuple[ParticipantSpec, ...] = (
     ParticipantSpec("synthetic", "wall_reach", SyntheticParticipant,
@@ -61,3 +62,45 @@ def participant_spec(name: str, task: str) -> ParticipantSpec:
         names = sorted(s.name for s in participant_specs() if s.task == task)
         raise KeyError(f"no participant model {name!r} for task {task} (models: "
                        f"{', '.join(names) or 'none'})") from None
+
+
+BUILTIN_LOGGED: tuple[LoggedSpec, ...] = (
+    LoggedSpec("wall_reach", LoggedReacher,
+               "replays logged reaches along the travel, position- or force-driven"),
+    LoggedSpec("pick_and_place", LoggedCarrier,
+               "replays logged movements onto the transfer, position-driven"),
+)
+"""The logged participant models this package ships (one per task whose participant moves a
+handle)."""
+
+
+def _logged_problems(spec: LoggedSpec) -> list[str]:
+    if not isinstance(spec, LoggedSpec):
+        return [f"a logged participant model's record is a LoggedSpec, found "
+                f"{type(spec).__name__}"]
+    problems = [f"{spec.model!r} has no {m}()" for m in ("from_log", "for_trial", "frame_of",
+                                                          "rate") if not callable(
+        getattr(spec.model, m, None))]
+    return problems
+
+
+LOGGED_REGISTRY: Registry[LoggedSpec] = Registry(
+    "study.logged_participants", LoggedSpec, lambda: BUILTIN_LOGGED,
+    "logged participant model", key=lambda s: s.task, check=_logged_problems)
+"""The logged-participant registry (key: the task)."""
+
+
+def logged_spec(task: str) -> LoggedSpec:
+    """The logged participant model of ``task``.
+
+    Raises
+    ------
+    KeyError
+        Naming the tasks that have one, if ``task`` has none.
+    """
+    try:
+        return LOGGED_REGISTRY.get(task)
+    except KeyError:
+        tasks = sorted(LOGGED_REGISTRY.all())
+        raise KeyError(f"task {task} has no logged participant model (tasks with one: "
+                       f"{', '.join(tasks) or 'none'})") from None

@@ -7,6 +7,8 @@ allowed.
 
 from __future__ import annotations
 
+import dataclasses
+
 import hashlib
 import itertools
 import math
@@ -59,6 +61,9 @@ class Protocol:
     """The questionnaire."""
     overrides: tuple[str, ...]
     """``--set`` overrides as given."""
+    logged: Any = None
+    """The logged participants (:class:`~study.logs.cast.LoggedCast`), or None without
+    ``participants.logged``."""
 
     @property
     def task(self) -> TaskSpec:
@@ -204,6 +209,10 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
     _check_order(spec, source)
     _check_analysis(spec, conditions, source, task)
     _check_report(spec, source)
+    if spec.participants.logged is not None:
+        from study.logs.cast import load_cast
+
+        protocol = dataclasses.replace(protocol, logged=load_cast(protocol))
     return protocol
 
 

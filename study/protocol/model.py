@@ -12,6 +12,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, field_validator
 
+from study.logs.config import LoggedParticipants
 from study.participants.population import TraitDistribution
 from study.run_folder import RESERVED_COLUMNS
 
@@ -87,6 +88,10 @@ class Participants(_Strict):
     population: dict[str, TraitDistribution] = Field(
         default_factory=dict, description="Trait -> distribution; missing traits take the "
                                           "model's literature defaults.")
+    logged: LoggedParticipants | None = Field(None, description=(
+        "Participants replayed from logs: the first participants of the study (sub-01, ...), "
+        "one per logged person; the others are drawn from the population of model, which "
+        "also answers for the logged ones unless their answers are logged."))
 
 
 class Blocks(_Strict):

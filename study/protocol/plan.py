@@ -115,6 +115,8 @@ def make_plan(protocol: Protocol) -> Plan:
                 else len(conds))
         n_orders = len(_square(spec.order.counterbalance, unit))
         warnings += check_counterbalance(n_orders, count, f"{spec.order.counterbalance} design")
+    if protocol.logged is not None:
+        warnings += protocol.logged.warnings
     return Plan(tuple(trials), protocol.factors, tuple(warnings))
 
 

@@ -71,6 +71,14 @@ def task_declaration_problems(spec: Any) -> list[str]:
             problems.append(f"state field {name!r} does not end with a unit ({', '.join(UNIT_SUFFIXES)})")
         if not text.strip():
             problems.append(f"state field {name!r} has no description")
+    if spec.hand_log is not None:
+        log = spec.hand_log
+        axes = {len(log.position), len(log.velocity), len(log.force)}
+        if len(axes) != 1 or not 1 <= len(log.position) <= 3:
+            problems.append("hand_log needs 1 to 3 position, velocity and force fields alike")
+        unknown = [f for f in (*log.position, *log.velocity, *log.force) if f not in fields]
+        if unknown:
+            problems.append(f"hand_log names fields that are not state fields: {unknown}")
     _names("measure", spec.measures, problems)
     clash = sorted(set(spec.measures) & set(RESERVED_COLUMNS))
     if clash:

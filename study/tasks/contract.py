@@ -23,7 +23,7 @@ from pydantic import BaseModel
 
 from study.tasks.result import TrialRecord
 
-__all__ = ["PARAMETER_SECTIONS", "TaskSpec", "Simulate", "SimulateBatch"]
+__all__ = ["PARAMETER_SECTIONS", "TaskSpec", "Simulate", "SimulateBatch", "HandLog"]
 
 PARAMETER_SECTIONS: tuple[str, ...] = ("device", "controller", "environment", "task")
 """The sections of a trial's parameters (fields of a task's parameter model, keys of a protocol)."""
@@ -50,6 +50,21 @@ class SimulateBatch(Protocol):
     def __call__(self, params: Sequence[Any], participant: Any,
                  rngs: Sequence[np.random.Generator],
                  references: Sequence[Mapping[str, float] | None]) -> list[TrialRecord]: ...
+
+
+@dataclass(frozen=True)
+class HandLog:
+    """Which per-sample fields of a task's recording hold what a logger at the handle records:
+    the handle's motion and the hand's force on it, axis by axis (one field per axis, the
+    same axes for all three). A task whose participant moves a handle declares it, so that its
+    recordings can be replayed by logged participants (:mod:`study.participants.logged`)."""
+
+    position: tuple[str, ...]
+    """Handle position fields, m."""
+    velocity: tuple[str, ...]
+    """Handle velocity fields, m/s."""
+    force: tuple[str, ...]
+    """Fields of the force of the hand on the handle, N."""
 
 
 @dataclass(frozen=True)
@@ -93,6 +108,10 @@ class TaskSpec:
     """Whether the task's loop reads a force sensor at the handle and passes it to the chain
     (``ControllerChain.compute(sensed_force=..., applied_torque=...)``): a stage that
     :attr:`~study.control.contract.StageConfig.needs_force_sensor` runs only in such a task."""
+
+    hand_log: HandLog | None = None
+    """The fields of its recordings that a logged participant replays (None: its
+    participant moves no handle, or its recordings are not replayable)."""
 
     def simulator(self) -> Callable[..., TrialRecord]:
         """The task's :class:`Simulate` (imported now)."""

@@ -7,7 +7,7 @@ Its parameters (:mod:`~study.tasks.pick_and_place.params`), recorded fields and 
 (:mod:`~study.tasks.pick_and_place.guide`) are imported when a trial runs.
 """
 
-from study.tasks.contract import TaskSpec
+from study.tasks.contract import HandLog, TaskSpec
 from study.tasks.pick_and_place.fields import FRICTION_MEASURES, FRICTION_STATE_FIELDS
 from study.tasks.pick_and_place.params import FrictionTrialParams
 
@@ -26,5 +26,8 @@ TASK = TaskSpec(
     stability="study.tasks.pick_and_place.stability:margins",
     reference_trials=True,
     description="carry a light object over a cylinder with a haptic arm, after a real trial",
+    hand_log=HandLog(position=tuple(f"handle_{a}_m" for a in "xyz"),
+                     velocity=tuple(f"handle_v{a}_m_s" for a in "xyz"),
+                     force=tuple(f"hand_force_{a}_n" for a in "xyz")),
 )
 """The task's record in the registry."""

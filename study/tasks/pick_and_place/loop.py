@@ -107,7 +107,7 @@ from study.kernels import kernel
 from study.participants.carrier import PROFILE_BINS, CarrierParticipant, reference_features
 from study.tasks.pick_and_place.fields import FRICTION_MEASURES, FRICTION_STATE_FIELDS
 from study.tasks.pick_and_place.guide import HandleGuide
-from study.tasks.pick_and_place.params import FrictionTrialParams, PickPlaceTask
+from study.tasks.pick_and_place.params import FrictionTrialParams, scene_path
 from study.tasks.result import TrialRecord
 
 __all__ = ["handle_start", "simulate", "simulate_batch"]
@@ -125,13 +125,6 @@ _ALPHA = _FIELD["passivity_alpha_n_s_m"]
 _SPEED_LIMIT_M_S = 5.0  # far beyond a hand-held transfer (peak speed well under 1 m/s)
 _TRAVEL_LIMIT_M = 0.6  # twice the transfer: a handle this far from its start has run away
 _IK_TOLERANCE_M = 1e-12
-
-
-def _scene_path(env: PickPlaceConfig, task: PickPlaceTask) -> tuple[tuple[float, float], ...]:
-    """Start, via point and end of the object's centre, scene coordinates, m."""
-    rest = env.rest_height
-    apex = env.cylinder_top + task.via_height + 0.5 * env.object_height
-    return (env.start, rest), (env.cylinder_position, apex), (env.end, rest)
 
 
 def _coupling_sags(chain: ControllerChain, env: PickPlaceConfig) -> np.ndarray:
@@ -642,8 +635,9 @@ def _plan(params: FrictionTrialParams, participant: CarrierParticipant,
     so far (``time_limit`` when the movement and hold outlast the limit)."""
     env, task = params.environment, params.task
     period = params.controller.period_s
-    start, via, end = _scene_path(env, task)
-    reach = participant.reach(start, via, end, rng, task.movement_time_range_s)
+    start, via, end = scene_path(env, task)
+    reach = participant.reach(start, via, end, rng, task.movement_time_range_s,
+                              object_mass=env.object_mass, gravity=env.gravity)
     n = round((reach.duration + task.hold_s) / period)
     t_max = round(task.time_limit_s / period)
     if n > t_max:

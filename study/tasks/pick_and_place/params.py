@@ -14,7 +14,7 @@ from study.environments.pick_place_config import PickPlaceConfig
 from study.protocol.params import as_tree
 from study.quantities import MAX_TRIAL_S, Duration, KeyProblem, NonNegative, Positive, Real, TimeLimit
 
-__all__ = ["PickPlaceTask", "FrictionTrialParams"]
+__all__ = ["PickPlaceTask", "FrictionTrialParams", "scene_path"]
 
 
 class PickPlaceTask(BaseModel):
@@ -84,3 +84,11 @@ class FrictionTrialParams(BaseModel):
         so that a factor path such as ``controller.chain[1].mu[0]`` indexes the dumped tree."""
         return as_tree(handler(self))
 
+
+
+def scene_path(env: PickPlaceConfig, task: PickPlaceTask) -> tuple[tuple[float, float], ...]:
+    """Start, via point and end of the object's centre, scene coordinates, m: from the start
+    target over the cylinder (``task.via_height`` above its top) to the end target."""
+    rest = env.rest_height
+    apex = env.cylinder_top + task.via_height + 0.5 * env.object_height
+    return (env.start, rest), (env.cylinder_position, apex), (env.end, rest)

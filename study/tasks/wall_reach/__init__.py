@@ -5,7 +5,7 @@ Its parameters (:mod:`~study.tasks.wall_reach.params`), recorded fields and meas
 is imported when a trial runs.
 """
 
-from study.tasks.contract import TaskSpec
+from study.tasks.contract import HandLog, TaskSpec
 from study.tasks.wall_reach.fields import MEASURES, STATE_FIELDS
 from study.tasks.wall_reach.params import TrialParams
 
@@ -22,5 +22,7 @@ TASK = TaskSpec(
     simulate="study.tasks.wall_reach.loop:simulate",
     stability="study.tasks.wall_reach.stability:margins",
     description="reach into a virtual wall on a 1-DOF impedance device and hold",
+    hand_log=HandLog(position=("position_m",), velocity=("velocity_m_s",),
+                     force=("hand_force_n",)),
 )
 """The task's record in the registry."""

@@ -32,7 +32,8 @@ def simulate(params: TrialParams, participant: SyntheticParticipant,
     params : TrialParams
         Device, controller, environment and task of this trial.
     participant : SyntheticParticipant
-        Who performs it.
+        Who performs it: its ``reach`` gives the hand's equilibrium point, and a participant
+        with ``pushes`` (a logged force-driven hand) adds that force to the hand's.
     rng : numpy.random.Generator
         The trial's own generator: the reach's motor noise (the answers' perceptual noise comes
         after, from the same generator).
@@ -42,6 +43,8 @@ def simulate(params: TrialParams, participant: SyntheticParticipant,
     t_max = round(task.time_limit_s / period_s)
     t = np.arange(t_max) * period_s
     hand_target, hand_velocity, movement_time = participant.reach(t, task.start, task.target, rng)
+    pushes = getattr(participant, "pushes", None)  # a hand that pushes beyond its impedance
+    push = pushes(t) if pushes is not None else None
     n = round((movement_time + task.hold_s) / period_s)
     status = "ok"
     if n > t_max:
@@ -72,7 +75,8 @@ def simulate(params: TrialParams, participant: SyntheticParticipant,
         cmd[k], motor[k], pen[k], proxy[k] = f_cmd, f_motor, x_true - wall_x, wall.proxy_m
         for name, value in wall.sample_values().items():
             out[name][k] = value
-        hand_f[k] = device.step(f_motor, targets[k], target_v[k])
+        hand_f[k] = device.step(f_motor, targets[k], target_v[k],
+                                0.0 if push is None else float(push[k]))
         if not (abs(device.x - task.start) < travel and abs(device.v) < _SPEED_LIMIT_M_S):
             status, n = "unstable", k + 1
             out = {name: a[:n] for name, a in out.items()}

@@ -1,0 +1,297 @@
+"""Participants replayed from logs: the motions and forces real people made, against any
+controller.
+
+A logged participant is one logged person (:class:`~study.logs.trials.LoggedPerson`) whose
+trials are replayed in their logged order: planned trial ``k`` of the session replays the
+person's ``k``-th usable logged trial (cycling when the plan is longer than the log). Its motor
+side is the log laid onto the task (:func:`~study.logs.replay.lay_onto`), in one of two modes:
+
+* ``position`` (an active user): the hand is the task's impedance model, and its equilibrium
+  point is the motor command rebuilt from the logged motion and, where logged, force
+  (:func:`~study.logs.equilibrium.equilibrium_path`): against the logged device and controller
+  the replayed handle follows the logged one; against another controller the same command meets
+  other forces. A log without force is taken as the person's unperturbed movement: the
+  equilibrium point follows it.
+* ``force`` (a passive user, as in 001's transparency tests): the logged hand force is applied
+  to the handle and the hand has no impedance of its own (it is inside the logged force).
+
+Its answering side is a participant of the protocol's rating model (``participants.model``),
+drawn from the population with the generator the synthetic participant of that index would
+have had; it answers from the replayed trial's physics. With ``ratings: log`` the answers are
+the logged ones instead, which the loader allows only when every logged trial is of the planned
+condition. Hand impedance for the position mode: the log's (this platform's recordings store
+their participant's traits), else the rating model's draw.
+
+Each task whose participant moves a handle has its own logged model (its motor interface is the
+task's), registered like the synthetic ones as ``logged`` for that task.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from study.logs.config import LoggedParticipants
+from study.logs.replay import Replay, TaskFrame, lay_onto, settled_movement_time
+from study.logs.trials import LoggedPerson, LoggedTrial
+from study.participants.contract import Question
+
+__all__ = ["LoggedParticipant", "LoggedReacher", "LoggedCarrier", "LoggedPath",
+           "HAND_TRAITS"]
+
+HAND_TRAITS = ("hand_mass", "hand_damping", "hand_stiffness")
+"""The traits of the hand's impedance (kg, N s/m, N/m)."""
+
+
+@dataclass(frozen=True)
+class LoggedParticipant:
+    """A logged person with a rating model's participant (see the module's docstring).
+
+    Attributes
+    ----------
+    person : LoggedPerson
+        The log.
+    config : LoggedParticipants
+        The protocol's ``participants.logged``.
+    rater : object
+        The rating model's participant (answers, and the impedance where the log has none).
+    ratings_from_log : bool
+        Whether the answers are the logged ones.
+    traits : dict
+        The rater's traits with the hand's impedance of the replay.
+    biases : dict
+        The rater's response biases.
+    index : int
+        The logged trial this instance replays (0-based; see :meth:`for_trial`).
+    """
+
+    person: LoggedPerson
+    config: LoggedParticipants
+    rater: Any
+    ratings_from_log: bool
+    traits: Mapping[str, float]
+    biases: Mapping[str, float]
+    index: int = 0
+
+    kind: ClassVar[str] = "logged"
+    task: ClassVar[str] = ""
+    """The task whose motor interface the class implements."""
+    modes: ClassVar[tuple[str, ...]] = ("position",)
+    """The modes its task's loop can drive."""
+
+    @classmethod
+    def frame_of(cls, params: Any) -> TaskFrame:
+        """The geometry a trial of ``params`` (the task's parameters) lays a log onto."""
+        raise NotImplementedError
+
+    @classmethod
+    def trial_length_s(cls, params: Any, replay: Replay) -> float:
+        """How long a trial of ``params`` replaying ``replay`` lasts, s: movement and hold, at
+        most the time limit, in whole controller periods (as the task's loop counts them)."""
+        period = 1.0 / params.controller.rate_hz
+        length = min(settled_movement_time(replay) + params.task.hold_s, params.task.time_limit_s)
+        return round(length / period) * period
+
+    @classmethod
+    def from_log(cls, person: LoggedPerson, config: LoggedParticipants, rater: Any,
+                 ratings_from_log: bool) -> "LoggedParticipant":
+        """The logged participant of ``person``, answering through ``rater``."""
+        traits = dict(rater.traits)
+        if config.mode == "force":
+            traits.update({name: 0.0 for name in HAND_TRAITS})
+        else:
+            traits.update({k: float(v) for k, v in person.traits.items() if k in HAND_TRAITS})
+        return cls(person, config, rater, ratings_from_log, traits, dict(rater.biases))
+
+    # -- the participant contract ------------------------------------------------------------
+
+    @property
+    def features(self) -> tuple[str, ...]:
+        """What a question may ask about: the rating model's features."""
+        return tuple(self.rater.features)
+
+    @property
+    def population(self) -> Mapping[str, Any]:
+        """The rating model's default population."""
+        return self.rater.population
+
+    def for_trial(self, trial: int) -> "LoggedParticipant":
+        """The participant as they perform planned trial ``trial`` (1-based): the logged trial
+        it replays."""
+        return replace(self, index=(trial - 1) % len(self.person.trials))
+
+    @property
+    def logged_trial(self) -> LoggedTrial:
+        """The logged trial this instance replays."""
+        return self.person.trials[self.index]
+
+    @property
+    def where(self) -> str:
+        """Names the logged trial in messages: file and trial."""
+        t = self.logged_trial
+        return f"{t.source}: trial {t.trial}"
+
+    def rate(self, measures: Mapping[str, float], questions: Sequence[Question],
+             rng: np.random.Generator, **options: Any) -> dict[str, int | None]:
+        """The logged answers (``ratings_from_log``), else the rater's from ``measures``."""
+        if self.ratings_from_log:
+            logged = self.logged_trial.ratings
+            return {q.name: logged.get(q.name) for q in questions}
+        return self.rater.rate(measures, list(questions), rng, **options)
+
+    def rate_many(self, question: Question, measures: Mapping[str, np.ndarray],
+                  traits: Mapping[str, ArrayLike], bias: ArrayLike,
+                  rng: np.random.Generator) -> np.ndarray:
+        """The rater's model for many trials (a digital twin redraws model answers only)."""
+        return self.rater.rate_many(question, measures, traits, bias, rng)
+
+    def replay(self, frame: TaskFrame) -> Replay:
+        """The logged trial laid onto ``frame``."""
+        return lay_onto(self.logged_trial, frame, self.config.mapping, self.where)
+
+    def metadata(self) -> dict[str, str]:
+        """What a session's recording says about this participant."""
+        return {"participant_kind": "logged", "logged.person": self.person.name,
+                "logged.sources": " ".join(self.person.sources), "logged.mode": self.config.mode,
+                "logged.ratings": "log" if self.ratings_from_log else "model"}
+
+
+# -- wall reach -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LoggedReacher(LoggedParticipant):
+    """A logged participant of the wall-reach task (1-DOF): the logged motion along the device's
+    travel."""
+
+    task: ClassVar[str] = "wall_reach"
+    modes: ClassVar[tuple[str, ...]] = ("position", "force")
+
+    @staticmethod
+    def _frame(start_m: float, target_m: float) -> TaskFrame:
+        return TaskFrame("wall_reach", 1, float(target_m - start_m), None, np.eye(1))
+
+    @classmethod
+    def frame_of(cls, params: Any) -> TaskFrame:
+        return cls._frame(params.task.start, params.task.target)
+
+    def reach(self, t_s: np.ndarray, start_m: float, target_m: float,
+              rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
+        """The hand's equilibrium point at each time in ``t_s`` (uniform, from 0) and the
+        movement time, s, as the synthetic reach gives them
+        (:meth:`~study.participants.synthetic.SyntheticParticipant.reach`); ``rng`` is not
+        drawn from."""
+        replay = self.replay(self._frame(start_m, target_m))
+        disp, vel, _ = replay.motion(t_s)
+        x = start_m + disp[:, 0]
+        v = vel[:, 0]
+        if self.config.mode == "position" and replay.force_n is not None:
+            period = float(t_s[1] - t_s[0])
+            force = replay.force(t_s)[:, 0]
+            m, b, k = (float(self.traits[name]) for name in HAND_TRAITS)
+            # The drive held over tick j: the mean over the tick of F + m_h a + B v + K x.
+            x_next = np.append(x[1:], x[-1])
+            v_next = np.append(v[1:], v[-1])
+            drive = (force + m * (v_next - v) / period + b * (x_next - x) / period
+                     + k * 0.5 * (x + x_next))
+            from study.logs.equilibrium import equilibrium_path
+
+            x_eq, v_eq, _ = equilibrium_path(period, drive[:, None], 0.0, b, k,
+                                             start=np.array([x[0]]))
+            return x_eq[:, 0], v_eq[:, 0], settled_movement_time(replay)
+        return x, v, settled_movement_time(replay)
+
+    def pushes(self, t_s: np.ndarray) -> np.ndarray | None:
+        """The hand's force at each time in ``t_s`` beyond its impedance, N: the logged force in
+        ``force`` mode, else None."""
+        if self.config.mode != "force":
+            return None
+        return self.replay(self._frame(0.0, 1.0)).force(t_s)[:, 0]
+
+
+# -- pick and place ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LoggedPath:
+    """A replayed transfer in the vertical plane of the task, in the interface of
+    :class:`~study.participants.carrier.ViaPointReach` (scene ``x`` along, ``y`` up, m): the
+    hand's equilibrium point, tabulated on a uniform time base and linearly interpolated."""
+
+    start: tuple[float, float]
+    end: tuple[float, float]
+    duration: float
+    """Movement time, s."""
+    time_s: np.ndarray = field(repr=False)
+    table: np.ndarray = field(repr=False)
+    """Per time: x, y, vx, vy, ax, ay."""
+
+    def sample(self, t_s: ArrayLike) -> np.ndarray:
+        """The path at many times, shape ``(len(t_s), 6)`` (held at its ends)."""
+        t = np.asarray(t_s, dtype=float).ravel()
+        return np.column_stack([np.interp(t, self.time_s, self.table[:, c]) for c in range(6)])
+
+    def at(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """Position, velocity and acceleration at time ``t``."""
+        return tuple(float(v) for v in self.sample([t])[0])  # type: ignore[return-value]
+
+
+_TABLE_PERIOD_S = 1e-3  # the replayed path is tabulated at 1 kHz (finer than any log here)
+
+
+@dataclass(frozen=True)
+class LoggedCarrier(LoggedParticipant):
+    """A logged participant of the pick-and-place task: the logged movement laid onto the
+    transfer from the start target over the cylinder to the end target."""
+
+    task: ClassVar[str] = "pick_and_place"
+
+    @staticmethod
+    def _frame(start: tuple[float, float], via: tuple[float, float],
+               end: tuple[float, float]) -> TaskFrame:
+        from study.environments.pick_place_config import PLANE_NORMAL, SCENE_X_AXIS, SCENE_Y_AXIS
+
+        axes = np.array([SCENE_X_AXIS, SCENE_Y_AXIS, PLANE_NORMAL], dtype=float)
+        return TaskFrame("pick_and_place", 3, float(end[0] - start[0]),
+                         float(via[1] - start[1]), axes)
+
+    @classmethod
+    def frame_of(cls, params: Any) -> TaskFrame:
+        from study.tasks.pick_and_place.params import scene_path
+
+        return cls._frame(*scene_path(params.environment, params.task))
+
+    @property
+    def feedforward_load(self) -> bool:
+        """Whether the hand's muscles carry the expected object (the carrier's internal model):
+        yes, except for a force-driven hand, whose force is the log's."""
+        return self.config.mode != "force"
+
+    def reach(self, start: tuple[float, float], via: tuple[float, float],
+              end: tuple[float, float], rng: np.random.Generator,
+              movement_time_range: tuple[float, float] = (0.0, math.inf), *,
+              object_mass: float = 0.0, gravity: float = 9.81) -> LoggedPath:
+        """This trial's replayed transfer (scene, m), in the interface of
+        :meth:`~study.participants.carrier.CarrierParticipant.reach`; ``rng`` is not drawn
+        from, and the logged pace is kept (``movement_time_range`` does not clip it)."""
+        replay = self.replay(self._frame(start, via, end))
+        stop = max(replay.end_s, settled_movement_time(replay)) + 0.5
+        t = np.arange(0.0, stop + _TABLE_PERIOD_S, _TABLE_PERIOD_S)
+        disp, vel, acc = (a[:, :2] for a in replay.motion(t))
+        if self.config.mode == "position" and replay.force_n is not None:
+            from study.logs.equilibrium import equilibrium_path
+
+            m_h, b, k = (float(self.traits[name]) for name in HAND_TRAITS)
+            force = replay.force(t)[:, :2]
+            # F = K (x_eq - x) + B (v_eq - v) + (m_h + m) a_eq + (m + m_h) g up - m_h g up - m_h a
+            drive = force + m_h * acc + b * vel + k * disp
+            drive[:, 1] -= object_mass * gravity
+            disp, vel, acc = equilibrium_path(_TABLE_PERIOD_S, drive, m_h + object_mass, b, k)
+        table = np.column_stack([start[0] + disp[:, 0], start[1] + disp[:, 1], vel, acc])
+        return LoggedPath((float(start[0]), float(start[1])), (float(end[0]), float(end[1])),
+                          settled_movement_time(replay), t, table)
