@@ -42,9 +42,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"study {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
+    from study.cli_logs import add_log_parsers
     from study.cli_stability import add_stability_parsers
 
     add_stability_parsers(sub)
+    add_log_parsers(sub)
 
     p = sub.add_parser("validate", help="check a protocol")
     _protocol_options(p)
@@ -502,9 +504,10 @@ _COMMANDS = {"validate": _cmd_validate, "plan": _cmd_plan, "run": _cmd_run,
 
 
 def _command(name: str) -> Callable[[argparse.Namespace], int]:
+    from study.cli_logs import LOG_COMMANDS
     from study.cli_stability import STABILITY_COMMANDS
 
-    return _COMMANDS.get(name) or STABILITY_COMMANDS[name]
+    return _COMMANDS.get(name) or STABILITY_COMMANDS.get(name) or LOG_COMMANDS[name]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -153,6 +153,8 @@ def _prepare(folder: Path, protocol: Protocol, plan: Plan, resume: bool, force: 
         "trials_planned": len(plan.trials), "versions": _versions(), "status": "running",
         "runs": [],
     }
+    if protocol.logged is not None:
+        manifest["logs"] = protocol.logged.manifest()
     atomic_write(folder / PROTOCOL_FILE, protocol.text)
     atomic_write(folder / PLAN_FILE, plan_csv(plan))
     atomic_write(folder / TRIALS_FILE, csv_line({c: c for c in columns}, columns))
@@ -175,10 +177,13 @@ def _check_resumable(folder: Path, protocol: Protocol, plan: Plan,
                              "with the protocol the run started with")
     spec = protocol.spec
     now = {"seed": spec.seed, "participants": spec.participants.count,
-           "overrides": list(protocol.overrides), "study version": __version__}
+           "overrides": list(protocol.overrides), "study version": __version__,
+           "logs": (protocol.logged.manifest()["files"] if protocol.logged is not None
+                    else None)}
     before = {"seed": manifest.get("seed"), "participants": manifest.get("participants"),
               "overrides": manifest.get("overrides"),
-              "study version": manifest.get("versions", {}).get("study")}
+              "study version": manifest.get("versions", {}).get("study"),
+              "logs": (manifest.get("logs") or {}).get("files")}
     changed = [f"{name} ({before[name]!r} then, {now[name]!r} now)" for name in now
                if before[name] != now[name]]
     if changed:

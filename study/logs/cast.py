@@ -34,14 +34,25 @@ class LoggedCast:
     people: tuple[Any, ...]
     ratings_from_log: tuple[bool, ...]
     warnings: tuple[str, ...] = ()
+    base: str = ""
+    """The folder the protocol's relative ``source`` was resolved against (absolute)."""
+    files: tuple[tuple[str, str], ...] = ()
+    """(file within the source, sha256) of every log read, so that a resumed run can tell that its logs are
+    the ones it started with."""
+
+    def manifest(self) -> dict[str, Any]:
+        """What a run's manifest records of its logs."""
+        return {"base": self.base, "files": {name: digest for name, digest in self.files}}
 
     def __len__(self) -> int:
         return len(self.people)
 
 
-def load_cast(protocol: Any) -> LoggedCast:
+def load_cast(protocol: Any, base: str | Path | None = None) -> LoggedCast:
     """Read and check ``protocol``'s ``participants.logged`` (a loaded
-    :class:`~study.protocol.load.Protocol`).
+    :class:`~study.protocol.load.Protocol`); a relative ``source`` is resolved against ``base``
+    (default: the protocol file's folder; a run folder's copy of the protocol gives the folder
+    its run resolved against, from the manifest).
 
     Raises
     ------
@@ -51,7 +62,7 @@ def load_cast(protocol: Any) -> LoggedCast:
     LogError
         A log that cannot be read or replayed, naming the file and the problem.
     """
-    from study.logs.read import read_logs
+    from study.logs.read import log_files, read_logs
     from study.participants.registry import logged_spec
 
     spec, source, task = protocol.spec, protocol.source, protocol.task
@@ -64,8 +75,11 @@ def load_cast(protocol: Any) -> LoggedCast:
         raise source.error("participants.logged.mode",
                            f"task {task.name} replays logs in mode {', '.join(model.modes)} "
                            f"only, not {config.mode}")
-    path = Path(protocol.file).parent / config.source
+    base = Path(base if base is not None else Path(protocol.file).parent).resolve()
+    path = base / config.source
     people = read_logs(path, config.format)
+    files = tuple((f.relative_to(path).as_posix() if path.is_dir() else f.name, _sha256(f))
+                  for f in log_files(path))
     count = spec.participants.count
     if len(people) > count:
         raise source.error("participants.count",
@@ -95,7 +109,17 @@ def load_cast(protocol: Any) -> LoggedCast:
         usable.append(replace(person, trials=tuple(kept)))
     from_log = tuple(_answers_from_log(protocol, config.ratings, i, p)
                      for i, p in enumerate(usable))
-    return LoggedCast(tuple(usable), from_log, tuple(warnings))
+    return LoggedCast(tuple(usable), from_log, tuple(warnings), str(base), files)
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as file:
+        for block in iter(lambda: file.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def _replay_problem(model: Any, trial: Any, config: Any, params: list[Any]) -> str | None:

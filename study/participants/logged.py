@@ -206,6 +206,12 @@ class LoggedReacher(LoggedParticipant):
             return x_eq[:, 0], v_eq[:, 0], settled_movement_time(replay)
         return x, v, settled_movement_time(replay)
 
+    def handle_track(self, samples: Mapping[str, np.ndarray]) -> tuple[tuple[str, ...], np.ndarray]:
+        """The handle's recorded displacement from its start in the task's coordinates
+        (samples x 1) and the coordinate's name, from a trial's recorded samples."""
+        x = np.asarray(samples["position_m"], dtype=float)
+        return ("x",), (x - x[0])[:, None]
+
     def pushes(self, t_s: np.ndarray) -> np.ndarray | None:
         """The hand's force at each time in ``t_s`` beyond its impedance, N: the logged force in
         ``force`` mode, else None."""
@@ -271,6 +277,16 @@ class LoggedCarrier(LoggedParticipant):
         """Whether the hand's muscles carry the expected object (the carrier's internal model):
         yes, except for a force-driven hand, whose force is the log's."""
         return self.config.mode != "force"
+
+    def handle_track(self, samples: Mapping[str, np.ndarray]) -> tuple[tuple[str, ...], np.ndarray]:
+        """The handle's recorded displacement from its start along the transfer and up (scene,
+        samples x 2), from a trial's recorded samples."""
+        from study.environments.pick_place_config import SCENE_X_AXIS, SCENE_Y_AXIS
+
+        handle = np.column_stack([np.asarray(samples[f"handle_{a}_m"], dtype=float)
+                                  for a in "xyz"])
+        axes = np.array([SCENE_X_AXIS, SCENE_Y_AXIS], dtype=float)
+        return ("along", "up"), (handle - handle[0]) @ axes.T
 
     def reach(self, start: tuple[float, float], via: tuple[float, float],
               end: tuple[float, float], rng: np.random.Generator,

@@ -157,7 +157,8 @@ def load_spec(path: str | Path) -> tuple[ProtocolSpec, SourceMap]:
 
 
 def load_protocol(path: str | Path, *, participants: int | None = None, seed: int | None = None,
-                  overrides: typing.Sequence[str] = ()) -> Protocol:
+                  overrides: typing.Sequence[str] = (),
+                  logs_base: str | Path | None = None) -> Protocol:
     """Read and validate a protocol.
 
     Parameters
@@ -168,6 +169,9 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
         Replace ``participants.count`` and ``seed``.
     overrides : sequence of str
         ``path=value`` assignments of trial parameters (the value is read as YAML).
+    logs_base : str or pathlib.Path, optional
+        The folder a relative ``participants.logged.source`` is resolved against (default: the
+        protocol file's).
 
     Raises
     ------
@@ -212,7 +216,7 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
     if spec.participants.logged is not None:
         from study.logs.cast import load_cast
 
-        protocol = dataclasses.replace(protocol, logged=load_cast(protocol))
+        protocol = dataclasses.replace(protocol, logged=load_cast(protocol, logs_base))
     return protocol
 
 

@@ -59,7 +59,8 @@ def _errors(a: Path, b: Path, participants: list[str]) -> tuple[float, float]:
 @pytest.fixture(scope="module")
 def position_replay(logged_run: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     tmp = tmp_path_factory.mktemp("position")
-    return _run(_replay_protocol(tmp, logged_run), tmp / "out")
+    shutil.copytree(logged_run, tmp / "logs")
+    return _run(_replay_protocol(tmp, Path("logs")), tmp / "out")  # relative to the protocol
 
 
 def test_position_replay_reproduces_the_handle_trajectory(logged_run: Path,
@@ -143,3 +144,45 @@ def test_analyze_treats_both_kinds_alike(logged_run: Path, tmp_path: Path) -> No
     assert compared
     for effect in compared:
         assert effect.F == pytest.approx(table.loc[effect.effect, "F Value"], rel=1e-9)
+
+
+def _cli(*args: object):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "study.cli", *map(str, args)],
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_study_replay_reports_how_the_handle_followed_the_log(position_replay: Path,
+                                                              tmp_path: Path) -> None:
+    import json
+
+    done = _cli("replay", position_replay, "--json", "--plot", tmp_path / "replay.png")
+    assert done.returncode == 0, done.stderr
+    rows = json.loads(done.stdout)["trials"]
+    assert len(rows) == 3 * 8
+    assert max(r["rms_error_mm"] for r in rows) < 1e-2  # 1e-5 m, as above
+    assert min(r["extent_mm"] for r in rows) > 40  # the reach: 5 cm to the wall and beyond
+    assert (tmp_path / "replay.png").stat().st_size > 10_000
+
+
+def test_a_run_resumes_only_with_the_logs_it_started_with(logged_run: Path,
+                                                          tmp_path: Path) -> None:
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    shutil.copy(logged_run / "sub-01" / "sub-01_ses-01.mcap", logs / "a.mcap")
+    protocol = _replay_protocol(tmp_path, logs, count=1)
+    out = tmp_path / "out"
+    assert _cli("run", protocol, "--out", out).returncode == 0
+    shutil.copy(logged_run / "sub-02" / "sub-02_ses-01.mcap", logs / "a.mcap")
+    done = _cli("run", protocol, "--out", out, "--resume")
+    assert done.returncode == 2
+    assert "changed: logs" in done.stderr
+
+
+def test_a_run_folder_reloads_its_logs_from_where_it_ran(position_replay: Path) -> None:
+    from study.run_folder import load_run_protocol
+
+    protocol = load_run_protocol(position_replay)  # its protocol.yaml names the logs relatively
+    assert protocol.logged is not None and len(protocol.logged) == 3
