@@ -455,13 +455,15 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
 
     from study.control.registry import REGISTRY as STAGES
     from study.environments.registry import REGISTRY as ENVIRONMENTS
+    from study.participants.registry import LOGGED_REGISTRY as LOGGED
     from study.participants.registry import REGISTRY as PARTICIPANTS
     from study.reports.registry import REGISTRY as REPORTS
     from study.tasks.registry import REGISTRY as TASKS
 
     rows = []
     for kind, registry in (("task", TASKS), ("stage", STAGES), ("participant", PARTICIPANTS),
-                           ("environment", ENVIRONMENTS), ("report", REPORTS)):
+                           ("logged participant", LOGGED), ("environment", ENVIRONMENTS),
+                           ("report", REPORTS)):
         for name, spec in registry.all().items():
             rows.append({"kind": kind, "name": name, "package": registry.origin(name),
                          "description": spec.description})

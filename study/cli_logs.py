@@ -8,6 +8,7 @@ import argparse
 import json
 from typing import Any, Callable
 
+from rich.markup import escape
 from rich.table import Table
 
 from study.cli import _err, _out
@@ -24,6 +25,111 @@ def add_log_parsers(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--plot", metavar="FILE", help="write the logged and replayed motion of the "
                                                   "first six trials as a PNG")
+
+
+    p = sub.add_parser("fit-participants", help="fit a participant model to logged people and "
+                                                "write the population they make")
+    p.add_argument("source", help="a run folder, or logs (a recording, a CSV file or a folder "
+                                  "of them)")
+    p.add_argument("--task", required=True, help="the task whose participant model is fitted")
+    p.add_argument("--model", default="synthetic", help="the participant model (default "
+                                                        "synthetic)")
+    p.add_argument("--out", required=True, metavar="FILE", help="the population file to write "
+                                                                "(YAML)")
+    p.add_argument("--force", action="store_true", help="replace FILE if it exists")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+
+    p = sub.add_parser("recover", help="parameter recovery: simulate a known population, fit it "
+                                       "back, compare")
+    p.add_argument("--protocol", required=True, help="the protocol whose synthetic population "
+                                                     "is the truth")
+    p.add_argument("--participants", type=int, default=20, help="how many (default 20)")
+    p.add_argument("--force-noise", type=float, default=0.0, metavar="N",
+                   help="SD of a force sensor's white noise added to the recorded forces, N "
+                        "(default 0: the simulation's exact forces)")
+    p.add_argument("--out", help="keep the simulated run in this folder (default: discarded)")
+    p.add_argument("--jobs", type=int, default=1, help="participants simulated in parallel")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--plot", metavar="FILE", help="write the true-against-fitted scatter as a PNG")
+
+
+def _cmd_fit(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from study.errors import StudyError
+    from study.logs.fit import fit_participants
+    from study.run_folder import atomic_write
+
+    out = Path(args.out)
+    if out.exists() and not args.force:
+        raise StudyError(f"{out} exists; pass --force to replace it")
+    if not out.parent.is_dir():
+        raise StudyError(f"{out.parent}: no such folder for --out")
+    result = fit_participants(args.source, args.task, args.model)
+    atomic_write(out, result.yaml())
+    if args.json:
+        print(json.dumps({"out": str(out), "population": result.population,
+                          "people": {f.person: {"trials": f.trials, "notes": list(f.notes),
+                                                **{k: [e.value, e.se] for k, e in
+                                                   f.traits.items()},
+                                                **{f"rating_bias[{k}]": [e.value, e.se]
+                                                   for k, e in f.biases.items()}}
+                                     for f in result.fits}}, indent=2, default=_plain))
+        return 0
+    table = Table(title=f"Population of {args.model} ({args.task}) fitted to "
+                        f"{len(result.fits)} logged people")
+    for col in ("trait", "mean", "SE of mean", "SD", "min", "max", "people"):
+        table.add_column(col, justify="left" if col == "trait" else "right", overflow="fold")
+    for name, d in result.population.items():
+        table.add_row(escape(name), *(f"{d[k]:.4g}" for k in ("mean", "mean_se", "sd", "min",
+                                                               "max")),
+                      str(d["n"]))
+    _out.print(table)
+    for note in sorted({n for f in result.fits for n in f.notes}):
+        _err.print(f"note: {note}", markup=False)
+    _out.print(f"wrote {out}: use it as participants.population_file", markup=False)
+    return 0
+
+
+def _plain(value: Any) -> Any:
+    return None if isinstance(value, float) and value != value else value
+
+
+def _cmd_recover(args: argparse.Namespace) -> int:
+    from study.errors import StudyError
+    from study.logs.recover import recover
+    from study.parallel import check_workers
+
+    if not 2 <= args.participants <= 10_000:
+        raise StudyError(f"--participants {args.participants}: must lie in [2, 10000]")
+    if not 0.0 <= args.force_noise < 100.0:
+        raise StudyError(f"--force-noise {args.force_noise}: must lie in [0, 100) N")
+    check_workers(args.jobs, None)
+    result = recover(args.protocol, args.participants, out=args.out, jobs=args.jobs,
+                     force_noise_n=args.force_noise)
+    if args.plot:
+        from study.reports.recovery_figure import recovery_figure
+
+        recovery_figure(result.traits, args.plot)
+        _err.print(f"wrote {args.plot}", markup=False)
+    rows = [t.row() for t in result.traits]
+    if args.json:
+        print(json.dumps({"protocol": result.protocol, "participants": result.participants,
+                          "force_noise_n": result.force_noise_n, "traits": rows,
+                          "notes": result.notes}, indent=2))
+        return 0
+    table = Table(title=f"Parameter recovery: {result.participants} simulated participants of "
+                        f"{result.protocol}, fitted back")
+    for col in ("trait", "n", "true mean", "true SD", "bias", "RMS error", "r"):
+        table.add_column(col, justify="left" if col == "trait" else "right", overflow="fold")
+    for r in rows:
+        table.add_row(escape(r["trait"]), str(r["n"]), *("-" if r[k] is None else f"{r[k]:.3g}"
+                                                 for k in ("true_mean", "true_sd", "bias",
+                                                           "rms_error", "correlation")))
+    _out.print(table)
+    for note in result.notes:
+        _err.print(f"note: {note}", markup=False)
+    return 0
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
@@ -46,7 +152,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         table.add_column(col, justify="left" if col in ("participant", "condition", "log")
                          else "right", overflow="fold")
     for r in rows:
-        table.add_row(r["participant"], str(r["trial"]), r["condition"], r["person"],
+        table.add_row(escape(r["participant"]), str(r["trial"]), escape(r["condition"]),
+                      escape(r["person"]),
                       str(r["logged_trial"]), f"{r['rms_error_mm']:.3g}",
                       f"{r['extent_mm']:.0f}")
     _out.print(table)
@@ -55,5 +162,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 LOG_COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "replay": _cmd_replay,
+    "fit-participants": _cmd_fit,
+    "recover": _cmd_recover,
 }
 """Command name -> function, merged into the command table of :mod:`study.cli`."""

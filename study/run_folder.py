@@ -252,7 +252,7 @@ class RunLock:
 
 def load_run_protocol(folder: Path) -> "Protocol":
     """The protocol a run folder was run with: its ``protocol.yaml`` with the participant count,
-    seed, ``--set`` overrides and the folder of its logs that its manifest records."""
+    seed, ``--set`` overrides and the folder of the files it names that its manifest records."""
     import json
 
     from study.protocol.load import load_protocol
@@ -261,8 +261,8 @@ def load_run_protocol(folder: Path) -> "Protocol":
         manifest = json.loads((Path(folder) / MANIFEST_FILE).read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise RunFolderError(f"{folder}: {MANIFEST_FILE} cannot be read ({exc})") from None
-    logs = manifest.get("logs") or {}
+    inputs = manifest.get("inputs") or {}
     return load_protocol(Path(folder) / PROTOCOL_FILE, participants=manifest.get("participants"),
                          seed=manifest.get("seed"),
                          overrides=tuple(manifest.get("overrides") or ()),
-                         logs_base=logs.get("base"))
+                         base=inputs.get("base"))

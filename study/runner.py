@@ -153,8 +153,8 @@ def _prepare(folder: Path, protocol: Protocol, plan: Plan, resume: bool, force: 
         "trials_planned": len(plan.trials), "versions": _versions(), "status": "running",
         "runs": [],
     }
-    if protocol.logged is not None:
-        manifest["logs"] = protocol.logged.manifest()
+    if protocol.inputs:  # files the protocol names: where they were, what they held
+        manifest["inputs"] = {"base": protocol.base, "files": dict(protocol.inputs)}
     atomic_write(folder / PROTOCOL_FILE, protocol.text)
     atomic_write(folder / PLAN_FILE, plan_csv(plan))
     atomic_write(folder / TRIALS_FILE, csv_line({c: c for c in columns}, columns))
@@ -178,14 +178,20 @@ def _check_resumable(folder: Path, protocol: Protocol, plan: Plan,
     spec = protocol.spec
     now = {"seed": spec.seed, "participants": spec.participants.count,
            "overrides": list(protocol.overrides), "study version": __version__,
-           "logs": (protocol.logged.manifest()["files"] if protocol.logged is not None
-                    else None)}
+           "inputs": dict(protocol.inputs) or None}
     before = {"seed": manifest.get("seed"), "participants": manifest.get("participants"),
               "overrides": manifest.get("overrides"),
               "study version": manifest.get("versions", {}).get("study"),
-              "logs": (manifest.get("logs") or {}).get("files")}
+              "inputs": (manifest.get("inputs") or {}).get("files")}
     changed = [f"{name} ({before[name]!r} then, {now[name]!r} now)" for name in now
-               if before[name] != now[name]]
+               if before[name] != now[name] and name != "inputs"]
+    if before["inputs"] != now["inputs"]:
+        then, today = before["inputs"] or {}, now["inputs"] or {}
+        files = sorted(f for f in {*then, *today} if then.get(f) != today.get(f))
+        state = {f: "is new" if f not in then else "is gone" if f not in today else "differs"
+                 for f in files}
+        changed.append("inputs (the files the protocol reads: "
+                       + ", ".join(f"{f} {state[f]}" for f in files[:3]) + ")")
     if changed:
         raise RunFolderError(f"{folder}: resume with what the run started with; changed: "
                              + "; ".join(changed))

@@ -37,12 +37,8 @@ class LoggedCast:
     base: str = ""
     """The folder the protocol's relative ``source`` was resolved against (absolute)."""
     files: tuple[tuple[str, str], ...] = ()
-    """(file within the source, sha256) of every log read, so that a resumed run can tell that its logs are
-    the ones it started with."""
-
-    def manifest(self) -> dict[str, Any]:
-        """What a run's manifest records of its logs."""
-        return {"base": self.base, "files": {name: digest for name, digest in self.files}}
+    """(file within the source folder, or "" for a source that is a file; sha256) of every log
+    read (:attr:`~study.protocol.load.Protocol.inputs` holds them for the run's manifest)."""
 
     def __len__(self) -> int:
         return len(self.people)
@@ -78,7 +74,7 @@ def load_cast(protocol: Any, base: str | Path | None = None) -> LoggedCast:
     base = Path(base if base is not None else Path(protocol.file).parent).resolve()
     path = base / config.source
     people = read_logs(path, config.format)
-    files = tuple((f.relative_to(path).as_posix() if path.is_dir() else f.name, _sha256(f))
+    files = tuple((f.relative_to(path).as_posix() if path.is_dir() else "", _sha256(f))
                   for f in log_files(path))
     count = spec.participants.count
     if len(people) > count:

@@ -42,6 +42,9 @@ class LogColumns(_Strict):
         "Participant identifier; null: the file is one participant (named after the file)."))
     trial: str | None = Field(None, description=(
         "Trial number; null: the file is one trial."))
+    condition: str | None = Field(None, description=(
+        "The condition each trial ran in, as the protocol labels it (needed for logged "
+        "answers: ratings: log); null: none."))
     dropout: str | None = Field(None, description=(
         "Column flagging samples the sensor lost (non-zero: lost), e.g. an occluded marker; "
         "such samples are bridged like missing values."))
@@ -53,7 +56,7 @@ class LogColumns(_Strict):
 class LogFormat(_Strict):
     """How a CSV log reads. Without it, a CSV log follows the documented convention:
     ``time_s``, ``x_m`` (and ``y_m``, ``z_m``), ``force_x_n`` ..., optional ``participant``,
-    ``trial`` and ``rating_<question>``, the unit in each name's suffix."""
+    ``trial``, ``condition`` and ``rating_<question>``, the unit in each name's suffix."""
 
     columns: LogColumns
     units: dict[Literal["time", "position", "force"], str] = Field(

@@ -6,7 +6,7 @@ participant's traits. A CSV log holds one row per sample: time, one to three pos
 and, where a force sensor was read, as many force columns; optional participant, trial,
 dropout and rating columns (:class:`~study.logs.config.LogFormat`). Without a format a CSV log
 follows the convention ``time_s`` (or ``time_ms``), ``x_m``/``y_m``/``z_m`` (or ``_mm``,
-``_cm``), ``force_x_n`` ..., ``participant``, ``trial`` and ``rating_<question>``.
+``_cm``), ``force_x_n`` ..., ``participant``, ``trial``, ``condition`` and ``rating_<question>``.
 
 Every problem with a log is a :class:`~study.errors.LogError` naming the file, and the row or
 trial where it applies.
@@ -130,7 +130,9 @@ def read_recording(path: Path) -> LoggedPerson:
             condition=str(end.condition), kind="real" if real else "virtual",
             movement_time_s=float(movement) if isinstance(movement, (int, float))
             and math.isfinite(movement) else None,
-            task=task.name, velocity_m_s=rows[list(log.velocity)].to_numpy(dtype=float)))
+            task=task.name, velocity_m_s=rows[list(log.velocity)].to_numpy(dtype=float),
+            measures={k: float(v) for k, v in measures.items() if isinstance(v, (int, float))},
+            status=str(end.status)))
     if not trials:
         raise LogError(f"{path}: the recording holds no trial that can be replayed")
     traits = {}
@@ -185,7 +187,8 @@ def _conventional(path: Path, header: list[str]) -> tuple[LogColumns, dict[str, 
     columns = LogColumns(
         time=times[0][0], position=position, force=force or None,
         participant="participant" if "participant" in header else None,
-        trial="trial" if "trial" in header else None, ratings=ratings)
+        trial="trial" if "trial" in header else None,
+        condition="condition" if "condition" in header else None, ratings=ratings)
     return columns, units
 
 
@@ -219,7 +222,8 @@ def read_csv_log(path: Path, fmt: LogFormat | None = None) -> list[LoggedPerson]
         columns, units = fmt.columns, dict(fmt.units)
         named = {kind: f"units.{kind}" for kind in ("time", "position", "force")}
     wanted = [columns.time, *columns.position, *(columns.force or ()),
-              *(c for c in (columns.participant, columns.trial, columns.dropout) if c),
+              *(c for c in (columns.participant, columns.trial, columns.condition,
+                            columns.dropout) if c),
               *columns.ratings.values()]
     missing = [c for c in dict.fromkeys(wanted) if c not in header]
     if missing:
@@ -280,10 +284,17 @@ def read_csv_log(path: Path, fmt: LogFormat | None = None) -> list[LoggedPerson]
                     raise LogError(f"{path}: trial {trial}: column {column}: {answers[0]} is "
                                    "not a whole answer")
                 ratings[question] = int(answers[0])
+        condition = ""
+        if columns.condition is not None:
+            labels = table[columns.condition].iloc[rows].dropna().astype(str).unique()
+            if len(labels) > 1:
+                raise LogError(f"{path}: trial {trial}: column {columns.condition} holds several "
+                               f"conditions ({', '.join(labels[:3])})")
+            condition = str(labels[0]) if len(labels) else ""
         people.setdefault(person, []).append(LoggedTrial(
             source=str(path), trial=_trial_number(trial), time_s=t - t[0],
             position_m=position[rows], force_n=None if force is None else force[rows],
-            ratings=ratings))
+            ratings=ratings, condition=condition))
     return [LoggedPerson(name, tuple(trials)) for name, trials in people.items()]
 
 

@@ -41,6 +41,10 @@ class LoggedTrial:
         The task it was recorded in (this platform's recordings), else None.
     velocity_m_s : numpy.ndarray or None
         Velocity per sample, m/s, where the log has it (this platform's recordings), else None.
+    measures : dict
+        The trial's summary measures, where the log has them (this platform's recordings).
+    status : str
+        How the trial ended, where the log says (``ok`` or ``time_limit``).
     """
 
     source: str
@@ -54,6 +58,8 @@ class LoggedTrial:
     movement_time_s: float | None = None
     task: str | None = None
     velocity_m_s: np.ndarray | None = None
+    measures: Mapping[str, float] = field(default_factory=dict)
+    status: str = "ok"
 
     @property
     def duration_s(self) -> float:

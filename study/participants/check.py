@@ -45,6 +45,9 @@ def participant_declaration_problems(spec: Any) -> list[str]:
             problem = range_problem(population[name], limits)
             if problem:
                 problems.append(f"population[{name!r}]: {problem}")
+    fit = getattr(spec, "fit", None)
+    if fit is not None and (not isinstance(fit, str) or ":" not in fit):
+        problems.append(f"fit {fit!r} is not a 'module:function' import string")
     features = getattr(model, "features", ())
     if not features or not all(isinstance(f, str) for f in features):
         problems.append("features is empty: no question can ask anything")

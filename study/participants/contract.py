@@ -89,12 +89,17 @@ class ParticipantSpec:
         The :class:`ParticipantModel` class.
     description : str
         One line for listings.
+    fit : str or None
+        ``"module:function"`` of the model's fitter (:mod:`study.participants.fitting`):
+        ``fit(person, context) -> PersonFit``, its traits estimated from a logged person;
+        None: the model cannot be fitted.
     """
 
     name: str
     task: str
     model: Any
     description: str = ""
+    fit: str | None = None
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,8 @@ __all__ = ["BUILTIN_PARTICIPANTS", "REGISTRY", "participant_specs",
 
 BUILTIN_PARTICIPANTS: tuple[ParticipantSpec, ...] = (
     ParticipantSpec("synthetic", "wall_reach", SyntheticParticipant,
-                    "hand impedance on a minimum-jerk reach; Weber-law stiffness judgement"),
+                    "hand impedance on a minimum-jerk reach; Weber-law stiffness judgement",
+                    fit="study.participants.synthetic_fit:fit_person"),
     ParticipantSpec("synthetic", "pick_and_place", CarrierParticipant,
                     "hand impedance on a via-point transfer; effort compared with a real trial"),
     ParticipantSpec("device_alone", "sphere_contact", DeviceAlone,

@@ -24,7 +24,7 @@ from pydantic import BaseModel, TypeAdapter
 from study.devices.models import device_model_dirs, find_device_model
 from study.errors import ProtocolError
 from study.participants.contract import ParticipantSpec, Question
-from study.participants.population import range_problem
+from study.participants.population import TraitDistribution, range_problem
 from study.quantities import KeyProblem
 from study.participants.registry import participant_spec, participant_specs
 from study.protocol.model import (NAME_PATTERN, RESERVED_COLUMNS, ExplicitCondition, ProtocolSpec)
@@ -64,6 +64,11 @@ class Protocol:
     logged: Any = None
     """The logged participants (:class:`~study.logs.cast.LoggedCast`), or None without
     ``participants.logged``."""
+    base: str = ""
+    """The folder the files the protocol names were resolved against (absolute)."""
+    inputs: tuple[tuple[str, str], ...] = ()
+    """(file as the protocol names it, sha256) of every file the protocol reads beside itself
+    (its logs, its population file): a resumed run must find them unchanged."""
 
     @property
     def task(self) -> TaskSpec:
@@ -158,7 +163,7 @@ def load_spec(path: str | Path) -> tuple[ProtocolSpec, SourceMap]:
 
 def load_protocol(path: str | Path, *, participants: int | None = None, seed: int | None = None,
                   overrides: typing.Sequence[str] = (),
-                  logs_base: str | Path | None = None) -> Protocol:
+                  base: str | Path | None = None) -> Protocol:
     """Read and validate a protocol.
 
     Parameters
@@ -169,9 +174,10 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
         Replace ``participants.count`` and ``seed``.
     overrides : sequence of str
         ``path=value`` assignments of trial parameters (the value is read as YAML).
-    logs_base : str or pathlib.Path, optional
-        The folder a relative ``participants.logged.source`` is resolved against (default: the
-        protocol file's).
+    base : str or pathlib.Path, optional
+        The folder the files a protocol names (``participants.logged.source``,
+        ``participants.population_file``) are resolved against when relative (default: the
+        protocol file's; a run folder's copy of a protocol gives the folder its run used).
 
     Raises
     ------
@@ -192,6 +198,8 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
             raise ProtocolError(_pydantic_message(exc.errors(include_url=False)[0]),
                                 path=flag) from None
 
+    base = Path(base if base is not None else Path(path).parent).resolve()
+    spec, inputs = _with_population_file(spec, source, base)
     task = _task(spec, source)
     _check_names(spec, source, task)
     tree = _parameter_tree(spec, source, Path(path), task)
@@ -216,8 +224,46 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
     if spec.participants.logged is not None:
         from study.logs.cast import load_cast
 
-        protocol = dataclasses.replace(protocol, logged=load_cast(protocol, logs_base))
-    return protocol
+        cast = load_cast(protocol, base)
+        logs = spec.participants.logged.source
+        inputs += tuple((f"{logs}/{name}" if name else logs, digest)
+                        for name, digest in cast.files)
+        protocol = dataclasses.replace(protocol, logged=cast)
+    return dataclasses.replace(protocol, base=str(base), inputs=inputs)
+
+
+def _with_population_file(spec: ProtocolSpec, source: SourceMap, base: Path
+                          ) -> tuple[ProtocolSpec, tuple[tuple[str, str], ...]]:
+    """``spec`` with the traits of its ``participants.population_file`` that its
+    ``participants.population`` does not give, and (file, sha256) of that file."""
+    name = spec.participants.population_file
+    if name is None:
+        return spec, ()
+    import yaml
+
+    where = "participants.population_file"
+    path = base / name
+    try:
+        raw = path.read_bytes()
+        data = yaml.safe_load(raw.decode("utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise source.error(where, f"cannot read {path}: "
+                                  f"{getattr(exc, 'strerror', None) or exc}") from None
+    except yaml.YAMLError as exc:
+        raise source.error(where, f"{path} is not YAML ({exc})") from None
+    table = data.get("population") if isinstance(data, dict) else None
+    if not isinstance(table, dict):
+        raise source.error(where, f"{path} has no 'population' mapping of traits")
+    try:
+        fitted = TypeAdapter(dict[str, TraitDistribution]).validate_python(table)
+    except pydantic.ValidationError as exc:
+        err = exc.errors(include_url=False)[0]
+        trait = ".".join(str(p) for p in err["loc"])
+        raise source.error(where, f"{path}: population.{trait}: {_pydantic_message(err)}") from None
+    merged = {**fitted, **spec.participants.population}
+    participants = spec.participants.model_copy(update={"population": merged})
+    return (spec.model_copy(update={"participants": participants}),
+            ((name, hashlib.sha256(raw).hexdigest()),))
 
 
 def _validate_spec(data: dict[str, Any], source: SourceMap) -> ProtocolSpec:

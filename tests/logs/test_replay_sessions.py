@@ -178,7 +178,7 @@ def test_a_run_resumes_only_with_the_logs_it_started_with(logged_run: Path,
     shutil.copy(logged_run / "sub-02" / "sub-02_ses-01.mcap", logs / "a.mcap")
     done = _cli("run", protocol, "--out", out, "--resume")
     assert done.returncode == 2
-    assert "changed: logs" in done.stderr
+    assert "changed: inputs" in done.stderr
 
 
 def test_a_run_folder_reloads_its_logs_from_where_it_ran(position_replay: Path) -> None:

@@ -1,0 +1,135 @@
+"""``study fit-participants``: a participant model fitted to logged people, and the population
+their fits make (:mod:`study.participants.fitting`)."""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from study.errors import StudyError
+
+__all__ = ["FitResult", "fit_participants"]
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """The fits of every logged person and the population they make.
+
+    Attributes
+    ----------
+    task, model : str
+        The task and its participant model fitted.
+    fits : list of PersonFit
+        One per person, in the order logged.
+    population : dict
+        Trait -> ``{mean, sd, min, max, mean_se, n}`` (:func:`fitted_population`).
+    source : str
+        What was fitted (a run folder or logs).
+    """
+
+    task: str
+    model: str
+    fits: list
+    population: dict
+    source: str
+
+    def yaml(self) -> str:
+        """The population file's text."""
+        from study.participants.fitting import population_yaml
+
+        header = [f"Population of participant model {self.model} of task {self.task}, fitted "
+                  f"by study fit-participants", f"to {len(self.fits)} logged people "
+                  f"({self.source}). 'population' is what a protocol's",
+                  "participants.population takes (or participants.population_file names); "
+                  "traits the logs", "cannot identify keep the model's defaults. The SD is "
+                  "the between-person spread", "with the fits' own error taken out."]
+        return population_yaml(self.population, self.fits, header)
+
+
+def _protocol_of(source: Path) -> tuple[Any, Any]:
+    """The protocol spec and source map the logs were recorded with: a run folder's, or the
+    first recording's attachment; (None, None) for CSV logs."""
+    from study.logs.read import log_files
+    from study.protocol.load import load_spec
+    from study.recording.reader import read_attachment
+    from study.run_folder import MANIFEST_FILE, PROTOCOL_FILE
+
+    if source.is_dir() and (source / MANIFEST_FILE).is_file():
+        return load_spec(source / PROTOCOL_FILE)
+    recordings = [f for f in log_files(source) if f.suffix.lower() == ".mcap"]
+    if not recordings:
+        return None, None
+    text = read_attachment(recordings[0], "protocol.yaml").decode("utf-8")
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "protocol.yaml"
+        path.write_text(text, encoding="utf-8")
+        return load_spec(path)
+
+
+def fit_participants(source: str | Path, task: str, model: str = "synthetic", *,
+                     force_noise_n: float = 0.0, seed: int = 0) -> FitResult:
+    """Fit ``model`` of ``task`` to every person logged in ``source`` (a run folder, or logs:
+    recordings or CSV files).
+
+    ``force_noise_n`` adds white noise of that SD (N) to every logged force sample before the
+    fit, drawn from generators of ``seed``, one per person (a force sensor's noise on
+    simulated recordings, which are exact).
+
+    Raises
+    ------
+    StudyError
+        An unknown task or model, a model without a fitter, logs of another task, or logs that
+        cannot be read.
+    """
+    from study.logs.read import read_logs
+    from study.participants.contract import Question
+    from study.participants.fitting import FitContext, fitted_population
+    from study.participants.registry import participant_spec
+    from study.plugins import resolve
+    from study.tasks.registry import task_spec
+
+    source = Path(source)
+    try:
+        spec = task_spec(task)
+        participant = participant_spec(model, spec.name)
+    except KeyError as exc:
+        raise StudyError(str(exc.args[0])) from None
+    if participant.fit is None:
+        raise StudyError(f"participant model {model} of task {task} has no fitter")
+    fit = resolve(participant.fit)
+    people = read_logs(source)
+    other = sorted({t.task for p in people for t in p.trials if t.task not in (None, task)})
+    if other:
+        raise StudyError(f"{source}: the logs are of task {other[0]}, not {task}")
+    protocol, _ = _protocol_of(source)
+    questions = ([Question(name, q.scale, q.feature) for name, q in protocol.trial.questions.items()]
+                 if protocol is not None else [])
+    population = {**participant.model.population,
+                  **(protocol.participants.population if protocol is not None else {})}
+    params = None
+    if protocol is not None and protocol.task.get("type") == task:
+        params = spec.params.model_fields["task"].annotation.model_validate(protocol.task)
+    context = FitContext(questions, population, params)
+    if force_noise_n > 0.0:
+        people = [_with_force_noise(p, force_noise_n, seed, i) for i, p in enumerate(people)]
+    fits = [fit(person, context) for person in people]
+    return FitResult(task, model, fits, fitted_population(fits, participant.model.population),
+                     str(source))
+
+
+def _with_force_noise(person: Any, sd: float, seed: int, index: int) -> Any:
+    """``person`` with white noise of SD ``sd`` (N) on every logged force sample."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, _NOISE_STREAM)))
+    trials = tuple(t if t.force_n is None else
+                   replace(t, force_n=t.force_n + sd * rng.standard_normal(t.force_n.shape))
+                   for t in person.trials)
+    return replace(person, trials=trials)
+
+
+_NOISE_STREAM = 7  # under each participant's key, beside its order, traits and trial streams
