@@ -36,7 +36,7 @@ def test_validate_and_plan(tiny_protocol, capsys):
 @pytest.mark.parametrize("edit,fragment", [
     (("seed: 7", "seed: 7\nseed: 8"), ":4: seed: duplicate key 'seed' (first defined on line 3)"),
     (("seed: 7", "seed: !!python/object/apply:os.system [ls]"), ":3: seed: tag tag:yaml.org,2002:python/object/apply:os.system is not allowed"),
-    (("  count: 3", "  count: 3\n  extra: 1"), ":6: participants.extra: unknown key (allowed: count, model, population)"),
+    (("  count: 3", "  count: 3\n  extra: 1"), ":6: participants.extra: unknown key (allowed: count, model, population, population_file, logged)"),
     (("path: environment.stiffness", "path: environment.nothing"), "factors.wall.path: 'environment.nothing': 'nothing' does not exist"),
 ])
 def test_bad_protocol_exit_2_one_line_nothing_written(write_protocol, tmp_path, edit, fragment):
