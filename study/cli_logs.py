@@ -36,6 +36,9 @@ def add_log_parsers(sub: Any) -> None:
                                                         "synthetic)")
     p.add_argument("--out", required=True, metavar="FILE", help="the population file to write "
                                                                 "(YAML)")
+    p.add_argument("--protocol", help="the protocol the logs belong to: its questionnaire, "
+                                      "population and participants.logged format (default: "
+                                      "the run's or the recordings' own)")
     p.add_argument("--force", action="store_true", help="replace FILE if it exists")
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
@@ -65,7 +68,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         raise StudyError(f"{out} exists; pass --force to replace it")
     if not out.parent.is_dir():
         raise StudyError(f"{out.parent}: no such folder for --out")
-    result = fit_participants(args.source, args.task, args.model)
+    result = fit_participants(args.source, args.task, args.model, protocol_file=args.protocol)
     atomic_write(out, result.yaml())
     if args.json:
         print(json.dumps({"out": str(out), "population": result.population,

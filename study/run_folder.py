@@ -70,7 +70,7 @@ def trial_columns(protocol: Protocol) -> list[str]:
     for one with logged participants, the factors' levels, the seed, status and simulated
     duration, one column per question, the task's measures and the sample count."""
     kind = ["kind"] if protocol.spec.trial.reference != "none" else []
-    if protocol.logged:
+    if protocol.logged is not None:
         kind.append(PARTICIPANT_KIND_COLUMN)
     return [*PLAN_COLUMNS_OF_TRIAL, *kind, *protocol.factors, *OUTCOME_COLUMNS,
             *(q.name for q in protocol.questions), *protocol.measures, "samples"]
@@ -252,7 +252,8 @@ class RunLock:
 
 def load_run_protocol(folder: Path) -> "Protocol":
     """The protocol a run folder was run with: its ``protocol.yaml`` with the participant count,
-    seed, ``--set`` overrides and the folder of the files it names that its manifest records."""
+    seed, ``--set`` overrides and the folder of the files it names that its manifest records;
+    those files must hold what they held when the run read them (their sha256)."""
     import json
 
     from study.protocol.load import load_protocol
@@ -262,7 +263,15 @@ def load_run_protocol(folder: Path) -> "Protocol":
     except (OSError, ValueError) as exc:
         raise RunFolderError(f"{folder}: {MANIFEST_FILE} cannot be read ({exc})") from None
     inputs = manifest.get("inputs") or {}
-    return load_protocol(Path(folder) / PROTOCOL_FILE, participants=manifest.get("participants"),
-                         seed=manifest.get("seed"),
-                         overrides=tuple(manifest.get("overrides") or ()),
-                         base=inputs.get("base"))
+    protocol = load_protocol(Path(folder) / PROTOCOL_FILE,
+                             participants=manifest.get("participants"),
+                             seed=manifest.get("seed"),
+                             overrides=tuple(manifest.get("overrides") or ()),
+                             base=inputs.get("base"))
+    then, now = inputs.get("files") or {}, dict(protocol.inputs)
+    changed = sorted(f for f in {*then, *now} if then.get(f) != now.get(f))
+    if changed:
+        raise RunFolderError(f"{folder}: {changed[0]} (read from {inputs.get('base')}) is not "
+                             "the file the run read: it changed since, and the run's logs or "
+                             "population cannot be told from it")
+    return protocol

@@ -130,7 +130,8 @@ def _replay_problem(model: Any, trial: Any, config: Any, params: list[Any]) -> s
             return str(exc)
         length = model.trial_length_s(p, replay)
         # n samples cover n periods: the last sample's force is held over the last one
-        if config.mode == "force" and replay.end_s + replay_period(replay) < length - 1e-6:
+        if (config.mode == "force" and not replay.holds
+                and replay.end_s + replay_period(replay) < length - 1e-6):
             return (f"{where}: the log lasts {replay.end_s:.3f} s, shorter than a trial "
                     f"({length:.3f} s) that its force drives")
         if replay.movement_time_s > p.task.time_limit_s:

@@ -19,7 +19,22 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["equilibrium_path"]
+__all__ = ["equilibrium_path", "impedance_drive"]
+
+
+def impedance_drive(period_s: float, position: np.ndarray, velocity: np.ndarray,
+                    force: np.ndarray, hand_mass: float, damping: float,
+                    stiffness: float) -> np.ndarray:
+    """``r = F + m_h a + B v + K x`` per sample (samples x axes), each term the mean over the
+    period from that sample to the next, as a recorded force is (the period's mean hand force):
+    ``x`` the trapezoid ``(x_k + x_k+1) / 2``, ``v`` and ``a`` the differences ``(x_k+1 - x_k) /
+    T`` and ``(v_k+1 - v_k) / T``; the last sample repeats its predecessor's step."""
+    x = np.atleast_2d(np.asarray(position, dtype=float))
+    v = np.atleast_2d(np.asarray(velocity, dtype=float))
+    x_next = np.vstack([x[1:], x[-1:] + (x[-1:] - x[-2:-1])])
+    v_next = np.vstack([v[1:], v[-1:] + (v[-1:] - v[-2:-1])])
+    return (np.asarray(force, dtype=float) + hand_mass * (v_next - v) / period_s
+            + damping * (x_next - x) / period_s + stiffness * 0.5 * (x + x_next))
 
 
 def equilibrium_path(period_s: float, drive: np.ndarray, mass: float, damping: float,

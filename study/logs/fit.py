@@ -48,30 +48,52 @@ class FitResult:
         return population_yaml(self.population, self.fits, header)
 
 
-def _protocol_of(source: Path) -> tuple[Any, Any]:
-    """The protocol spec and source map the logs were recorded with: a run folder's, or the
-    first recording's attachment; (None, None) for CSV logs."""
+def _protocol_of(source: Path, protocol_file: str | Path | None) -> Any:
+    """The protocol spec the logs are fitted with (its questions, population with its
+    population file, task and log format): ``protocol_file``, else a run folder's, else the
+    first recording's attachment; None for CSV logs without one."""
+    import json
+
     from study.logs.read import log_files
-    from study.protocol.load import load_spec
+    from study.protocol.load import load_spec, population_with_file
     from study.recording.reader import read_attachment
     from study.run_folder import MANIFEST_FILE, PROTOCOL_FILE
 
+    if protocol_file is not None:
+        spec, source_map = load_spec(protocol_file)
+        return population_with_file(spec, source_map, Path(protocol_file).parent)[0]
     if source.is_dir() and (source / MANIFEST_FILE).is_file():
-        return load_spec(source / PROTOCOL_FILE)
+        spec, source_map = load_spec(source / PROTOCOL_FILE)
+        try:
+            manifest = json.loads((source / MANIFEST_FILE).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            manifest = {}
+        base = (manifest.get("inputs") or {}).get("base") or source
+        return population_with_file(spec, source_map, Path(base))[0]
     recordings = [f for f in log_files(source) if f.suffix.lower() == ".mcap"]
     if not recordings:
-        return None, None
+        return None
     text = read_attachment(recordings[0], "protocol.yaml").decode("utf-8")
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "protocol.yaml"
         path.write_text(text, encoding="utf-8")
-        return load_spec(path)
+        spec, _ = load_spec(path)
+    if spec.participants.population_file is not None:  # the recording cannot say its content
+        spec = spec.model_copy(update={"participants": spec.participants.model_copy(
+            update={"population_file": None})})
+    return spec
 
 
 def fit_participants(source: str | Path, task: str, model: str = "synthetic", *,
-                     force_noise_n: float = 0.0, seed: int = 0) -> FitResult:
+                     protocol_file: str | Path | None = None, force_noise_n: float = 0.0,
+                     seed: int = 0) -> FitResult:
     """Fit ``model`` of ``task`` to every person logged in ``source`` (a run folder, or logs:
     recordings or CSV files).
+
+    The questionnaire, the population (traits the logs cannot identify are held at its
+    means), the task's parameters and a CSV log's format come from ``protocol_file`` (its
+    ``participants.logged.format`` and ``mapping``), else from the run folder's protocol or
+    the first recording's.
 
     ``force_noise_n`` adds white noise of that SD (N) to every logged force sample before the
     fit, drawn from generators of ``seed``, one per person (a force sensor's noise on
@@ -99,11 +121,12 @@ def fit_participants(source: str | Path, task: str, model: str = "synthetic", *,
     if participant.fit is None:
         raise StudyError(f"participant model {model} of task {task} has no fitter")
     fit = resolve(participant.fit)
-    people = read_logs(source)
+    protocol = _protocol_of(source, protocol_file)
+    logged = protocol.participants.logged if protocol is not None else None
+    people = read_logs(source, logged.format if logged is not None else None)
     other = sorted({t.task for p in people for t in p.trials if t.task not in (None, task)})
     if other:
         raise StudyError(f"{source}: the logs are of task {other[0]}, not {task}")
-    protocol, _ = _protocol_of(source)
     questions = ([Question(name, q.scale, q.feature) for name, q in protocol.trial.questions.items()]
                  if protocol is not None else [])
     population = {**participant.model.population,
@@ -111,7 +134,8 @@ def fit_participants(source: str | Path, task: str, model: str = "synthetic", *,
     params = None
     if protocol is not None and protocol.task.get("type") == task:
         params = spec.params.model_fields["task"].annotation.model_validate(protocol.task)
-    context = FitContext(questions, population, params)
+    context = FitContext(questions, population, params,
+                         logged.mapping if logged is not None else None)
     if force_noise_n > 0.0:
         people = [_with_force_noise(p, force_noise_n, seed, i) for i, p in enumerate(people)]
     fits = [fit(person, context) for person in people]
@@ -125,11 +149,12 @@ def _with_force_noise(person: Any, sd: float, seed: int, index: int) -> Any:
 
     import numpy as np
 
-    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, _NOISE_STREAM)))
+    from study.protocol.schedule import SENSOR_NOISE_STREAM, seed_sequence
+
+    rng = np.random.default_rng(seed_sequence(seed, index, SENSOR_NOISE_STREAM))
     trials = tuple(t if t.force_n is None else
                    replace(t, force_n=t.force_n + sd * rng.standard_normal(t.force_n.shape))
                    for t in person.trials)
     return replace(person, trials=trials)
 
 
-_NOISE_STREAM = 7  # under each participant's key, beside its order, traits and trial streams

@@ -51,15 +51,25 @@ def log_files(source: Path) -> list[Path]:
 def read_logs(source: Path, fmt: LogFormat | None = None) -> list[LoggedPerson]:
     """Every person logged in ``source`` (a file or a folder), in the order first logged.
 
-    A person logged in several files (sessions) has their trials in file order.
+    A person logged in several files of one format (sessions) has their trials in file order;
+    a person logged in both formats is refused (a recording beside its CSV export would give
+    the same trials twice).
     """
     people: dict[str, list[LoggedPerson]] = {}
+    formats: dict[str, tuple[str, Path]] = {}
     for path in log_files(source):
         if path.suffix.lower() == ".mcap":
             found = [read_recording(path)]
         else:
             found = read_csv_log(path, fmt)
+            if not found:
+                raise LogError(f"{path}: the log holds no samples")
         for person in found:
+            kind = path.suffix.lower()
+            seen = formats.setdefault(person.name, (kind, path))
+            if seen[0] != kind:  # a recording and its export, say: the same trials twice
+                raise LogError(f"{path}: {person.name} is logged in {seen[1]} too, in another "
+                               "format; point the source at one of them")
             people.setdefault(person.name, []).append(person)
     merged = []
     for name, parts in people.items():

@@ -130,9 +130,13 @@ def recover(protocol_file: str | Path, participants: int = 20, *, out: str | Pat
         run_study(protocol, make_plan(protocol), folder, jobs=jobs, progress=progress)
         result = fit_participants(folder, protocol.task.name, name,
                                   force_noise_n=force_noise_n, seed=protocol.spec.seed)
-    truth = [draw_participant(protocol, i) for i in range(participants)]
+    from study.protocol.schedule import participant_label
+
+    truth = {participant_label(i, participants): draw_participant(protocol, i)
+             for i in range(participants)}
     by_trait: dict[str, tuple[list[float], list[float]]] = {}
-    for who, fit in zip(truth, result.fits):
+    for fit in result.fits:
+        who = truth[fit.person]  # a recording names its participant by its label
         for trait, estimate in fit.traits.items():
             if trait in who.traits and math.isfinite(estimate.value):
                 pair = by_trait.setdefault(trait, ([], []))

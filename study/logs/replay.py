@@ -20,22 +20,18 @@ Two ways to lay a log onto a task (:class:`~study.logs.config.LogMapping`):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from study.errors import LogError
 from study.logs.config import LogMapping
-from study.logs.signal import (bridge_gaps, drop_glitches, low_pass, movement_landmarks,
-                               uniform_time, usable_part)
+from study.logs.signal import clean_trial, movement_landmarks
 from study.logs.trials import LoggedTrial
 
-__all__ = ["TaskFrame", "Replay", "lay_onto", "CSV_FILTER_HZ", "SETTLE_S", "alignment",
+__all__ = ["TaskFrame", "Replay", "lay_onto", "SETTLE_S", "alignment",
            "settled_movement_time"]
-
-CSV_FILTER_HZ = 10.0
-"""Default low-pass cut-off for a CSV log, Hz: reaching has its power below ~10 Hz."""
 
 _MIN_CHORD_M = 1e-3
 
@@ -118,16 +114,18 @@ class Replay:
         return out[0], out[1], out[2]
 
     def force(self, t_s: np.ndarray) -> np.ndarray:
-        """The logged force at times ``t_s`` (samples x task axes), N.
+        """The logged force at times ``t_s`` (samples x task axes), N, linearly interpolated;
+        after :attr:`offset_s` (the movement's end, ``holds``) or the log's end it holds the
+        value it had there (the hand holds still, pushing as it did when it stopped).
 
         Raises
         ------
         ValueError
-            If the log has no force or does not cover ``t_s``.
+            If the log has no force.
         """
         if self.force_n is None:
             raise ValueError("the log has no force")
-        t = np.asarray(t_s, dtype=float)
+        t = np.minimum(np.asarray(t_s, dtype=float), self.offset_s)
         return np.column_stack([np.interp(t, self.time_s, self.force_n[:, a])
                                 for a in range(self.force_n.shape[1])])
 
@@ -160,18 +158,6 @@ def alignment(trial: LoggedTrial, frame: TaskFrame, mapping: LogMapping) -> str:
     return "as_logged" if trial.task == frame.task else "chord"
 
 
-def _derivatives(time_s: np.ndarray, position: np.ndarray,
-                 velocity: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """Velocity and acceleration on the uniform base: the logged velocity where there is one
-    (differentiated once), else a cubic spline of the position (differentiated twice)."""
-    if velocity is not None:
-        return velocity, np.gradient(velocity, time_s, axis=0)
-    from scipy.interpolate import CubicSpline
-
-    spline = CubicSpline(time_s, position, axis=0)
-    return spline(time_s, 1), spline(time_s, 2)
-
-
 def lay_onto(trial: LoggedTrial, frame: TaskFrame, mapping: LogMapping, where: str) -> Replay:
     """The replay of ``trial`` in ``frame`` (see the module's docstring).
 
@@ -194,36 +180,11 @@ def lay_onto(trial: LoggedTrial, frame: TaskFrame, mapping: LogMapping, where: s
         not fit ``as_logged``.
     """
     align = alignment(trial, frame, mapping)
-    cutoff = mapping.filter_hz if mapping.filter_hz is not None else (
-        None if trial.recorded else CSV_FILTER_HZ)
-    if trial.time_s.size < 4:
-        raise LogError(f"{where}: {trial.time_s.size} samples are too few to replay")
-    position = trial.position_m if trial.recorded else drop_glitches(trial.time_s, trial.position_m)
-    usable, gap = usable_part(trial.time_s, position, mapping.max_gap_s)
-    cut = (f" (the position is lost for {gap:.3f} s from t = {trial.time_s[usable]:.3f} s, "
-           f"longer than mapping.max_gap_s {mapping.max_gap_s} s can bridge)") if gap else ""
-    if usable < 4:
-        raise LogError(f"{where}: too few samples before a gap to replay{cut}")
-    if gap:  # the log ends at the gap: what follows cannot be told
-        trial = replace(trial, time_s=trial.time_s[:usable], position_m=position[:usable],
-                        force_n=None if trial.force_n is None else trial.force_n[:usable],
-                        velocity_m_s=None if trial.velocity_m_s is None
-                        else trial.velocity_m_s[:usable])
-        position = position[:usable]
-        where = where + cut
-    position = bridge_gaps(trial.time_s, position, mapping.max_gap_s, where)
-    stacked = position if trial.force_n is None else np.hstack([position, trial.force_n])
-    if trial.velocity_m_s is not None:
-        stacked = np.hstack([stacked, trial.velocity_m_s])
-    time, stacked = uniform_time(trial.time_s, stacked)
+    clean = clean_trial(trial, mapping, where)
+    where = clean.where
+    time, position, force = clean.time_s, clean.position_m, clean.force_n
+    velocity, acceleration = clean.velocity_m_s, clean.acceleration_m_s2
     d = position.shape[1]
-    rate = 1.0 / float(time[1] - time[0])
-    if cutoff is not None:
-        stacked = low_pass(stacked, rate, cutoff, where)
-    position = stacked[:, :d]
-    force = None if trial.force_n is None else stacked[:, d:2 * d]
-    logged_v = None if trial.velocity_m_s is None or cutoff is not None else stacked[:, -d:]
-    velocity, acceleration = _derivatives(time, position, logged_v)
     speed = np.sqrt(np.einsum("ij,ij->i", velocity, velocity))
 
     if align == "as_logged":
@@ -272,7 +233,9 @@ def lay_onto(trial: LoggedTrial, frame: TaskFrame, mapping: LogMapping, where: s
                            f"{size[far] * 1e3:.2f} mm): set mapping.lift_scale")
         if size[far] >= 1e-4:
             e2 = across[far] / size[far]
-        else:  # a straight movement: any direction across the chord, unused (lift 0)
+        elif d == 1:  # a 1-D log has no direction across its chord: it does not rise
+            e2 = np.zeros(d)
+        else:  # a straight movement: any direction across the chord (it does not rise)
             e2 = np.zeros(d)
             e2[int(np.argmin(np.abs(e1)))] = 1.0
             e2 -= (e2 @ e1) * e1

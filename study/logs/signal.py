@@ -13,13 +13,19 @@ have their power below about 10 Hz.
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
 from study.errors import LogError
 
 __all__ = ["bridge_gaps", "usable_part", "drop_glitches", "uniform_time", "low_pass",
-           "movement_landmarks"]
+           "movement_landmarks", "CleanTrial", "clean_trial", "CSV_FILTER_HZ",
+           "minimum_jerk_fraction"]
+
+CSV_FILTER_HZ = 10.0
+"""Default low-pass cut-off for a CSV log, Hz: reaching has its power below ~10 Hz."""
 
 GLITCH_HALF_WINDOW = 3
 """Half width of the Hampel filter's window, samples (7 samples: ~80 ms at 85 Hz)."""
@@ -57,19 +63,117 @@ def drop_glitches(time_s: np.ndarray, position: np.ndarray) -> np.ndarray:
 
 
 def usable_part(time_s: np.ndarray, values: np.ndarray, max_gap_s: float) -> tuple[int, float]:
-    """How many leading samples of a log can be used: up to the first run of lost (NaN) rows
-    that spans more than ``max_gap_s`` (all, if none does), and that run's length, s (0 if
-    none)."""
+    """How many leading samples of a log can be used: up to the first gap longer than
+    ``max_gap_s`` (all, if there is none), and that gap's length, s (0 if none). A gap is a run
+    of lost (NaN) rows, from the last good sample before it to the first after it, or a step
+    in time between two samples (rows the logger never wrote)."""
     lost = np.isnan(values).any(axis=1)
-    if not lost.any():
-        return values.shape[0], 0.0
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], lost.view(np.int8), [0]))))
-    for first, end in zip(edges[::2], edges[1::2]):
-        before = time_s[first - 1] if first > 0 else time_s[first]
-        after = time_s[end] if end < time_s.size else time_s[end - 1]
-        if after - before > max_gap_s:
-            return int(first), float(after - before)
-    return values.shape[0], 0.0
+    first_gap = (values.shape[0], 0.0)
+    if lost.any():
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], lost.view(np.int8), [0]))))
+        for first, end in zip(edges[::2], edges[1::2]):
+            before = time_s[first - 1] if first > 0 else time_s[first]
+            after = time_s[end] if end < time_s.size else time_s[end - 1]
+            if after - before > max_gap_s:
+                first_gap = (int(first), float(after - before))
+                break
+    steps = np.flatnonzero(np.diff(time_s) > max_gap_s)
+    if steps.size and steps[0] + 1 < first_gap[0]:
+        k = int(steps[0])
+        first_gap = (k + 1, float(time_s[k + 1] - time_s[k]))
+    return first_gap
+
+
+def minimum_jerk_fraction(threshold: float) -> float:
+    """The fraction of a minimum-jerk movement's duration between its onset and offset at
+    ``threshold`` times its peak speed: the speed is ``30 s^2 (1 - s)^2`` of its mean, peak
+    1.875, so ``s (1 - s) = sqrt(threshold) / 4`` and the fraction is
+    ``sqrt(1 - sqrt(threshold))`` (0.881 at 5 %)."""
+    return float(np.sqrt(1.0 - np.sqrt(threshold)))
+
+
+@dataclass(frozen=True)
+class CleanTrial:
+    """A logged trial cleaned for differentiating, on a uniform time base.
+
+    Attributes
+    ----------
+    time_s : numpy.ndarray
+        Uniform times, s (the log's median period), from the log's first usable sample.
+    position_m, velocity_m_s, acceleration_m_s2 : numpy.ndarray
+        Samples x the log's axes.
+    force_n : numpy.ndarray or None
+        Samples x axes, N, filtered as the motion is; None if not logged.
+    where : str
+        The trial in messages, with the gap that ended the usable log if one did.
+    filtered : bool
+        Whether the low-pass was applied.
+    """
+
+    time_s: np.ndarray
+    position_m: np.ndarray
+    velocity_m_s: np.ndarray
+    acceleration_m_s2: np.ndarray
+    force_n: np.ndarray | None
+    where: str
+    filtered: bool
+
+    @property
+    def period_s(self) -> float:
+        """The uniform sample period, s."""
+        return float(self.time_s[1] - self.time_s[0])
+
+
+def clean_trial(trial: Any, mapping: Any, where: str) -> CleanTrial:
+    """A logged trial (:class:`~study.logs.trials.LoggedTrial`) cleaned as the module's
+    docstring says: glitches dropped (CSV logs), the log cut at the first gap longer than
+    ``mapping.max_gap_s``, shorter gaps bridged, a uniform time base, the low-pass
+    (``mapping.filter_hz``; default 10 Hz for a CSV log, none for this platform's recordings)
+    and the derivatives (the logged velocity where unfiltered, else a cubic spline's).
+
+    Raises
+    ------
+    LogError
+        Too few samples before a gap, or a cut-off the log's rate cannot carry.
+    """
+    cutoff = mapping.filter_hz if mapping.filter_hz is not None else (
+        None if trial.recorded else CSV_FILTER_HZ)
+    if trial.time_s.size < 4:
+        raise LogError(f"{where}: {trial.time_s.size} samples are too few to replay")
+    position = trial.position_m if trial.recorded else drop_glitches(trial.time_s,
+                                                                     trial.position_m)
+    usable, gap = usable_part(trial.time_s, position, mapping.max_gap_s)
+    cut = (f" (the position is lost for {gap:.3f} s from t = {trial.time_s[usable - 1]:.3f} s, "
+           f"longer than mapping.max_gap_s {mapping.max_gap_s} s can bridge)") if gap else ""
+    if usable < 4:
+        raise LogError(f"{where}: too few samples before a gap to replay{cut}")
+    if gap:  # the log ends at the gap: what follows cannot be told
+        trial = replace(trial, time_s=trial.time_s[:usable], position_m=position[:usable],
+                        force_n=None if trial.force_n is None else trial.force_n[:usable],
+                        velocity_m_s=None if trial.velocity_m_s is None
+                        else trial.velocity_m_s[:usable])
+        position = position[:usable]
+        where = where + cut
+    position = bridge_gaps(trial.time_s, position, mapping.max_gap_s, where)
+    stacked = position if trial.force_n is None else np.hstack([position, trial.force_n])
+    if trial.velocity_m_s is not None:
+        stacked = np.hstack([stacked, trial.velocity_m_s])
+    time, stacked = uniform_time(trial.time_s, stacked)
+    d = position.shape[1]
+    rate = 1.0 / float(time[1] - time[0])
+    if cutoff is not None:
+        stacked = low_pass(stacked, rate, cutoff, where)
+    position = stacked[:, :d]
+    force = None if trial.force_n is None else stacked[:, d:2 * d]
+    logged_v = None if trial.velocity_m_s is None or cutoff is not None else stacked[:, -d:]
+    if logged_v is not None:
+        velocity, acceleration = logged_v, np.gradient(logged_v, time, axis=0)
+    else:
+        from scipy.interpolate import CubicSpline
+
+        spline = CubicSpline(time, position, axis=0)
+        velocity, acceleration = spline(time, 1), spline(time, 2)
+    return CleanTrial(time, position, velocity, acceleration, force, where, cutoff is not None)
 
 
 def bridge_gaps(time_s: np.ndarray, values: np.ndarray, max_gap_s: float,

@@ -43,11 +43,16 @@ class FitContext:
         the data cannot identify are held at its means.
     task : object or None
         The task's parameters of the logged trials (start, target, ...), where known.
+    mapping : LogMapping or None
+        How the logs are cleaned.
     """
 
     questions: Sequence[Any]
     population: Mapping[str, Any]
     task: Any = None
+    mapping: Any = None
+    """How the logs are cleaned (:class:`~study.logs.config.LogMapping`; default its
+    defaults)."""
 
 
 @dataclass(frozen=True)
@@ -66,6 +71,9 @@ class PersonFit:
         Trials the fit used.
     notes : tuple of str
         What the fit could not do, and why.
+    held : dict of str to float
+        Traits the fit held at a value (not identified by the data; their spread went into
+        other estimates, such as a bias).
     """
 
     person: str
@@ -73,6 +81,7 @@ class PersonFit:
     biases: Mapping[str, Estimate] = field(default_factory=dict)
     trials: int = 0
     notes: tuple[str, ...] = ()
+    held: Mapping[str, float] = field(default_factory=dict)
 
 
 def fitted_population(fits: Sequence[PersonFit], defaults: Mapping[str, Any],
@@ -93,18 +102,33 @@ def fitted_population(fits: Sequence[PersonFit], defaults: Mapping[str, Any],
     -------
     dict
         Trait -> ``{mean, sd, min, max, mean_se, n}``: ``mean_se`` the standard error of the
-        mean over people, ``n`` the people it rests on.
+        mean over the estimates, ``n`` the people they come from. The per-question biases pool
+        into ``bias_trait`` (the population draws one per question); a trait the fits held
+        still gets its held value with SD 0.
     """
     values: dict[str, list[Estimate]] = {}
+    people: dict[str, int] = {}
+    held: dict[str, list[float]] = {}
     for fit in fits:
         for name, estimate in fit.traits.items():
             values.setdefault(name, []).append(estimate)
         for estimate in fit.biases.values():
             values.setdefault(bias_trait, []).append(estimate)
+        if fit.biases:
+            people[bias_trait] = people.get(bias_trait, 0) + 1
+        for name, value in fit.held.items():
+            held.setdefault(name, []).append(value)
     out: dict[str, dict[str, float]] = {}
     for name in [*defaults, *(n for n in values if n not in defaults)]:
         estimates = [e for e in values.get(name, []) if math.isfinite(e.value)]
         if not estimates:
+            if name in held:  # held still by the fits: its spread is in other traits already
+                bound = defaults.get(name)
+                value = float(np.mean(held[name]))
+                out[name] = {"mean": value, "sd": 0.0,
+                             "min": float(bound.min) if bound is not None else -math.inf,
+                             "max": float(bound.max) if bound is not None else math.inf,
+                             "mean_se": 0.0, "n": len(held[name])}
             continue
         v = np.array([e.value for e in estimates])
         se = np.array([e.se for e in estimates])
@@ -118,7 +142,7 @@ def fitted_population(fits: Sequence[PersonFit], defaults: Mapping[str, Any],
         mean = min(max(mean, low), high)
         out[name] = {"mean": mean, "sd": sd, "min": low, "max": high,
                      "mean_se": float(np.std(v, ddof=1) / math.sqrt(v.size)) if v.size > 1
-                     else float(se[0]), "n": int(v.size)}
+                     else float(se[0]), "n": people.get(name, int(v.size))}
     return out
 
 

@@ -104,8 +104,9 @@ class LoggedParticipant:
         traits = dict(rater.traits)
         if config.mode == "force":
             traits.update({name: 0.0 for name in HAND_TRAITS})
-        else:
-            traits.update({k: float(v) for k, v in person.traits.items() if k in HAND_TRAITS})
+        else:  # the log's impedance where it records one (a force-driven run records 0)
+            traits.update({k: float(v) for k, v in person.traits.items()
+                           if k in HAND_TRAITS and float(v) > 0.0})
         return cls(person, config, rater, ratings_from_log, traits, dict(rater.biases))
 
     # -- the participant contract ------------------------------------------------------------
@@ -191,18 +192,13 @@ class LoggedReacher(LoggedParticipant):
         x = start_m + disp[:, 0]
         v = vel[:, 0]
         if self.config.mode == "position" and replay.force_n is not None:
-            period = float(t_s[1] - t_s[0])
-            force = replay.force(t_s)[:, 0]
-            m, b, k = (float(self.traits[name]) for name in HAND_TRAITS)
-            # The drive held over tick j: the mean over the tick of F + m_h a + B v + K x.
-            x_next = np.append(x[1:], x[-1])
-            v_next = np.append(v[1:], v[-1])
-            drive = (force + m * (v_next - v) / period + b * (x_next - x) / period
-                     + k * 0.5 * (x + x_next))
-            from study.logs.equilibrium import equilibrium_path
+            from study.logs.equilibrium import equilibrium_path, impedance_drive
 
-            x_eq, v_eq, _ = equilibrium_path(period, drive[:, None], 0.0, b, k,
-                                             start=np.array([x[0]]))
+            period = float(t_s[1] - t_s[0])
+            m, b, k = (float(self.traits[name]) for name in HAND_TRAITS)
+            # the wall task's hand: F = K (x_eq - x) + B (v_eq - v) - m_h a, no feedforward
+            drive = impedance_drive(period, x[:, None], v[:, None], replay.force(t_s), m, b, k)
+            x_eq, v_eq, _ = equilibrium_path(period, drive, 0.0, b, k, start=np.array([x[0]]))
             return x_eq[:, 0], v_eq[:, 0], settled_movement_time(replay)
         return x, v, settled_movement_time(replay)
 
@@ -212,12 +208,13 @@ class LoggedReacher(LoggedParticipant):
         x = np.asarray(samples["position_m"], dtype=float)
         return ("x",), (x - x[0])[:, None]
 
-    def pushes(self, t_s: np.ndarray) -> np.ndarray | None:
-        """The hand's force at each time in ``t_s`` beyond its impedance, N: the logged force in
-        ``force`` mode, else None."""
+    def pushes(self, t_s: np.ndarray, start_m: float, target_m: float) -> np.ndarray | None:
+        """The hand's force at each time in ``t_s`` beyond its impedance, N, the log laid onto
+        the reach from ``start_m`` to ``target_m`` as :meth:`reach` lays it: the logged force
+        in ``force`` mode, else None."""
         if self.config.mode != "force":
             return None
-        return self.replay(self._frame(0.0, 1.0)).force(t_s)[:, 0]
+        return self.replay(self._frame(start_m, target_m)).force(t_s)[:, 0]
 
 
 # -- pick and place ---------------------------------------------------------------------------
@@ -272,12 +269,6 @@ class LoggedCarrier(LoggedParticipant):
 
         return cls._frame(*scene_path(params.environment, params.task))
 
-    @property
-    def feedforward_load(self) -> bool:
-        """Whether the hand's muscles carry the expected object (the carrier's internal model):
-        yes, except for a force-driven hand, whose force is the log's."""
-        return self.config.mode != "force"
-
     def handle_track(self, samples: Mapping[str, np.ndarray]) -> tuple[tuple[str, ...], np.ndarray]:
         """The handle's recorded displacement from its start along the transfer and up (scene,
         samples x 2), from a trial's recorded samples."""
@@ -300,12 +291,12 @@ class LoggedCarrier(LoggedParticipant):
         t = np.arange(0.0, stop + _TABLE_PERIOD_S, _TABLE_PERIOD_S)
         disp, vel, acc = (a[:, :2] for a in replay.motion(t))
         if self.config.mode == "position" and replay.force_n is not None:
-            from study.logs.equilibrium import equilibrium_path
+            from study.logs.equilibrium import equilibrium_path, impedance_drive
 
             m_h, b, k = (float(self.traits[name]) for name in HAND_TRAITS)
-            force = replay.force(t)[:, :2]
-            # F = K (x_eq - x) + B (v_eq - v) + (m_h + m) a_eq + (m + m_h) g up - m_h g up - m_h a
-            drive = force + m_h * acc + b * vel + k * disp
+            # the carrier's hand: F = K (x_eq - x) + B (v_eq - v) + (m_h + m) a_eq
+            # + (m + m_h) g up - m_h g up - m_h a, its feedforward carrying the expected object
+            drive = impedance_drive(_TABLE_PERIOD_S, disp, vel, replay.force(t)[:, :2], m_h, b, k)
             drive[:, 1] -= object_mass * gravity
             disp, vel, acc = equilibrium_path(_TABLE_PERIOD_S, drive, m_h + object_mass, b, k)
         table = np.column_stack([start[0] + disp[:, 0], start[1] + disp[:, 1], vel, acc])

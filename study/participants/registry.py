@@ -79,9 +79,13 @@ def _logged_problems(spec: LoggedSpec) -> list[str]:
     if not isinstance(spec, LoggedSpec):
         return [f"a logged participant model's record is a LoggedSpec, found "
                 f"{type(spec).__name__}"]
-    problems = [f"{spec.model!r} has no {m}()" for m in ("from_log", "for_trial", "frame_of",
-                                                          "rate") if not callable(
-        getattr(spec.model, m, None))]
+    members = ("from_log", "for_trial", "frame_of", "trial_length_s", "handle_track", "replay",
+               "rate", "reach")
+    problems = [f"{spec.model!r} has no {m}()" for m in members
+                if not callable(getattr(spec.model, m, None))]
+    modes = getattr(spec.model, "modes", ())
+    if not modes or not set(modes) <= {"position", "force"}:
+        problems.append(f"modes {modes!r} must name position and/or force")
     return problems
 
 

@@ -51,7 +51,7 @@ from study.participants.ordinal import draw_ratings
 from study.participants.population import DrawnParticipant, TraitDistribution, TraitRange
 
 __all__ = ["DEFAULT_POPULATION", "TRAIT_RANGES", "FEATURES", "SyntheticParticipant", "judgement",
-           "rate_many", "RATED_MEASURES"]
+           "rate_many", "RATED_MEASURES", "STIFFNESS_FLOOR_N_PER_M"]
 
 DEFAULT_POPULATION: dict[str, TraitDistribution] = {
     "hand_mass": TraitDistribution(mean=1.5, sd=0.3, min=1.0, max=2.0),
@@ -86,7 +86,8 @@ FEATURES = ("felt_stiffness", "smoothness")
 """Features a question can ask about: how stiff the wall felt (higher = stiffer) and how free of
 vibration the contact was (higher = smoother)."""
 
-_STIFFNESS_FLOOR_N_PER_M = 1.0  # a wall never felt is judged as the softest
+STIFFNESS_FLOOR_N_PER_M = 1.0
+"""Felt stiffness a wall never felt is judged at, N/m (the softest)."""
 
 
 @dataclass(frozen=True)
@@ -185,7 +186,7 @@ def judgement(feature: str, felt_stiffness_n_per_m: np.ndarray, vibration_rms_n:
     """
     gain = np.asarray(traits["rating_gain"])
     if feature == "felt_stiffness":
-        felt = np.maximum(felt_stiffness_n_per_m, _STIFFNESS_FLOOR_N_PER_M)
+        felt = np.maximum(felt_stiffness_n_per_m, STIFFNESS_FLOOR_N_PER_M)
         perceived = np.log(felt) + np.asarray(traits["stiffness_weber"]) * rng.standard_normal(felt.shape)
         return gain * (perceived - np.log(traits["stiffness_reference"]))
     if feature == "smoothness":

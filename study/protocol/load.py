@@ -34,7 +34,7 @@ from study.protocol.yaml_source import SourceMap, dotted, load_yaml, plain_numbe
 from study.tasks.contract import PARAMETER_SECTIONS, TaskSpec
 from study.tasks.registry import task_spec, task_specs
 
-__all__ = ["Protocol", "load_protocol", "load_spec"]
+__all__ = ["Protocol", "load_protocol", "load_spec", "population_with_file"]
 
 
 
@@ -199,7 +199,7 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
                                 path=flag) from None
 
     base = Path(base if base is not None else Path(path).parent).resolve()
-    spec, inputs = _with_population_file(spec, source, base)
+    spec, inputs = population_with_file(spec, source, base)
     task = _task(spec, source)
     _check_names(spec, source, task)
     tree = _parameter_tree(spec, source, Path(path), task)
@@ -232,7 +232,7 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
     return dataclasses.replace(protocol, base=str(base), inputs=inputs)
 
 
-def _with_population_file(spec: ProtocolSpec, source: SourceMap, base: Path
+def population_with_file(spec: ProtocolSpec, source: SourceMap, base: Path
                           ) -> tuple[ProtocolSpec, tuple[tuple[str, str], ...]]:
     """``spec`` with the traits of its ``participants.population_file`` that its
     ``participants.population`` does not give, and (file, sha256) of that file."""

@@ -46,6 +46,8 @@ SEARCH_BUDGET = 200_000
 """Largest number of partial orders the run-length search visits for one participant."""
 
 ORDER_STREAM, TRAITS_STREAM, TRIAL_STREAM = 0, 1, 2
+SENSOR_NOISE_STREAM = 7
+"""Stream under a participant of the sensor noise ``study recover`` adds to its recordings."""
 """Stream keys under a participant: its order, its traits, its trials."""
 
 

@@ -39,6 +39,9 @@ class ProbitFit:
         Answers fitted.
     converged : bool
         Whether the optimiser reported success.
+    excess_noise, excess_noise_se : float
+        With a noise floor ``f``: ``l`` of ``s = sqrt(f^2 + l^2)`` (at least 0) and its
+        standard error; NaN without one.
     """
 
     offset: float
@@ -49,14 +52,26 @@ class ProbitFit:
     noise_se: float
     n: int
     converged: bool
+    excess_noise: float = float("nan")
+    excess_noise_se: float = float("nan")
+
+
+def _noise(theta: np.ndarray, fixed_noise: float | None, floor: float | None) -> float:
+    """``s`` from the parameters: held, ``sqrt(floor^2 + l^2)`` or ``exp(log s)``."""
+    if fixed_noise is not None:
+        return fixed_noise
+    if floor is not None:
+        return float(np.hypot(floor, theta[2]))
+    return float(np.exp(theta[2]))
 
 
 def _negative_log_likelihood(theta: np.ndarray, x: np.ndarray, lower: np.ndarray,
-                             upper: np.ndarray, fixed_noise: float | None) -> float:
+                             upper: np.ndarray, fixed_noise: float | None,
+                             floor: float | None = None) -> float:
     from scipy.special import log_ndtr, ndtr
 
     a, b = theta[0], theta[1]
-    s = fixed_noise if fixed_noise is not None else float(np.exp(theta[2]))
+    s = _noise(theta, fixed_noise, floor)
     eta = a + b * x
     hi = (upper - eta) / s
     lo = (lower - eta) / s
@@ -70,7 +85,8 @@ def _negative_log_likelihood(theta: np.ndarray, x: np.ndarray, lower: np.ndarray
 
 
 def fit_cumulative_probit(answers: np.ndarray, x: np.ndarray, scale: tuple[int, int], *,
-                          noise: float | None = None, slope: float | None = None) -> ProbitFit:
+                          noise: float | None = None, slope: float | None = None,
+                          noise_floor: float | None = None) -> ProbitFit:
     """Fit ``a``, ``b`` and ``s`` to answers on the integer ``scale`` given ``x``.
 
     Parameters
@@ -85,6 +101,9 @@ def fit_cumulative_probit(answers: np.ndarray, x: np.ndarray, scale: tuple[int, 
         Hold ``s`` at this value instead of fitting it.
     slope : float, optional
         Hold ``b`` at this value instead of fitting it.
+    noise_floor : float, optional
+        Fit ``s = sqrt(noise_floor^2 + l^2)`` (the response noise plus a perceptual noise
+        ``l``), so that ``s`` never falls below the floor and ``l = 0`` is an ordinary value.
 
     Raises
     ------
@@ -108,7 +127,8 @@ def fit_cumulative_probit(answers: np.ndarray, x: np.ndarray, scale: tuple[int, 
     k = (y - lo).astype(int)
     lower, upper = cut[k], cut[k + 1]
     spread = float(np.std(x))
-    start = np.array([float(np.mean(y) - 0.5 * (lo + hi)), 0.0] + ([0.0] if noise is None else []))
+    start = np.array([float(np.mean(y) - 0.5 * (lo + hi)), 0.0]
+                     + ([] if noise is not None else [0.5] if noise_floor is not None else [0.0]))
     free_slope = slope is None and spread > 0.0  # no covariate variation: no slope to fit
     held = 0.0 if slope is None else float(slope)
 
@@ -117,7 +137,7 @@ def fit_cumulative_probit(answers: np.ndarray, x: np.ndarray, scale: tuple[int, 
                                                                           else 1:]))
 
     def objective(t: np.ndarray) -> float:
-        return _negative_log_likelihood(full(t), x, lower, upper, noise)
+        return _negative_log_likelihood(full(t), x, lower, upper, noise, noise_floor)
 
     start = np.delete(start, 1) if not free_slope else start
     result = minimize(objective, start, method="BFGS")
@@ -134,13 +154,18 @@ def fit_cumulative_probit(answers: np.ndarray, x: np.ndarray, scale: tuple[int, 
     se = full(se_free)
     if not free_slope:
         se[1] = np.nan if slope is None else 0.0
-    if noise is None:
+    excess, excess_se = float("nan"), float("nan")
+    if noise is not None:
+        s, s_se = float(noise), 0.0
+    elif noise_floor is not None:
+        excess, excess_se = abs(float(theta[2])), float(se[2])
+        s = _noise(theta, None, noise_floor)
+        s_se = float(excess / s * se[2])  # delta method: ds/dl = l / s
+    else:
         s = float(np.exp(theta[2]))
         s_se = float(s * se[2])  # delta method
-    else:
-        s, s_se = float(noise), 0.0
     return ProbitFit(float(theta[0]), float(theta[1]), s, float(se[0]), float(se[1]), s_se,
-                     int(y.size), bool(result.success))
+                     int(y.size), bool(result.success), excess, excess_se)
 
 
 def _hessian(f, theta: np.ndarray, step: float = 1e-4) -> np.ndarray:

@@ -10,13 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from study.errors import LogError
 from study.logs.config import LogMapping
 from study.logs.equilibrium import equilibrium_path
 from study.logs.read import read_csv_log
 from study.logs.replay import SETTLE_S, TaskFrame, lay_onto
 from study.logs.signal import drop_glitches, movement_landmarks
 from study.participants.minimum_jerk import minimum_jerk
-from tests.helpers import TINY_PROTOCOL
+from tests.helpers import REPO, TINY_PROTOCOL
 
 RATE_HZ = 100.0
 WALL = TaskFrame("wall_reach", 1, 0.06, None, np.eye(1))
@@ -158,8 +159,10 @@ def test_an_unknown_unit_is_refused(tmp_path: Path) -> None:
 
 
 def test_a_force_log_shorter_than_its_trials_is_refused(tmp_path: Path) -> None:
+    # as logged, the force must cover the trial (laid on by its chord, it holds after the reach)
     log = _reach_csv(tmp_path / "f.csv", force=True, rows=130)
-    done = _cli("validate", _protocol(tmp_path, log, mode="force"))
+    done = _cli("validate", _protocol(tmp_path, log, mode="force",
+                                      extra="    mapping: {align: as_logged}\n"))
     assert done.returncode == 2
     assert "shorter than a trial" in done.stderr and str(log) in done.stderr
 
@@ -197,3 +200,54 @@ def test_more_logged_people_than_participants_is_refused(tmp_path: Path) -> None
     (tmp_path / "p.yaml").write_text(text)
     done = _cli("validate", tmp_path / "p.yaml")
     assert done.returncode == 2 and "hold 2 people, more than the 1 participants" in done.stderr
+
+
+def test_a_1d_log_on_a_planar_task_rises_as_told() -> None:
+    from study.logs.trials import LoggedTrial
+
+    t = np.arange(0.0, 2.0, 1.0 / RATE_HZ)
+    x, _ = minimum_jerk(t - 0.3, 0.0, 0.3, 0.8)
+    frame = TaskFrame("pick_and_place", 3, 0.3, 0.1, np.eye(3))
+    replay = lay_onto(LoggedTrial("a.csv", 1, t, x[:, None], None), frame,
+                      LogMapping(lift_scale=2.0), "a.csv: trial 1")
+    assert np.isfinite(replay.position_m).all()
+    assert np.abs(replay.position_m[:, 1:]).max() == 0.0  # no direction across: no rise
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda p: _reach_csv(p, mutate=lambda ls: ls[:60] + ls[110:]), "longer than mapping.max_gap_s"),
+    (lambda p: _reach_csv(p, rows=1), "holds no samples"),
+])
+def test_missing_rows_and_empty_logs_are_refused(tmp_path: Path, make, message: str) -> None:
+    log = make(tmp_path / "bad.csv")
+    done = _cli("validate", _protocol(tmp_path, log))
+    assert done.returncode == 2 and message in done.stderr and str(log) in done.stderr, \
+        done.stderr
+
+
+def test_one_person_in_two_formats_is_refused(tmp_path: Path) -> None:
+    from study.logs.read import read_logs
+
+    folder = tmp_path / "logs"
+    folder.mkdir()
+    for name in ("a.csv", "b.csv"):  # two sessions of one person, one format: merged
+        text = _reach_csv(folder / name).read_text().replace(",trial\n", ",trial,participant\n")
+        lines = text.splitlines()
+        (folder / name).write_text("\n".join([lines[0]] + [ln + ",p1" for ln in lines[1:]]) + "\n")
+    (person,) = read_logs(folder)
+    assert person.name == "p1" and len(person.trials) == 4
+    samples = REPO / "data" / "logged"
+    with pytest.raises(LogError, match="in another format"):
+        read_logs(samples)  # sub-01 as a recording and as its CSV export
+
+
+def test_the_csv_export_fits_the_recorded_hand() -> None:
+    """The 200 Hz CSV export of a recorded session, cleaned, filtered and fitted sample by
+    sample, gives the hand its recording gives (484.5 N/m, 9.82 N s/m, 1.336 kg): measured
+    476.7, 9.59 and 1.332 (the 200 Hz samples and the filter blur the wall's impact)."""
+    from study.logs.fit import fit_participants
+
+    (fit,) = fit_participants(REPO / "data" / "logged" / "wall_reach_csv", "wall_reach").fits
+    assert fit.traits["hand_stiffness"].value == pytest.approx(484.47, rel=0.03)
+    assert fit.traits["hand_damping"].value == pytest.approx(9.818, rel=0.05)
+    assert fit.traits["hand_mass"].value == pytest.approx(1.336, rel=0.01)

@@ -186,3 +186,27 @@ def test_a_run_folder_reloads_its_logs_from_where_it_ran(position_replay: Path) 
 
     protocol = load_run_protocol(position_replay)  # its protocol.yaml names the logs relatively
     assert protocol.logged is not None and len(protocol.logged) == 3
+
+
+def test_a_run_folder_refuses_logs_changed_since_the_run(logged_run: Path, tmp_path: Path) -> None:
+    from study.errors import RunFolderError
+    from study.run_folder import load_run_protocol
+
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    shutil.copy(logged_run / "sub-01" / "sub-01_ses-01.mcap", logs / "a.mcap")
+    out = _run(_replay_protocol(tmp_path, logs, count=1), tmp_path / "out")
+    assert load_run_protocol(out).logged is not None
+    shutil.copy(logged_run / "sub-02" / "sub-02_ses-01.mcap", logs / "a.mcap")
+    with pytest.raises(RunFolderError, match="a.mcap .* is not the file the run read"):
+        load_run_protocol(out)
+
+
+def test_a_force_driven_run_replays_position_driven(logged_run: Path, tmp_path: Path) -> None:
+    """A force-driven run records its hands without impedance (0): replayed position-driven,
+    its recordings take the rating model's impedance instead."""
+    forced = _run(_replay_protocol(tmp_path, logged_run, mode="force"), tmp_path / "f")
+    again = tmp_path / "again"
+    again.mkdir()
+    out = _run(_replay_protocol(again, forced), again / "out")
+    assert (pd.read_csv(out / "trials.csv")["status"] == "ok").all()

@@ -44,7 +44,7 @@ def simulate(params: TrialParams, participant: SyntheticParticipant,
     t = np.arange(t_max) * period_s
     hand_target, hand_velocity, movement_time = participant.reach(t, task.start, task.target, rng)
     pushes = getattr(participant, "pushes", None)  # a hand that pushes beyond its impedance
-    push = pushes(t) if pushes is not None else None
+    push = pushes(t, task.start, task.target) if pushes is not None else None
     n = round((movement_time + task.hold_s) / period_s)
     status = "ok"
     if n > t_max:
