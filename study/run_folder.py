@@ -250,7 +250,7 @@ class RunLock:
             self._fd = None
 
 
-def load_run_protocol(folder: Path) -> "Protocol":
+def load_run_protocol(folder: Path, *, read_logs: bool = True) -> "Protocol":
     """The protocol a run folder was run with: its ``protocol.yaml`` with the participant count,
     seed, ``--set`` overrides and the folder of the files it names that its manifest records;
     those files must hold what they held when the run read them (their sha256)."""
@@ -267,8 +267,12 @@ def load_run_protocol(folder: Path) -> "Protocol":
                              participants=manifest.get("participants"),
                              seed=manifest.get("seed"),
                              overrides=tuple(manifest.get("overrides") or ()),
-                             base=inputs.get("base"))
+                             base=inputs.get("base"), read_logs=read_logs)
     then, now = inputs.get("files") or {}, dict(protocol.inputs)
+    logged = protocol.spec.participants.logged
+    if logged is not None and not read_logs:  # the logs were not read: compare the others
+        then = {f: d for f, d in then.items()
+                if f != logged.source and not f.startswith(logged.source + "/")}
     changed = sorted(f for f in {*then, *now} if then.get(f) != now.get(f))
     if changed:
         raise RunFolderError(f"{folder}: {changed[0]} (read from {inputs.get('base')}) is not "

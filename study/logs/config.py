@@ -78,7 +78,11 @@ class LogMapping(_Strict):
     target and scaled by ``scale``, the plane through the chord and the point farthest from it
     is turned into the task's vertical plane with that point upward (scaled by
     ``lift_scale``; a 1-D task keeps the component along the chord only), the trial starts
-    ``lead_s`` before the onset, and after the offset the hand holds still.
+    ``lead_s`` before the onset, and after the offset the hand comes to rest and holds still
+    (the logged force holds its value at the offset).
+
+    Forces are turned into the task's axes, never scaled: with a ``scale`` other than 1 a
+    position-driven replay's rebuilt command mixes scaled motion with the logged force.
     """
 
     align: Literal["auto", "as_logged", "chord"] = Field("auto", description=(

@@ -84,6 +84,34 @@ def _protocol_of(source: Path, protocol_file: str | Path | None) -> Any:
     return spec
 
 
+def _trial_params(source: Path, protocol_file: str | Path | None) -> Any:
+    """The protocol's trial parameters before any factor level (None where the protocol cannot
+    be loaded whole: a recording's protocol whose device model is not found here, say)."""
+    import yaml
+
+    from study.errors import StudyError as _Error
+    from study.logs.read import log_files
+    from study.protocol.load import load_protocol
+    from study.recording.reader import read_attachment
+    from study.run_folder import MANIFEST_FILE, load_run_protocol
+
+    try:
+        if protocol_file is not None:
+            return load_protocol(protocol_file, read_logs=False).reference_params()
+        if source.is_dir() and (source / MANIFEST_FILE).is_file():
+            return load_run_protocol(source, read_logs=False).reference_params()
+        recording = next(f for f in log_files(source) if f.suffix.lower() == ".mcap")
+        data = yaml.safe_load(read_attachment(recording, "protocol.yaml").decode("utf-8"))
+        data.get("participants", {}).pop("logged", None)  # the run's logs are not needed here
+        data.get("participants", {}).pop("population_file", None)
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / "protocol.yaml"
+            path.write_text(yaml.safe_dump(data), encoding="utf-8")
+            return load_protocol(path).reference_params()
+    except (_Error, StopIteration, AttributeError):
+        return None
+
+
 def fit_participants(source: str | Path, task: str, model: str = "synthetic", *,
                      protocol_file: str | Path | None = None, force_noise_n: float = 0.0,
                      seed: int = 0) -> FitResult:
@@ -131,9 +159,9 @@ def fit_participants(source: str | Path, task: str, model: str = "synthetic", *,
                  if protocol is not None else [])
     population = {**participant.model.population,
                   **(protocol.participants.population if protocol is not None else {})}
-    params = None
-    if protocol is not None and protocol.task.get("type") == task:
-        params = spec.params.model_fields["task"].annotation.model_validate(protocol.task)
+    params = _trial_params(source, protocol_file) if protocol is not None else None
+    if params is not None and params.task.type != task:
+        params = None
     context = FitContext(questions, population, params,
                          logged.mapping if logged is not None else None)
     if force_noise_n > 0.0:

@@ -273,6 +273,9 @@ class CarrierParticipant(DrawnParticipant):
     population: ClassVar[Mapping[str, TraitDistribution]] = DEFAULT_CARRIER_POPULATION
     trait_ranges: ClassVar[Mapping[str, TraitRange]] = CARRIER_TRAIT_RANGES
     features: ClassVar[tuple[str, ...]] = CARRIER_FEATURES
+    carries_load: ClassVar[bool] = True
+    """Whether the hand's feedforward carries the expected object (the internal model of the
+    load, Flanagan and Wing 1997): the task's loop adds ``m a_eq + m g`` to its muscles."""
 
     def reach(self, start: tuple[float, float], via: tuple[float, float],
               end: tuple[float, float], rng: np.random.Generator,

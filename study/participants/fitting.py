@@ -41,15 +41,16 @@ class FitContext:
     population : mapping
         The model's population as the study states it (trait -> TraitDistribution): traits
         the data cannot identify are held at its means.
-    task : object or None
-        The task's parameters of the logged trials (start, target, ...), where known.
+    params : object or None
+        The trial parameters of the logged trials, where known (the protocol's, before any
+        factor level: device, controller, environment, task).
     mapping : LogMapping or None
         How the logs are cleaned.
     """
 
     questions: Sequence[Any]
     population: Mapping[str, Any]
-    task: Any = None
+    params: Any = None
     mapping: Any = None
     """How the logs are cleaned (:class:`~study.logs.config.LogMapping`; default its
     defaults)."""

@@ -233,6 +233,16 @@ class LoggedPath:
     time_s: np.ndarray = field(repr=False)
     table: np.ndarray = field(repr=False)
     """Per time: x, y, vx, vy, ax, ay."""
+    force: np.ndarray | None = field(default=None, repr=False)
+    """A force-driven hand's force per time, world, N (times x 3); None otherwise."""
+
+    def pushes(self, t_s: ArrayLike) -> np.ndarray | None:
+        """The force the hand adds beyond its impedance at many times, world, N (times x 3):
+        the logged force of a force-driven hand (held at its ends), else None."""
+        if self.force is None:
+            return None
+        t = np.asarray(t_s, dtype=float).ravel()
+        return np.column_stack([np.interp(t, self.time_s, self.force[:, a]) for a in range(3)])
 
     def sample(self, t_s: ArrayLike) -> np.ndarray:
         """The path at many times, shape ``(len(t_s), 6)`` (held at its ends)."""
@@ -253,6 +263,13 @@ class LoggedCarrier(LoggedParticipant):
     transfer from the start target over the cylinder to the end target."""
 
     task: ClassVar[str] = "pick_and_place"
+    modes: ClassVar[tuple[str, ...]] = ("position", "force")
+
+    @property
+    def carries_load(self) -> bool:
+        """Whether the hand's feedforward carries the expected object (the carrier's internal
+        model): yes, except for a force-driven hand, whose force is the log's."""
+        return self.config.mode != "force"
 
     @staticmethod
     def _frame(start: tuple[float, float], via: tuple[float, float],
@@ -300,5 +317,12 @@ class LoggedCarrier(LoggedParticipant):
             drive[:, 1] -= object_mass * gravity
             disp, vel, acc = equilibrium_path(_TABLE_PERIOD_S, drive, m_h + object_mass, b, k)
         table = np.column_stack([start[0] + disp[:, 0], start[1] + disp[:, 1], vel, acc])
+        force = None
+        if self.config.mode == "force":
+            from study.environments.pick_place_config import (PLANE_NORMAL, SCENE_X_AXIS,
+                                                              SCENE_Y_AXIS)
+
+            world = np.array([SCENE_X_AXIS, SCENE_Y_AXIS, PLANE_NORMAL], dtype=float)
+            force = replay.force(t) @ world  # along, up, normal -> world
         return LoggedPath((float(start[0]), float(start[1])), (float(end[0]), float(end[1])),
-                          settled_movement_time(replay), t, table)
+                          settled_movement_time(replay), t, table, force)

@@ -25,7 +25,8 @@ BUILTIN_PARTICIPANTS: tuple[ParticipantSpec, ...] = (
                     "hand impedance on a minimum-jerk reach; Weber-law stiffness judgement",
                     fit="study.participants.synthetic_fit:fit_person"),
     ParticipantSpec("synthetic", "pick_and_place", CarrierParticipant,
-                    "hand impedance on a via-point transfer; effort compared with a real trial"),
+                    "hand impedance on a via-point transfer; effort compared with a real trial",
+                    fit="study.participants.carrier_fit:fit_person"),
     ParticipantSpec("device_alone", "sphere_contact", DeviceAlone,
                     "no hand on the handle (003's device-alone tests); answers nothing"),
     ParticipantSpec("passive_grip", "transparency_chirp", PassiveGrip,
@@ -69,7 +70,7 @@ BUILTIN_LOGGED: tuple[LoggedSpec, ...] = (
     LoggedSpec("wall_reach", LoggedReacher,
                "replays logged reaches along the travel, position- or force-driven"),
     LoggedSpec("pick_and_place", LoggedCarrier,
-               "replays logged movements onto the transfer, position-driven"),
+               "replays logged movements onto the transfer, position- or force-driven"),
 )
 """The logged participant models this package ships (one per task whose participant moves a
 handle)."""

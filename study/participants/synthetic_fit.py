@@ -16,8 +16,9 @@ movement's onset ``t0`` and duration ``D`` this is linear in ``(K, B, m, K A, B 
   zero-phase filter as the force and motion (the equation is linear, so it holds between the
   filtered signals), and the onset ``t0`` is searched too.
 
-Each trial's ``D`` (and ``t0``) minimises the least-squares residual (a grid, then a bounded
-search: variable projection, Golub and Pereyra 1973); then ``K``, ``B`` and ``m`` are one
+A recording states each trial's ``D`` (its measure ``movement_time_s``), taken as it is;
+otherwise each trial's ``D`` (and ``t0``) minimises the least-squares residual (a grid, then a
+bounded search: variable projection, Golub and Pereyra 1973); then ``K``, ``B`` and ``m`` are one
 least-squares fit over all the person's trials, each with its own ``K A`` and ``B A``, with
 standard errors robust to residuals correlated within a trial (clustered by trial: Liang and
 Zeger 1986). The movement time is the geometric mean of the ``D``; the motor noise the pooled SD
@@ -82,7 +83,7 @@ def _profile_columns(t: np.ndarray, onset: float, duration: float,
 
 def fit_reach(t: np.ndarray, x: np.ndarray, v: np.ndarray, a: np.ndarray, f: np.ndarray, *,
               x0: float | None = None, onsets: Sequence[float] = (0.0,),
-              smooth: Any = None) -> ReachFit:
+              smooth: Any = None, duration: float | None = None) -> ReachFit:
     """The motor fit of one trial (see the module docstring).
 
     Parameters
@@ -96,6 +97,9 @@ def fit_reach(t: np.ndarray, x: np.ndarray, v: np.ndarray, a: np.ndarray, f: np.
         Candidate onsets of the equilibrium point's movement, s (the best is kept).
     smooth : callable, optional
         The filter the signals went through, applied to the profile columns (default none).
+    duration : float, optional
+        The movement time when the log states it (a recording's ``movement_time_s``): taken as
+        it is, with the first onset, instead of searched.
     """
     from scipy.optimize import minimize_scalar
 
@@ -109,7 +113,11 @@ def fit_reach(t: np.ndarray, x: np.ndarray, v: np.ndarray, a: np.ndarray, f: np.
         r = f - design @ theta
         return float(r @ r)
 
-    grid = np.geomspace(*_DURATIONS_S, 40)
+    if duration is not None:
+        onset = float(onsets[0])
+        design = np.hstack([fixed, _profile_columns(t, onset, duration, smooth)])
+        return ReachFit(float(duration), onset, design, f, residual(duration, onset))
+    grid = np.geomspace(*_DURATIONS_S, 120)
     best = (math.inf, 0.0, 0.0)
     for onset in onsets:
         values = [residual(d, onset) for d in grid]
@@ -139,7 +147,8 @@ def _fit_trial(trial: Any, mapping: Any) -> ReachFit:
     """One trial's :class:`ReachFit`, as recorded or from a cleaned CSV log."""
     if trial.recorded and trial.velocity_m_s is not None:
         t, xbar, vbar, abar, f = _recorded_regressors(trial)
-        return fit_reach(t, xbar, vbar, abar, f, x0=float(trial.position_m[0, 0]))
+        return fit_reach(t, xbar, vbar, abar, f, x0=float(trial.position_m[0, 0]),
+                         duration=trial.movement_time_s)
     from study.logs.signal import clean_trial, low_pass, movement_landmarks
 
     where = f"{trial.source}: trial {trial.trial}"
@@ -213,7 +222,7 @@ def _motor(trials: Sequence, context: FitContext
                                     float(np.exp(log_d.mean()) * log_d.std(ddof=1) / math.sqrt(n))
                                     if n > 1 else math.nan)
     if n > 1:
-        task = context.task
+        task = context.params.task if context.params is not None else None
         planned = (task.target - task.start) if task is not None else float(np.mean(amplitudes))
         relative = amplitudes / planned - 1.0
         noise = math.sqrt(0.5 * (np.var(log_d, ddof=1) + np.var(relative, ddof=1)))

@@ -163,7 +163,7 @@ def load_spec(path: str | Path) -> tuple[ProtocolSpec, SourceMap]:
 
 def load_protocol(path: str | Path, *, participants: int | None = None, seed: int | None = None,
                   overrides: typing.Sequence[str] = (),
-                  base: str | Path | None = None) -> Protocol:
+                  base: str | Path | None = None, read_logs: bool = True) -> Protocol:
     """Read and validate a protocol.
 
     Parameters
@@ -178,6 +178,9 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
         The folder the files a protocol names (``participants.logged.source``,
         ``participants.population_file``) are resolved against when relative (default: the
         protocol file's; a run folder's copy of a protocol gives the folder its run used).
+    read_logs : bool
+        Read and check ``participants.logged`` (false: leave :attr:`Protocol.logged` None, for
+        a reader that needs the trial parameters only).
 
     Raises
     ------
@@ -221,7 +224,7 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
     _check_order(spec, source)
     _check_analysis(spec, conditions, source, task)
     _check_report(spec, source)
-    if spec.participants.logged is not None:
+    if spec.participants.logged is not None and read_logs:
         from study.logs.cast import load_cast
 
         cast = load_cast(protocol, base)

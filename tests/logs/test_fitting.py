@@ -97,8 +97,11 @@ def test_a_bad_population_file_is_refused_on_one_line(tmp_path: Path) -> None:
 
 def test_a_model_without_a_fitter_is_refused(tmp_path: Path) -> None:
     done = _cli("fit-participants", REPO / "data" / "logged" / "wall_reach", "--task",
-                "pick_and_place", "--out", tmp_path / "p.yaml")
+                "transparency_chirp", "--model", "passive_grip", "--out", tmp_path / "p.yaml")
     assert done.returncode == 2 and "no fitter" in done.stderr
+    done = _cli("fit-participants", REPO / "data" / "logged" / "wall_reach", "--task",
+                "pick_and_place", "--out", tmp_path / "p.yaml")
+    assert done.returncode == 2 and "the logs are of task wall_reach" in done.stderr
 
 
 @pytest.mark.slow
@@ -120,3 +123,24 @@ def test_recovery_of_twenty_participants(tmp_path: Path) -> None:
     assert rows["rating_bias[stiffness]"]["rms_error"] < 0.55
     assert rows["rating_bias[stiffness]"]["correlation"] > 0.7
     assert (tmp_path / "recovery.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_recovery_of_twenty_carriers(tmp_path: Path) -> None:
+    """The README's recovery figures for the friction study's carrier: 20 participants, 16
+    virtual and 16 real trials each, 0.05 N of sensor noise."""
+    done = _cli("recover", "--protocol", REPO / "protocols" / "friction_compensation.yaml",
+                "--participants", 20, "--force-noise", 0.05, "--jobs", 2, "--json")
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    rows = {r["trait"]: r for r in result["traits"]}
+    # measured: 0.26 N/m, 0.038 N s/m, 0.0028 kg, 0.014 s; r = 1.00
+    assert rows["hand_stiffness"]["rms_error"] < 1.0
+    assert rows["hand_damping"]["rms_error"] < 0.1
+    assert rows["hand_mass"]["rms_error"] < 0.01
+    assert rows["movement_time"]["correlation"] > 0.99
+    # measured: RMS 0.39, r 0.69 (the effort ratios barely vary: the answers are mostly bias)
+    assert rows["rating_bias[perceived_load]"]["rms_error"] < 0.5
+    assert rows["rating_bias[perceived_load]"]["correlation"] > 0.5
+    assert "rating_bias[realism]" not in rows
+    assert any("realism is not fitted" in note for note in result["notes"])

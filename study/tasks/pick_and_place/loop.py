@@ -39,6 +39,13 @@ handle, the mean over the tick from the hand's momentum balance,
 explicitly, from the last acceleration, would be unstable: the hand is heavier than the arm at
 its handle.)
 
+The participant's motor interface: ``participant.reach(start, via, end, rng,
+movement_time_range, *, object_mass, gravity)`` gives the planned path (an object with
+``sample(times)``, ``at(t)``, ``duration``, ``start``, ``end``; a logged participant's path
+needs the object's mass to rebuild its command); a plan with ``pushes(times)`` adds that force
+(world, N) to the hand's (a force-driven logged hand), and a participant whose
+``carries_load`` is false has no feedforward of the object (default true).
+
 The equilibrium point is the planned path of the object's centre (minimum-jerk, start -> above
 the cylinder -> end target, :class:`~study.participants.carrier.ViaPointReach`) carried by the
 handle's offset from the object at the start: the grasp height above the object's centre plus
@@ -170,7 +177,8 @@ class _Hands:
     traits : dict
         The participant's traits (hand mass, damping, stiffness).
     object_mass, gravity : float
-        The real object's mass (kg, the feedforward) and gravity (m/s^2).
+        The mass the feedforward expects to carry (kg: the real object's, or 0 for a hand that
+        carries no expected load) and gravity (m/s^2).
     origins : numpy.ndarray
         Each trial's equilibrium point at the path's start, world, m (trials x 3).
     scene_origin : tuple of float
@@ -178,10 +186,14 @@ class _Hands:
     paths : numpy.ndarray
         The planned paths at every sub-step (sub-steps x trials x 6: x, y, vx, vy, ax, ay,
         scene; :meth:`~study.participants.carrier.ViaPointReach.sample`).
+    pushes : numpy.ndarray, optional
+        Force the hand adds beyond its impedance at every sub-step, world, N (sub-steps x
+        trials x 3): a force-driven logged hand's.
     """
 
     def __init__(self, traits: dict, object_mass: float, gravity: float, origins: np.ndarray,
-                 scene_origin: tuple[float, float], paths: np.ndarray) -> None:
+                 scene_origin: tuple[float, float], paths: np.ndarray,
+                 pushes: np.ndarray | None = None) -> None:
         self.m = float(traits["hand_mass"])
         self.b = float(traits["hand_damping"])
         self.k = float(traits["hand_stiffness"])
@@ -195,6 +207,8 @@ class _Hands:
         """Equilibrium points at every sub-step, m (sub-steps x trials x 3)."""
         self._planned = (self.targets * self.k + (paths[..., 2:4] @ axes) * self.b
                          + (paths[..., 4:6] @ axes) * m_ff + support)
+        if pushes is not None:
+            self._planned = self._planned + pushes
         self.force = np.zeros(origins.shape)
         """Muscle forces of the last :meth:`update`, N (held over a sub-step)."""
 
@@ -261,7 +275,9 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
     times = np.add.outer(np.arange(n_max) * period, np.arange(substeps) * h).ravel()
     paths = np.stack([reach.sample(times) for reach in reaches], axis=1)
     device.add_handle_mass(float(participant.traits["hand_mass"]))  # before the batch copies it
-    hands = _Hands(participant.traits, env.object_mass, env.gravity, origins, (sx, sy), paths)
+    pushes = _pushes(reaches, times)
+    load = env.object_mass if getattr(participant, "carries_load", True) else 0.0
+    hands = _Hands(participant.traits, load, env.gravity, origins, (sx, sy), paths, pushes)
     arms = ArmBatch(device, trials)
     arms.reset(np.array([handle_start(arm_model, o) for o in origins]))
     chain.reset()
@@ -346,6 +362,15 @@ def _run_virtual(batch: list[FrictionTrialParams], participant: CarrierParticipa
         placed = status != "unstable" and _placed(scene, i, env)
         results.append((status, rows, placed, int(saturated_ticks[i])))
     return results
+
+
+def _pushes(reaches: list, times: np.ndarray) -> np.ndarray | None:
+    """The force the hands add beyond their impedance at ``times``, world, N (times x trials x
+    3), from plans that have one (a force-driven logged hand's ``pushes``); None if none has."""
+    forces = [getattr(reach, "pushes", lambda t: None)(times) for reach in reaches]
+    if all(f is None for f in forces):
+        return None
+    return np.stack([np.zeros((times.size, 3)) if f is None else f for f in forces], axis=1)
 
 
 @kernel
@@ -453,8 +478,9 @@ def _run_real(params: FrictionTrialParams, participant: CarrierParticipant, reac
     m = env.object_mass
     g = env.gravity
     m_total = m_h + m
-    m_ff = m_h + m  # feedforward: the hand and the real object's expected mass
-    w_ff = m * g  # and its expected weight
+    load = m if getattr(participant, "carries_load", True) else 0.0
+    m_ff = m_h + load  # feedforward: the hand and the real object's expected mass
+    w_ff = load * g  # and its expected weight
     ex, ey, en = SCENE_X_AXIS, SCENE_Y_AXIS, PLANE_NORMAL
     if task.plane_offset is None:
         device = ArmDevice(params.device, None)  # only for the plane's position
@@ -469,6 +495,17 @@ def _run_real(params: FrictionTrialParams, participant: CarrierParticipant, reac
         px, py, pvx, pvy, pax, pay = at(t)
         return ((k * (px - x) + b * (pvx - vx) + m_ff * pax) / m_total,
                 (k * (py - y) + b * (pvy - vy) + m_ff * pay + w_ff - m * g) / m_total)
+
+    pushes = getattr(reach, "pushes", None)
+    if pushes is not None and pushes(np.zeros(1)) is not None:  # a force-driven logged hand
+        scene = np.array([SCENE_X_AXIS, SCENE_Y_AXIS], dtype=float)
+        impedance = acceleration
+
+        def acceleration(t: float, x: float, y: float, vx: float,
+                         vy: float) -> tuple[float, float]:
+            fx, fy = scene @ pushes(np.array([t]))[0]
+            ax, ay = impedance(t, x, y, vx, vy)
+            return ax + fx / m_total, ay + fy / m_total
 
     rows = np.full((n, len(FRICTION_STATE_FIELDS)), np.nan)
     x, y = reach.start
