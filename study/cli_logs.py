@@ -64,6 +64,8 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     from study.run_folder import atomic_write
 
     out = Path(args.out)
+    if out.is_dir():
+        raise StudyError(f"--out {out}: a folder; name the population file to write")
     if out.exists() and not args.force:
         raise StudyError(f"{out} exists; pass --force to replace it")
     if not out.parent.is_dir():
@@ -108,6 +110,11 @@ def _cmd_recover(args: argparse.Namespace) -> int:
     if not 0.0 <= args.force_noise < 100.0:
         raise StudyError(f"--force-noise {args.force_noise}: must lie in [0, 100) N")
     check_workers(args.jobs, None)
+    if args.plot:
+        from pathlib import Path
+
+        if Path(args.plot).is_dir() or not Path(args.plot).parent.is_dir():
+            raise StudyError(f"--plot {args.plot}: not a file in an existing folder")
     result = recover(args.protocol, args.participants, out=args.out, jobs=args.jobs,
                      force_noise_n=args.force_noise)
     if args.plot:

@@ -24,17 +24,25 @@ __all__ = ["equilibrium_path", "impedance_drive"]
 
 def impedance_drive(period_s: float, position: np.ndarray, velocity: np.ndarray,
                     force: np.ndarray, hand_mass: float, damping: float,
-                    stiffness: float) -> np.ndarray:
-    """``r = F + m_h a + B v + K x`` per sample (samples x axes), each term the mean over the
-    period from that sample to the next, as a recorded force is (the period's mean hand force):
-    ``x`` the trapezoid ``(x_k + x_k+1) / 2``, ``v`` and ``a`` the differences ``(x_k+1 - x_k) /
-    T`` and ``(v_k+1 - v_k) / T``; the last sample repeats its predecessor's step."""
+                    stiffness: float, *, substeps: int | None = None) -> np.ndarray:
+    """``r = F + m_h a + B v + K x`` per sample (samples x axes), each term averaged over the
+    period from that sample to the next the way the task's loop averages its recorded hand
+    force: ``a`` is ``(v_k+1 - v_k) / T``; for a hand inside a continuous plant (``substeps``
+    None, the 1-DOF device) ``x`` is the trapezoid ``(x_k + x_k+1) / 2`` and ``v`` the mean
+    ``(x_k+1 - x_k) / T``; for a hand whose force is held over each of ``substeps`` sub-steps
+    from the state at its start (the arm), ``x`` and ``v`` are the sub-steps' mean start state,
+    ``x_k + (S - 1) / (2 S) (x_k+1 - x_k)``. The last sample repeats its predecessor's step."""
     x = np.atleast_2d(np.asarray(position, dtype=float))
     v = np.atleast_2d(np.asarray(velocity, dtype=float))
     x_next = np.vstack([x[1:], x[-1:] + (x[-1:] - x[-2:-1])])
     v_next = np.vstack([v[1:], v[-1:] + (v[-1:] - v[-2:-1])])
+    if substeps is None:
+        x_mean, v_mean = 0.5 * (x + x_next), (x_next - x) / period_s
+    else:
+        w = (substeps - 1) / (2.0 * substeps)
+        x_mean, v_mean = x + w * (x_next - x), v + w * (v_next - v)
     return (np.asarray(force, dtype=float) + hand_mass * (v_next - v) / period_s
-            + damping * (x_next - x) / period_s + stiffness * 0.5 * (x + x_next))
+            + damping * v_mean + stiffness * x_mean)
 
 
 def equilibrium_path(period_s: float, drive: np.ndarray, mass: float, damping: float,

@@ -89,7 +89,7 @@ def _trial_params(source: Path, protocol_file: str | Path | None) -> Any:
     be loaded whole: a recording's protocol whose device model is not found here, say)."""
     import yaml
 
-    from study.errors import StudyError as _Error
+    from study.errors import ProtocolError
     from study.logs.read import log_files
     from study.protocol.load import load_protocol
     from study.recording.reader import read_attachment
@@ -108,7 +108,7 @@ def _trial_params(source: Path, protocol_file: str | Path | None) -> Any:
             path = Path(folder) / "protocol.yaml"
             path.write_text(yaml.safe_dump(data), encoding="utf-8")
             return load_protocol(path).reference_params()
-    except (_Error, StopIteration, AttributeError):
+    except (ProtocolError, StopIteration):  # a device model not found here, say
         return None
 
 
@@ -167,8 +167,12 @@ def fit_participants(source: str | Path, task: str, model: str = "synthetic", *,
     if force_noise_n > 0.0:
         people = [_with_force_noise(p, force_noise_n, seed, i) for i, p in enumerate(people)]
     fits = [fit(person, context) for person in people]
-    return FitResult(task, model, fits, fitted_population(fits, participant.model.population),
-                     str(source))
+    population = fitted_population(fits, participant.model.population)
+    if not population:
+        notes = sorted({n for f in fits for n in f.notes})
+        raise StudyError(f"{source}: nothing could be fitted"
+                         + (f" ({notes[0]})" if notes else ""))
+    return FitResult(task, model, fits, population, str(source))
 
 
 def _with_force_noise(person: Any, sd: float, seed: int, index: int) -> Any:

@@ -120,11 +120,19 @@ def recover(protocol_file: str | Path, participants: int = 20, *, out: str | Pat
     from study.runner import run_study
     from study.session import draw_participant
 
+    from study.participants.registry import participant_spec
+
     protocol = load_protocol(protocol_file, participants=participants)
     if protocol.logged is not None:
         raise StudyError(f"{protocol_file}: parameter recovery needs synthetic participants "
                          "only (their traits are the truth); remove participants.logged")
     name = model or protocol.spec.participants.model
+    try:  # before anything is simulated
+        fittable = participant_spec(name, protocol.task.name).fit is not None
+    except KeyError as exc:
+        raise StudyError(str(exc.args[0])) from None
+    if not fittable:
+        raise StudyError(f"participant model {name} of task {protocol.task.name} has no fitter")
     with tempfile.TemporaryDirectory() as scratch:
         folder = Path(out) if out is not None else Path(scratch) / "run"
         run_study(protocol, make_plan(protocol), folder, jobs=jobs, progress=progress)

@@ -113,10 +113,12 @@ class Replay:
             out[0][after], out[1][after], out[2][after] = out_p, out_v, out_a
         return out[0], out[1], out[2]
 
-    def force(self, t_s: np.ndarray) -> np.ndarray:
-        """The logged force at times ``t_s`` (samples x task axes), N, linearly interpolated;
-        after :attr:`offset_s` (the movement's end, ``holds``) or the log's end it holds the
-        value it had there (the hand holds still, pushing as it did when it stopped).
+    def force(self, t_s: np.ndarray, *, hold: bool = False) -> np.ndarray:
+        """The logged force at times ``t_s`` (samples x task axes), N: linearly interpolated,
+        or with ``hold`` held from each logged sample to the next (a recorded force is each
+        period's mean: held, it gives every period its logged mean again); after
+        :attr:`offset_s` (the movement's end, ``holds``) or the log's end it keeps the value
+        it had there (the hand holds still, pushing as it did when it stopped).
 
         Raises
         ------
@@ -126,6 +128,10 @@ class Replay:
         if self.force_n is None:
             raise ValueError("the log has no force")
         t = np.minimum(np.asarray(t_s, dtype=float), self.offset_s)
+        if hold:
+            k = np.clip(np.searchsorted(self.time_s, t + 1e-9, side="right") - 1, 0,
+                        self.time_s.size - 1)
+            return self.force_n[k]
         return np.column_stack([np.interp(t, self.time_s, self.force_n[:, a])
                                 for a in range(self.force_n.shape[1])])
 

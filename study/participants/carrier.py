@@ -98,6 +98,7 @@ __all__ = [
     "RATED_MEASURES",
     "CarrierParticipant",
     "ViaPointReach",
+    "crossing_time",
     "judgement",
     "rate_many",
     "reference_features",
@@ -218,7 +219,7 @@ class ViaPointReach:
         return out
 
 
-def _crossing_time(start: float, end: float, via: float, duration: float) -> float:
+def crossing_time(start: float, end: float, via: float, duration: float) -> float:
     """Time at which a minimum-jerk movement from ``start`` to ``end`` passes ``via``."""
     fraction = (via - start) / (end - start)
     if not 0.0 < fraction < 1.0:
@@ -280,7 +281,8 @@ class CarrierParticipant(DrawnParticipant):
     def reach(self, start: tuple[float, float], via: tuple[float, float],
               end: tuple[float, float], rng: np.random.Generator,
               movement_time_range: tuple[float, float] = (0.0, math.inf), *,
-              object_mass: float = 0.0, gravity: float = 9.81) -> ViaPointReach:
+              object_mass: float = 0.0, gravity: float = 9.81,
+              substeps: int = 1) -> ViaPointReach:
         """This trial's planned transfer from ``start`` over ``via`` to ``end`` (scene, m).
 
         The apex's height above the start is scaled by ``1 + motor_noise N(0, 1)`` (at least
@@ -288,14 +290,14 @@ class CarrierParticipant(DrawnParticipant):
         clipped to ``movement_time_range``: two standard normal draws from ``rng``, in that
         order. The apex is reached when the horizontal movement passes ``via[0]``. The object
         the hand carries (``object_mass``, kg, under ``gravity``, m/s^2) does not change the
-        plan (a logged participant's replay needs it).
+        plan (a logged participant's replay needs it, and the arm's ``substeps``).
         """
         noise = self.traits["motor_noise"]
         rise = (via[1] - start[1]) * (1.0 + noise * float(rng.standard_normal()))
         duration = self.traits["movement_time"] * math.exp(noise * float(rng.standard_normal()))
         lo, hi = movement_time_range
         duration = min(max(duration, lo), hi)
-        via_time = _crossing_time(start[0], end[0], via[0], duration)
+        via_time = crossing_time(start[0], end[0], via[0], duration)
         return ViaPointReach((float(start[0]), float(start[1])), (float(end[0]), float(end[1])),
                              float(start[1] + max(rise, 0.0)), via_time, duration)
 

@@ -16,7 +16,8 @@ interpolated to them. A recording states each trial's ``D`` (its measure
 the motion shows. A real trial's hand follows its plan exactly (its feedforward carries the
 real object), so its motion gives ``D`` and ``rise`` directly. The movement time is the
 geometric mean of the trials' ``D``; the motor noise the pooled SD of ``log D`` and of the rise
-relative to the planned one (the model's ``rise (1 + s N)`` and ``D exp(s N)``). The via point's
+relative to the planned one (the model's ``rise (1 + s N)`` and ``D exp(s N)``; a ``D`` clipped
+to the task's ``movement_time_range_s`` narrows the spread of ``log D``). The via point's
 timing is the geometry's in this model, not a trait.
 
 Answering side (:mod:`study.stats.ordinal_fit`, the model's cut-points), from the virtual
@@ -40,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from study.errors import LogError
 from study.participants.fitting import Estimate, FitContext, PersonFit
 from study.participants.minimum_jerk import minimum_jerk_profile
 
@@ -49,14 +51,13 @@ _DURATIONS_S = (0.3, 4.0)
 
 
 def _geometry(params: Any) -> dict[str, float]:
-    from study.participants.carrier import _crossing_time
+    from study.participants.carrier import crossing_time
     from study.tasks.pick_and_place.params import scene_path
 
     (x0, y0), (xv, yv), (x1, _) = scene_path(params.environment, params.task)
-    return {"amplitude": x1 - x0, "via_fraction": _crossing_time(x0, x1, xv, 1.0),
+    return {"amplitude": x1 - x0, "via_fraction": crossing_time(x0, x1, xv, 1.0),
             "rise": yv - y0, "mass": params.environment.object_mass,
-            "gravity": params.environment.gravity, "substeps": params.device.substeps,
-            "range": tuple(params.task.movement_time_range_s)}
+            "gravity": params.environment.gravity, "substeps": params.device.substeps}
 
 
 def _plan(t: np.ndarray, duration: float, fraction: float) -> tuple[np.ndarray, ...]:
@@ -144,6 +145,9 @@ def _fit_real(trial: Any, geometry: dict) -> tuple[float, float]:
     x, _, _ = _scene(trial)
     t = trial.time_s
     A = geometry["amplitude"]
+    if trial.movement_time_s is not None:  # the recording states it
+        q = _plan(t, trial.movement_time_s, geometry["via_fraction"])[3]
+        return float(trial.movement_time_s), float(q @ x[:, 1] / (q @ q))
 
     def residual(duration: float) -> float:
         p, *_ = _plan(t, duration, geometry["via_fraction"])
@@ -158,7 +162,7 @@ def _fit_real(trial: Any, geometry: dict) -> tuple[float, float]:
 
 
 def _motor(trials: Sequence, geometry: dict) -> tuple[dict[str, Estimate], list[str]]:
-    from study.participants.synthetic_fit import _clustered_se
+    from study.stats.regression import clustered_se
 
     notes: list[str] = []
     ok = [t for t in trials if t.status == "ok" and t.velocity_m_s is not None
@@ -188,7 +192,7 @@ def _motor(trials: Sequence, geometry: dict) -> tuple[dict[str, Estimate], list[
             clusters.append(slice(at, at + m))
             at += m
         theta, *_ = np.linalg.lstsq(design, target, rcond=None)
-        se = _clustered_se(design, target - design @ theta, clusters)
+        se = clustered_se(design, target - design @ theta, clusters)
         k, b, m_h = theta[:3]
         out.update({"hand_stiffness": Estimate(float(k), float(se[0])),
                     "hand_damping": Estimate(float(b), float(se[1])),
@@ -257,6 +261,9 @@ def fit_person(person: Any, context: FitContext) -> PersonFit:
         notes.append("trials not recorded by this platform (CSV) are not fitted")
     geometry = _geometry(context.params)
     motor, more = _motor(recorded, geometry)
-    traits, biases, held, answers = _answers(recorded, context)
+    try:
+        traits, biases, held, answers = _answers(recorded, context)
+    except ValueError as exc:  # answers off the questionnaire's scale, say
+        raise LogError(f"{person.name}: the answers cannot be fitted: {exc}") from None
     return PersonFit(person.name, {**motor, **traits}, biases, len(recorded),
                      tuple(notes + more + answers), held)

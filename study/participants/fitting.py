@@ -105,7 +105,9 @@ def fitted_population(fits: Sequence[PersonFit], defaults: Mapping[str, Any],
         Trait -> ``{mean, sd, min, max, mean_se, n}``: ``mean_se`` the standard error of the
         mean over the estimates, ``n`` the people they come from. The per-question biases pool
         into ``bias_trait`` (the population draws one per question); a trait the fits held
-        still gets its held value with SD 0.
+        still gets its held value with SD 0. A trait whose estimates spread no more than their
+        own standard errors (more than two people) is left out: the logs do not identify it,
+        and the model's default population keeps it.
     """
     values: dict[str, list[Estimate]] = {}
     people: dict[str, int] = {}
@@ -135,6 +137,10 @@ def fitted_population(fits: Sequence[PersonFit], defaults: Mapping[str, Any],
         se = np.array([e.se for e in estimates])
         noise = float(np.nanmean(se ** 2)) if np.isfinite(se).any() else 0.0
         spread = float(np.var(v, ddof=1)) if v.size > 1 else 0.0
+        if v.size > 2 and noise > 0.0 and spread <= noise:
+            # the people differ by no more than the fits' own error: the logs do not tell
+            # this trait; the model's default stays (it is left out of the population)
+            continue
         sd = math.sqrt(max(spread - noise, 0.0))
         bound = defaults.get(name)
         low = float(bound.min) if bound is not None else -math.inf

@@ -238,11 +238,14 @@ class LoggedPath:
 
     def pushes(self, t_s: ArrayLike) -> np.ndarray | None:
         """The force the hand adds beyond its impedance at many times, world, N (times x 3):
-        the logged force of a force-driven hand (held at its ends), else None."""
+        the logged force of a force-driven hand, held from each tabulated time to the next
+        (as the log's period means are held), else None."""
         if self.force is None:
             return None
         t = np.asarray(t_s, dtype=float).ravel()
-        return np.column_stack([np.interp(t, self.time_s, self.force[:, a]) for a in range(3)])
+        k = np.clip(np.searchsorted(self.time_s, t + 1e-9, side="right") - 1, 0,
+                    self.time_s.size - 1)
+        return self.force[k]
 
     def sample(self, t_s: ArrayLike) -> np.ndarray:
         """The path at many times, shape ``(len(t_s), 6)`` (held at its ends)."""
@@ -299,7 +302,7 @@ class LoggedCarrier(LoggedParticipant):
     def reach(self, start: tuple[float, float], via: tuple[float, float],
               end: tuple[float, float], rng: np.random.Generator,
               movement_time_range: tuple[float, float] = (0.0, math.inf), *,
-              object_mass: float = 0.0, gravity: float = 9.81) -> LoggedPath:
+              object_mass: float = 0.0, gravity: float = 9.81, substeps: int = 1) -> LoggedPath:
         """This trial's replayed transfer (scene, m), in the interface of
         :meth:`~study.participants.carrier.CarrierParticipant.reach`; ``rng`` is not drawn
         from, and the logged pace is kept (``movement_time_range`` does not clip it)."""
@@ -313,7 +316,8 @@ class LoggedCarrier(LoggedParticipant):
             m_h, b, k = (float(self.traits[name]) for name in HAND_TRAITS)
             # the carrier's hand: F = K (x_eq - x) + B (v_eq - v) + (m_h + m) a_eq
             # + (m + m_h) g up - m_h g up - m_h a, its feedforward carrying the expected object
-            drive = impedance_drive(_TABLE_PERIOD_S, disp, vel, replay.force(t)[:, :2], m_h, b, k)
+            drive = impedance_drive(_TABLE_PERIOD_S, disp, vel, replay.force(t, hold=True)[:, :2],
+                                    m_h, b, k, substeps=substeps)
             drive[:, 1] -= object_mass * gravity
             disp, vel, acc = equilibrium_path(_TABLE_PERIOD_S, drive, m_h + object_mass, b, k)
         table = np.column_stack([start[0] + disp[:, 0], start[1] + disp[:, 1], vel, acc])
@@ -323,6 +327,6 @@ class LoggedCarrier(LoggedParticipant):
                                                               SCENE_Y_AXIS)
 
             world = np.array([SCENE_X_AXIS, SCENE_Y_AXIS, PLANE_NORMAL], dtype=float)
-            force = replay.force(t) @ world  # along, up, normal -> world
+            force = replay.force(t, hold=True) @ world  # along, up, normal -> world
         return LoggedPath((float(start[0]), float(start[1])), (float(end[0]), float(end[1])),
                           settled_movement_time(replay), t, table, force)

@@ -54,6 +54,7 @@ import numpy as np
 from study.errors import LogError
 from study.participants.fitting import Estimate, FitContext, PersonFit
 from study.participants.minimum_jerk import minimum_jerk_profile
+from study.stats.regression import clustered_se
 from study.participants.synthetic import STIFFNESS_FLOOR_N_PER_M
 
 __all__ = ["fit_person", "fit_reach", "ReachFit"]
@@ -166,18 +167,6 @@ def _fit_trial(trial: Any, mapping: Any) -> ReachFit:
                      smooth=smooth)
 
 
-def _clustered_se(design: np.ndarray, residual: np.ndarray, clusters: list[slice]) -> np.ndarray:
-    """Standard errors of least squares robust to residuals correlated within each cluster."""
-    bread = np.linalg.pinv(design.T @ design)
-    meat = np.zeros_like(bread)
-    for rows in clusters:
-        score = design[rows].T @ residual[rows]
-        meat += np.outer(score, score)
-    g = len(clusters)
-    scale = g / (g - 1) if g > 1 else 1.0
-    return np.sqrt(np.clip(np.diag(scale * bread @ meat @ bread), 0.0, None))
-
-
 def _motor(trials: Sequence, context: FitContext
            ) -> tuple[dict[str, Estimate], list[str], int]:
     """Hand mass, damping, stiffness, movement time and motor noise from the trials that have
@@ -210,7 +199,7 @@ def _motor(trials: Sequence, context: FitContext
         clusters.append(slice(at, at + m))
         at += m
     theta, *_ = np.linalg.lstsq(design, force, rcond=None)
-    se = _clustered_se(design, force - design @ theta, clusters)
+    se = clustered_se(design, force - design @ theta, clusters)
     k, b, m_h = theta[:3]
     out = {"hand_stiffness": Estimate(float(k), float(se[0])),
            "hand_damping": Estimate(float(b), float(se[1])),
@@ -338,6 +327,9 @@ def fit_person(person: Any, context: FitContext) -> PersonFit:
     if not motor:
         motor, more = _movement_time_from_motion(person.trials, context)
         notes += more
-    traits, biases, held, more = _answers(person.trials, context)
+    try:
+        traits, biases, held, more = _answers(person.trials, context)
+    except ValueError as exc:  # answers off the questionnaire's scale, say
+        raise LogError(f"{person.name}: the answers cannot be fitted: {exc}") from None
     return PersonFit(person.name, {**motor, **traits}, biases, used or len(person.trials),
                      tuple(notes + more), held)

@@ -253,7 +253,10 @@ def population_with_file(spec: ProtocolSpec, source: SourceMap, base: Path
         raise source.error(where, f"cannot read {path}: "
                                   f"{getattr(exc, 'strerror', None) or exc}") from None
     except yaml.YAMLError as exc:
-        raise source.error(where, f"{path} is not YAML ({exc})") from None
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}" if mark is not None else ""
+        raise source.error(where, f"{path} is not YAML{at} "
+                                  f"({getattr(exc, 'problem', None) or 'unreadable'})") from None
     table = data.get("population") if isinstance(data, dict) else None
     if not isinstance(table, dict):
         raise source.error(where, f"{path} has no 'population' mapping of traits")

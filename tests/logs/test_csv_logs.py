@@ -244,7 +244,7 @@ def test_one_person_in_two_formats_is_refused(tmp_path: Path) -> None:
 def test_the_csv_export_fits_the_recorded_hand() -> None:
     """The 200 Hz CSV export of a recorded session, cleaned, filtered and fitted sample by
     sample, gives the hand its recording gives (484.5 N/m, 9.82 N s/m, 1.336 kg): measured
-    476.7, 9.59 and 1.332 (the 200 Hz samples and the filter blur the wall's impact)."""
+    477.4, 9.64 and 1.331 (the 200 Hz samples and the filter blur the wall's impact)."""
     from study.logs.fit import fit_participants
 
     (fit,) = fit_participants(REPO / "data" / "logged" / "wall_reach_csv", "wall_reach").fits

@@ -113,10 +113,13 @@ def test_recovery_of_twenty_participants(tmp_path: Path) -> None:
                 "--plot", tmp_path / "recovery.png")
     assert done.returncode == 0, done.stderr
     rows = {r["trait"]: r for r in json.loads(done.stdout)["traits"]}
-    # measured: 0.64 N/m, 0.011 N s/m, 0.0007 kg; r = 1.00
+    # measured: 0.19 N/m, 0.0088 N s/m, 0.0004 kg; r = 1.00
     assert rows["hand_stiffness"]["rms_error"] < 2.0
     assert rows["hand_damping"]["rms_error"] < 0.05
     assert rows["hand_mass"]["rms_error"] < 0.005
+    # measured: r 0.998 and 0.94 (duration and amplitude of 18 trials each)
+    assert rows["movement_time"]["correlation"] > 0.99
+    assert rows["motor_noise"]["correlation"] > 0.9
     # measured: RMS 0.31 (r 0.90) and 0.43 (r 0.80) latent units, against an SD of 0.5
     assert rows["rating_bias[smoothness]"]["rms_error"] < 0.4
     assert rows["rating_bias[smoothness]"]["correlation"] > 0.8

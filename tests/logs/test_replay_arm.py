@@ -68,11 +68,13 @@ def test_a_recorded_transfer_replays_on_the_arm(recorded: Path, tmp_path: Path,
     errors = _errors(recorded, out)
     # trials 1 and 3 real, 2 and 4 virtual; the transfer spans 0.3 m
     for trial, (handle, force) in errors.items():
-        assert handle < 5e-4, (trial, handle)  # measured: at most 0.22 mm
+        assert handle < 3e-4, (trial, handle)  # measured: at most 0.14 mm (force-driven)
         if mode == "force" and trial in (2, 4):
             assert force < 1e-9  # the logged force, applied
-        else:
-            assert force < 0.3, (trial, force)  # measured: 0.002 N real, 0.16 N virtual
+        elif trial in (2, 4):  # virtual, position-driven: measured 1e-16 m and 0.0009 N
+            assert handle < 1e-9 and force < 0.01, (trial, handle, force)
+        else:  # real trials, integrated by Runge-Kutta: measured 0.06 mm and 0.0045 N
+            assert force < 0.02, (trial, force)
 
 
 def test_the_carrier_is_fitted_to_its_recording(recorded: Path) -> None:

@@ -34,9 +34,8 @@ def _handle(path: Path) -> pd.DataFrame:
 
 def test_the_csv_sample_replays_the_recorded_session(tmp_path: Path) -> None:
     """The 200 Hz CSV export of sub-01, laid on as logged, filtered at 10 Hz and resampled to
-    1 kHz, gives back the recorded handle trajectory within 0.5 mm over the trial they share
-    (measured: up to 0.23 mm, where the filter smooths the wall's impact; the replay follows
-    the filtered log within 0.03 mm), and its
+    1 kHz, gives back the recorded handle trajectory within 0.05 mm over the trial they share
+    (measured: 0.007 mm), and its
     logged answers (the CSV names each trial's condition)."""
     out = _replay(tmp_path, SAMPLES / "wall_reach_csv",
                   "    mapping:\n      align: as_logged\n")
@@ -49,7 +48,7 @@ def test_the_csv_sample_replays_the_recorded_session(tmp_path: Path) -> None:
         # a CSV states no movement time: the replay's ends at the logged offset (5 % of the
         # peak speed), before the recorded minimum-jerk reach's end, so its hold ends sooner
         assert 0.8 * len(logged) < n
-        assert np.sqrt(np.mean((x[:n] - logged[:n]) ** 2)) < 5e-4
+        assert np.sqrt(np.mean((x[:n] - logged[:n]) ** 2)) < 5e-5
     answers = pd.read_csv(SAMPLES / "wall_reach_csv" / "sub-01.csv").groupby("trial")[
         "rating_stiffness"].first().tolist()
     assert pd.read_csv(out / "trials.csv")["stiffness"].tolist() == answers

@@ -40,9 +40,9 @@ explicitly, from the last acceleration, would be unstable: the hand is heavier t
 its handle.)
 
 The participant's motor interface: ``participant.reach(start, via, end, rng,
-movement_time_range, *, object_mass, gravity)`` gives the planned path (an object with
+movement_time_range, *, object_mass, gravity, substeps)`` gives the planned path (an object with
 ``sample(times)``, ``at(t)``, ``duration``, ``start``, ``end``; a logged participant's path
-needs the object's mass to rebuild its command); a plan with ``pushes(times)`` adds that force
+needs the object's mass and the arm's sub-steps to rebuild its command); a plan with ``pushes(times)`` adds that force
 (world, N) to the hand's (a force-driven logged hand), and a participant whose
 ``carries_load`` is false has no feedforward of the object (default true).
 
@@ -674,7 +674,8 @@ def _plan(params: FrictionTrialParams, participant: CarrierParticipant,
     period = params.controller.period_s
     start, via, end = scene_path(env, task)
     reach = participant.reach(start, via, end, rng, task.movement_time_range_s,
-                              object_mass=env.object_mass, gravity=env.gravity)
+                              object_mass=env.object_mass, gravity=env.gravity,
+                              substeps=params.device.substeps)
     n = round((reach.duration + task.hold_s) / period)
     t_max = round(task.time_limit_s / period)
     if n > t_max:
