@@ -21,8 +21,24 @@ from study.errors import MachineError, StudyError
 
 __all__ = ["main", "build_parser"]
 
-_out = Console(highlight=False, soft_wrap=True, emoji=False)
-_err = Console(stderr=True, highlight=False, soft_wrap=True, emoji=False)
+PIPE_WIDTH = 1000
+"""Width of the output when it goes to a file or a pipe (and ``COLUMNS`` is not set): wide
+enough that no table cell is cut to an ellipsis; a terminal keeps its own width."""
+
+
+def _width(stream: Any) -> int | None:
+    """The console width for ``stream``: its own for a terminal or with ``COLUMNS``, else
+    :data:`PIPE_WIDTH`."""
+    try:
+        terminal = stream.isatty()
+    except (AttributeError, ValueError):
+        terminal = False
+    return None if terminal or os.environ.get("COLUMNS") else PIPE_WIDTH
+
+
+_out = Console(highlight=False, soft_wrap=True, emoji=False, width=_width(sys.stdout))
+_err = Console(stderr=True, highlight=False, soft_wrap=True, emoji=False,
+               width=_width(sys.stderr))
 
 
 def _protocol_options(p: argparse.ArgumentParser) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -141,6 +142,15 @@ def test_run_analyze_inspect(tiny_protocol, tmp_path):
     assert info["metadata"]["session"]["participant"] == "sub-01"
     code, stdout, _ = _study("analyze", out)
     assert code == 0 and "wall:coupling" in stdout
+    # piped into a file, no table cuts a cell to an ellipsis (the plan's 20-digit seeds, the
+    # report's long labels): the output is as wide as its tables
+    env = {k: v for k, v in os.environ.items() if k != "COLUMNS"}
+    for command in (("plan", tiny_protocol), ("analyze", out), ("report", out),
+                    ("inspect", out / "sub-01" / "sub-01_ses-01.mcap")):
+        done = subprocess.run([sys.executable, "-m", "study.cli", *map(str, command)],
+                              capture_output=True, text=True, env=env)
+        assert done.returncode == 0, done.stderr
+        assert "\u2026" not in done.stdout, command
 
 
 def test_analyze_not_a_run_folder(tmp_path):
