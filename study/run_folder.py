@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 
 __all__ = ["load_run_protocol", "LOCK_FILE", "REPLACED_FOLDER", "RunLock", "PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "RESERVED_COLUMNS", "PARTICIPANT_KIND_COLUMN", "PROTOCOL_FILE",
            "PLAN_FILE", "MANIFEST_FILE", "TRIALS_FILE", "trial_columns", "recording_path",
-           "session_recording", "atomic_write", "csv_line", "read_trial_rows", "load_trials"]
+           "session_recording", "file_sha256", "atomic_write", "csv_line", "read_trial_rows", "load_trials"]
 
 LOCK_FILE = ".lock"
 """The file whose exclusive OS lock the writing process holds (its pid inside)."""
@@ -84,6 +84,18 @@ def recording_path(folder: Path, trial: PlannedTrial) -> Path:
 def session_recording(folder: Path, participant: str, session: int) -> Path:
     """``DIR/sub-01/sub-01_ses-01.mcap``: the recording of one participant-session."""
     return Path(folder) / participant / f"{participant}_ses-{int(session):02d}.mcap"
+
+
+def file_sha256(path: Path) -> str:
+    """The sha256 of a file's bytes (hex), read in blocks: what a run's manifest records of
+    each file its protocol reads beside itself."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as file:
+        for block in iter(lambda: file.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def atomic_write(path: Path, text: str) -> None:

@@ -59,6 +59,7 @@ def load_cast(protocol: Any, base: str | Path | None = None) -> LoggedCast:
         A log that cannot be read or replayed, naming the file and the problem.
     """
     from study.logs.read import log_files, read_logs
+    from study.run_folder import file_sha256
     from study.participants.registry import logged_spec
 
     spec, source, task = protocol.spec, protocol.source, protocol.task
@@ -74,7 +75,7 @@ def load_cast(protocol: Any, base: str | Path | None = None) -> LoggedCast:
     base = Path(base if base is not None else Path(protocol.file).parent).resolve()
     path = base / config.source
     people = read_logs(path, config.format)
-    files = tuple((f.relative_to(path).as_posix() if path.is_dir() else "", _sha256(f))
+    files = tuple((f.relative_to(path).as_posix() if path.is_dir() else "", file_sha256(f))
                   for f in log_files(path))
     count = spec.participants.count
     if len(people) > count:
@@ -108,16 +109,6 @@ def load_cast(protocol: Any, base: str | Path | None = None) -> LoggedCast:
     return LoggedCast(tuple(usable), from_log, tuple(warnings), str(base), files)
 
 
-def _sha256(path: Path) -> str:
-    import hashlib
-
-    digest = hashlib.sha256()
-    with open(path, "rb") as file:
-        for block in iter(lambda: file.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def _replay_problem(model: Any, trial: Any, config: Any, params: list[Any]) -> str | None:
     """Why ``trial`` cannot be replayed with some of ``params`` (None if it can)."""
     from study.logs.replay import lay_onto
@@ -131,18 +122,13 @@ def _replay_problem(model: Any, trial: Any, config: Any, params: list[Any]) -> s
         length = model.trial_length_s(p, replay)
         # n samples cover n periods: the last sample's force is held over the last one
         if (config.mode == "force" and not replay.holds
-                and replay.end_s + replay_period(replay) < length - 1e-6):
+                and replay.end_s + replay.period_s < length - 1e-6):
             return (f"{where}: the log lasts {replay.end_s:.3f} s, shorter than a trial "
                     f"({length:.3f} s) that its force drives")
         if replay.movement_time_s > p.task.time_limit_s:
             return (f"{where}: its movement lasts {replay.movement_time_s:.3f} s, longer than "
                     f"task.time_limit_s {p.task.time_limit_s} s")
     return None
-
-
-def replay_period(replay: Any) -> float:
-    """The sample period of a replay's time base, s."""
-    return float(replay.time_s[1] - replay.time_s[0])
 
 
 def _answers_from_log(protocol: Any, ratings: str, index: int, person: Any) -> bool:

@@ -80,6 +80,11 @@ class Replay:
     holds: bool
 
     @property
+    def period_s(self) -> float:
+        """The sample period of the time base, s."""
+        return float(self.time_s[1] - self.time_s[0])
+
+    @property
     def end_s(self) -> float:
         """The last logged time, s."""
         return float(self.time_s[-1])

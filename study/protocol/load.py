@@ -244,6 +244,8 @@ def population_with_file(spec: ProtocolSpec, source: SourceMap, base: Path
         return spec, ()
     import yaml
 
+    from study.run_folder import file_sha256
+
     where = "participants.population_file"
     path = base / name
     try:
@@ -269,7 +271,7 @@ def population_with_file(spec: ProtocolSpec, source: SourceMap, base: Path
     merged = {**fitted, **spec.participants.population}
     participants = spec.participants.model_copy(update={"population": merged})
     return (spec.model_copy(update={"participants": participants}),
-            ((name, hashlib.sha256(raw).hexdigest()),))
+            ((name, file_sha256(path)),))
 
 
 def _validate_spec(data: dict[str, Any], source: SourceMap) -> ProtocolSpec:

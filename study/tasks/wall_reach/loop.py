@@ -45,6 +45,7 @@ def simulate(params: TrialParams, participant: SyntheticParticipant,
     hand_target, hand_velocity, movement_time = participant.reach(t, task.start, task.target, rng)
     pushes = getattr(participant, "pushes", None)  # a hand that pushes beyond its impedance
     push = pushes(t, task.start, task.target) if pushes is not None else None
+    push_n = [0.0] * t_max if push is None else push.tolist()  # one list, no branch per tick
     n = round((movement_time + task.hold_s) / period_s)
     status = "ok"
     if n > t_max:
@@ -75,8 +76,7 @@ def simulate(params: TrialParams, participant: SyntheticParticipant,
         cmd[k], motor[k], pen[k], proxy[k] = f_cmd, f_motor, x_true - wall_x, wall.proxy_m
         for name, value in wall.sample_values().items():
             out[name][k] = value
-        hand_f[k] = device.step(f_motor, targets[k], target_v[k],
-                                0.0 if push is None else float(push[k]))
+        hand_f[k] = device.step(f_motor, targets[k], target_v[k], push_n[k])
         if not (abs(device.x - task.start) < travel and abs(device.v) < _SPEED_LIMIT_M_S):
             status, n = "unstable", k + 1
             out = {name: a[:n] for name, a in out.items()}
