@@ -13,11 +13,13 @@ a batch: :func:`kernel` compiles them with numba.
   cache directory where that is read-only; ``NUMBA_CACHE_DIR`` puts it elsewhere), so only the
   first run after a change compiles. Where no such directory is writable the kernels are
   compiled in every process, with one warning that says so.
-* ``NUMBA_DISABLE_JIT=1`` runs the kernels as plain Python, for a debugger or a coverage tool.
+* ``NUMBA_DISABLE_JIT=1`` runs the kernels as plain Python, for a debugger or a coverage tool
+  (an arm batch then takes a closed chain's dynamics from Pinocchio, :data:`COMPILED`).
 
-The kernels keep the order of the floating-point operations their formulas are written in; they
-allocate nothing (their outputs and scratch arrays are the callers' preallocated buffers) but
-the least-squares fallback at a singular posture.
+The kernels keep the order of the floating-point operations their formulas are written in; their
+outputs are the callers' preallocated buffers, and they allocate nothing but a few scratch arrays
+of the size of one arm per call (the rigid-body terms) and the least-squares fallback at a
+singular posture.
 """
 
 from __future__ import annotations
@@ -25,9 +27,13 @@ from __future__ import annotations
 import warnings
 from typing import Callable, TypeVar
 
-from numba import njit
+from numba import config, njit
 
 _F = TypeVar("_F", bound=Callable)
+
+COMPILED = not config.DISABLE_JIT
+"""Whether the kernels run compiled (``NUMBA_DISABLE_JIT`` unset): where a library call does
+the same work, plain-Python kernels would be far slower than it, and a caller may prefer it."""
 _warned = False
 
 

@@ -18,10 +18,12 @@ Plant. ``M(q) qdd + c(q, qd) + g(q) = tau_motor + J(q)^T f_hand - B qd - K (q - 
 ``B`` the sum of viscous friction and joint damping (Pinocchio ignores URDF ``<dynamics>``, so
 these are added here) and the rotor armature ``eta^2 J_m`` in ``M`` (``model.armature``, on the
 motor joints). Forward dynamics: the articulated-body algorithm for a serial arm
-(``pin.abaInParallel`` over the arms of a batch; ``pin.aba`` arm by arm if the device joints are
-not Pinocchio's in order); for a closed chain ``pin.forwardDynamics`` with the loop as the
-joint-space constraint ``C theta_dd = 0`` (``C S = 0``), whose solution is the reduced equation
-above (``pin.aba`` does not handle loops).
+(``pin.abaInParallel`` over the arms of a batch); for a closed chain, or device joints that are
+not Pinocchio's in order, the reduced equation above, solved in compiled kernels for all the arms
+of a batch at once (:mod:`study.devices.rigid_tree`: mass matrix, bias torques and handle
+Jacobian equal to Pinocchio's to rounding; a joint the kernels do not implement falls back to
+``pin.forwardDynamics`` with the loop as the joint-space constraint ``C theta_dd = 0``,
+``C S = 0``, or ``pin.aba``, arm by arm).
 
 Integration. The controller holds the motor torque and the hand force constant over a period
 (zero-order hold); inside it the plant is smooth, and :meth:`ArmDevice.step` integrates it with
@@ -49,9 +51,9 @@ simulated time since the previous reading.
 
 Batches and devices. The integrator and the sensing are implemented once, in :class:`ArmBatch`:
 ``n`` copies of one device stepped in lockstep, one trial each, on ``(n, joints)`` arrays, one RK4
-sub-step per :meth:`ArmBatch.step`. A stage is one ``pin.abaInParallel`` over all arms (arm by
-arm for a closed chain), the handle Jacobians arm by arm, and compiled kernels
-(:mod:`study.kernels`) for the arithmetic between them, which loop over the arms. Arms can be
+sub-step per :meth:`ArmBatch.step`. A stage of a serial arm is one ``pin.abaInParallel`` over
+all arms, the handle Jacobians arm by arm, and compiled kernels (:mod:`study.kernels`) for the
+arithmetic between them, which loop over the arms; a stage of a closed chain is two kernels. Arms can be
 paused (an ``active`` mask), and a diverging arm (non-finite state) stops integrating and is
 frozen at its last finite state while the others go on. :class:`ArmDevice`
 holds the model and its Pinocchio terms for controllers (mass matrix, gravity, Jacobians,

@@ -12,7 +12,8 @@ from typing import Any, Callable
 import numpy as np
 import pinocchio as pin
 
-from study.kernels import kernel
+from study.devices.rigid_tree import RigidTree, mapped_dynamics, mapped_handle_motion
+from study.kernels import COMPILED, kernel
 
 __all__ = ["ArmBatch"]
 
@@ -50,9 +51,13 @@ class ArmBatch:
     expressions written out, :func:`_rk4_tableau`, which reorders floating-point arithmetic
     only), and the joint torques ``[f, 0, q_s, qd_s, 1] [J; -K; -B; tau + K q_rest]`` per arm.
     Only the handle Jacobians, which Pinocchio does not batch, are taken arm by arm. A closed chain
-    (``coupled_joints``) or remapped arm is stepped arm by arm in Pinocchio's coordinates
-    ``theta = S q``, with the constrained forward dynamics (``pin.forwardDynamics``) on a closed
-    chain and ``pin.aba`` otherwise.
+    (``coupled_joints``) or remapped arm is stepped in device coordinates by two kernels per
+    stage, the joint torques and :func:`~study.devices.rigid_tree.mapped_dynamics` (every arm's
+    mass matrix, bias torques, hand Jacobian and reduced dynamics in Pinocchio's coordinates
+    ``theta = S q``); with a joint those kernels do not implement, or with numba's JIT off
+    (:data:`study.kernels.COMPILED`), arm by arm with Pinocchio's
+    constrained forward dynamics (``pin.forwardDynamics``) on a closed chain and ``pin.aba``
+    otherwise.
 
     Parameters
     ----------
@@ -176,8 +181,14 @@ class ArmBatch:
         self.data = model.createData()
         self._pool = pin.ModelPool(model, self._THREADS)
         self._translation = self.data.oMf[self._frame].translation
-        self._acceleration = (self._serial_acceleration() if self._identity
-                              else self._mapped_acceleration)
+        self._tree = (RigidTree.of(model, self._frame) if COMPILED and not self._identity
+                      else None)
+        if self._identity:
+            self._acceleration = self._serial_acceleration()
+        elif self._tree is not None:
+            self._acceleration = self._tree_acceleration()
+        else:
+            self._acceleration = self._mapped_acceleration
         self._jacobian_at_state = False
 
     # -- state and sensing -------------------------------------------------------------------
@@ -298,6 +309,12 @@ class ArmBatch:
             self._jac[...] = jacobians
             np.matmul(self._jac_linear, self._rows[1][:, :, None], out=self._velocity[:, :, None])
             self._jacobian_at_state = True
+        elif self._tree is not None:
+            tree = self._tree
+            mapped_handle_motion(tree.parent, tree.rotation0, tree.translation0, tree.axis,
+                                 tree.support, tree.frame_body, tree.frame_translation,
+                                 self._rows[0], self._rows[1], self._joint_map, self._position,
+                                 self._velocity)
         else:
             s = self._joint_map
             for q, qd, p, v in zip(self._rows[0], self._rows[1], self._position, self._velocity):
@@ -445,6 +462,26 @@ class ArmBatch:
                 jac[arms] = [jacobian(model, data, q_arm, frame, world) for q_arm in q_arms]
             torques(q, qd, force, torque_map, tau)
             aba(threads, pool, q_t, qd_t, tau_t, rows_t[row])
+
+        return acceleration
+
+    def _tree_acceleration(self) -> Callable[[int, tuple, bool], None]:
+        """:meth:`_serial_acceleration` for a closed chain or remapped arm of revolute joints
+        (:class:`~study.devices.rigid_tree.RigidTree`): one kernel for the joint torques, one
+        for every arm's mass matrix, bias torques, hand Jacobian and reduced dynamics
+        ``S^T M S q_dd = S^T (tau_theta - b)`` (:func:`~study.devices.rigid_tree.mapped_dynamics`,
+        which equals Pinocchio's constrained dynamics to rounding)."""
+        tree = self._tree.arrays
+        every = np.arange(self.n)
+        rows, force, torque_map, tau = self._rows, self._force, self._torque_map, self._tau_rows
+        s, dev_idx = self._joint_map, self._dev_idx
+        torques, dynamics = _joint_torques, mapped_dynamics
+
+        def acceleration(row: int, at: tuple, push: bool) -> None:
+            q, qd, _, _, _, arms = at
+            torques(q, qd, force, torque_map, tau)
+            dynamics(*tree, every if isinstance(arms, slice) else np.array(arms, dtype=np.intp),
+                     q, qd, tau, force, push, s, dev_idx, rows[row])
 
         return acceleration
 

@@ -88,7 +88,9 @@ def load_arm_config(path: str | Path, **overrides: Any) -> ArmDeviceConfig:
         Fields replacing the sidecar's values (e.g. ``viscous_friction=(0, 0, 0)``).
     """
     path = Path(path)
-    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    # (libyaml's parser where PyYAML has it, as study.protocol.yaml_source.SafeLoader)
+    data = yaml.load(path.read_text(encoding="utf-8"),
+                     Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     if not isinstance(data, dict):
         raise ValueError(f"{path.name}: a device model is a mapping of parameters")
     data.setdefault("model", path.stem)

@@ -96,7 +96,8 @@ def read_recording(path: Path) -> LoggedPerson:
         if not info.complete:
             raise LogError(f"{path}: the recording is unfinished ({info.problem or 'no footer'}); "
                            "resume its run first")
-        protocol = yaml.safe_load(read_attachment(path, "protocol.yaml").decode("utf-8"))
+        protocol = yaml.load(read_attachment(path, "protocol.yaml").decode("utf-8"),
+                             Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))  # libyaml's
     except RecordingError as exc:
         raise LogError(f"{path}: not a recording of this platform ({exc})") from None
     task_name = (protocol.get("task") or {}).get("type") if isinstance(protocol, dict) else None

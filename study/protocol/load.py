@@ -30,7 +30,7 @@ from study.participants.registry import participant_spec, participant_specs
 from study.protocol.model import (NAME_PATTERN, RESERVED_COLUMNS, ExplicitCondition, ProtocolSpec)
 from study.protocol.params import as_tree, get_path, parse_path, with_values
 from study.protocol.schedule import Condition
-from study.protocol.yaml_source import SourceMap, dotted, load_yaml, plain_number
+from study.protocol.yaml_source import SourceMap, dotted, load_yaml, plain_number, safe_load
 from study.tasks.contract import PARAMETER_SECTIONS, TaskSpec
 from study.tasks.registry import task_spec, task_specs
 
@@ -250,7 +250,7 @@ def population_with_file(spec: ProtocolSpec, source: SourceMap, base: Path
     path = base / name
     try:
         raw = path.read_bytes()
-        data = yaml.safe_load(raw.decode("utf-8"))
+        data = safe_load(raw.decode("utf-8"))
     except (OSError, UnicodeDecodeError) as exc:
         raise source.error(where, f"cannot read {path}: "
                                   f"{getattr(exc, 'strerror', None) or exc}") from None
@@ -540,7 +540,7 @@ def _parse_value(text: str) -> Any:
     import yaml
 
     try:
-        return plain_number(yaml.safe_load(text))
+        return plain_number(safe_load(text))
     except yaml.YAMLError:
         return text
 

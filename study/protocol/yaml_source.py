@@ -17,7 +17,18 @@ import yaml
 
 from study.errors import ProtocolError
 
-__all__ = ["SourceMap", "load_yaml", "dotted", "plain_number"]
+__all__ = ["SourceMap", "load_yaml", "dotted", "plain_number", "SafeLoader", "safe_load"]
+
+SafeLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+"""PyYAML's safe loader on libyaml's parser where PyYAML was built with it (the wheels are), its
+pure-Python one otherwise: the same documents give the same nodes and data, ten times faster (a
+device sidecar with its comments took 11 ms to read in pure Python). libyaml refuses documents
+nested more than 1000 levels deep."""
+
+
+def safe_load(text: str) -> Any:
+    """``yaml.safe_load`` with :data:`SafeLoader`."""
+    return yaml.load(text, Loader=SafeLoader)
 
 _EXPONENT_FLOAT = re.compile(r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+")
 
@@ -116,10 +127,12 @@ def load_yaml(text: str, file: str) -> tuple[Any, SourceMap]:
     """
     source = SourceMap(file)
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=SafeLoader)
     except RecursionError:
         raise ProtocolError("the document is nested too deeply", file=file, line=1) from None
     except yaml.MarkedYAMLError as exc:
+        if "maximum nesting depth" in str(exc.problem):  # libyaml's bound
+            raise ProtocolError("the document is nested too deeply", file=file, line=1) from None
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else 1
         raise ProtocolError(f"not valid YAML: {exc.problem or exc}", file=file, line=line) from None
@@ -168,7 +181,7 @@ def load_yaml(text: str, file: str) -> tuple[Any, SourceMap]:
                 f"tag {n.tag} is not allowed (only plain strings, numbers, booleans and null)",
                 file=file, line=n.start_mark.line + 1, path=where or None)
         value = constructor.construct_object(n)
-        if n.style is None:  # unquoted: 1e-3 is a number; "1e-3" stays a string
+        if not n.style:  # unquoted (None; libyaml: ""): 1e-3 is a number; "1e-3" stays a string
             value = plain_number(value)
         if isinstance(value, float) and not math.isfinite(value):
             raise ProtocolError(f"{n.value} is not a finite number (a protocol's numbers are "

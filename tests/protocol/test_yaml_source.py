@@ -59,3 +59,25 @@ def test_empty_file():
 def test_dotted():
     assert dotted(("a", "b", 0, "c", 2)) == "a.b[0].c[2]"
     assert dotted(()) == ""
+
+
+def test_libyaml_and_the_pure_python_parser_read_every_shipped_file_alike(monkeypatch):
+    """The faster libyaml parser (yaml_source.SafeLoader) and PyYAML's own give the same data and
+    the same line of every key, for every shipped protocol and device sidecar, and the same
+    strings for quoted exponents."""
+    import yaml
+
+    from study.protocol import yaml_source
+    from tests.helpers import REPO
+
+    assert yaml_source.SafeLoader is yaml.CSafeLoader  # the wheels are built with libyaml
+    files = sorted((REPO / "protocols").glob("*.yaml")) + sorted(
+        (REPO / "device_models").glob("*.yaml"))
+    texts = [f.read_text() for f in files] + ['a: 1e3\nb: "1e3"\nc: |\n  1e3\n']
+    fast = [load_yaml(text, "f.yaml") for text in texts]
+    monkeypatch.setattr(yaml_source, "SafeLoader", yaml.SafeLoader)
+    slow = [load_yaml(text, "f.yaml") for text in texts]
+    for (data, lines), (data_py, lines_py) in zip(fast, slow):
+        assert data == data_py and lines.lines == lines_py.lines
+    assert fast[-1][0] == {"a": 1000.0, "b": "1e3", "c": "1e3\n"}
+    assert len(files) > 10

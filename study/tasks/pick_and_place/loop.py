@@ -550,13 +550,20 @@ def _run_real(params: FrictionTrialParams, participant: CarrierParticipant, reac
     else:
         plane = float(task.plane_offset)
     grasp = task.grasp_height
-    at = reach.at
+    half = 0.5 * period
+    # The hand's path and held fraction where the Runge-Kutta stages of tick kk evaluate them, at
+    # t = kk T, t + T/2 and t + T (the times the loop's own sums give: ``reach.sample`` equals
+    # ``reach.at`` bit for bit), as lists of tuples: one look-up per stage.
+    ticks = np.arange(n) * period
+    stage_times = (ticks, ticks + half, ticks + period)
+    paths = [list(map(tuple, reach.sample(times).tolist())) for times in stage_times]
+    held = [[load * g * held_at(t) for t in times.tolist()] for times in stage_times]
 
-    def acceleration(t: float, x: float, y: float, vx: float, vy: float) -> tuple[float, float]:
+    def acceleration(t: float, path: tuple, w_ff: float, x: float, y: float, vx: float,
+                     vy: float) -> tuple[float, float]:
         # (m_h + m) a = k (x_eq - x) + b (v_eq - v) + feedforward - m g (gravity on the object);
-        # the feedforward holds the expected weight until the set-down releases it
-        px, py, pvx, pvy, pax, pay = at(t)
-        w_ff = load * g * held_at(t)
+        # the feedforward w_ff holds the expected weight until the set-down releases it
+        px, py, pvx, pvy, pax, pay = path
         return ((k * (px - x) + b * (pvx - vx) + m_ff * pax) / m_total,
                 (k * (py - y) + b * (pvy - vy) + m_ff * pay + w_ff - m * g) / m_total)
 
@@ -565,40 +572,43 @@ def _run_real(params: FrictionTrialParams, participant: CarrierParticipant, reac
         scene = np.array([SCENE_X_AXIS, SCENE_Y_AXIS], dtype=float)
         impedance = acceleration
 
-        def acceleration(t: float, x: float, y: float, vx: float,
+        def acceleration(t: float, path: tuple, w_ff: float, x: float, y: float, vx: float,
                          vy: float) -> tuple[float, float]:
             fx, fy = scene @ pushes(np.array([t]))[0]
-            ax, ay = impedance(t, x, y, vx, vy)
+            ax, ay = impedance(t, path, w_ff, x, y, vx, vy)
             return ax + fx / m_total, ay + fy / m_total
 
     rows = np.full((n, len(FRICTION_STATE_FIELDS)), np.nan)
     x, y = reach.start
     vx = vy = 0.0
-    half = 0.5 * period
     s6 = period / 6.0
     resting = False  # the object set down on the table, which carries what the hand does not
+    simpson = tuple(zip((1 / 6, 4 / 6, 1 / 6), (0.0, half, period), range(3)))
     for kk in range(n):
         t = kk * period
-        target = at(t)
+        target = path_t = paths[0][kk]
+        path_h, path_e = paths[1][kk], paths[2][kk]
+        w_t, w_h, w_e = held[0][kk], held[1][kk], held[2][kk]
         if (not resting and t >= touchdown and abs(y - rest) <= env.collision_slop
                 and abs(vy) <= _RESTING_SPEED_M_S):
             resting = True  # set down at the planned touchdown
         if resting:
             # resting, the hand's upward force on the object is statics: its muscles at the
             # table's height, averaged over the tick (Simpson); above the weight it lifts off
-            lift = m_total * sum(w * acceleration(t + c * period, x, rest, vx, 0.0)[1]
-                                 for w, c in ((1 / 6, 0.0), (4 / 6, 0.5), (1 / 6, 1.0))) + m * g
+            lift = m_total * sum(w * acceleration(t + dt, paths[s][kk], held[s][kk], x, rest, vx,
+                                                  0.0)[1]
+                                 for w, dt, s in simpson) + m * g
             resting = lift <= m * g
             if resting:
                 y, vy = rest, 0.0
-        a1 = acceleration(t, x, y, vx, vy)
+        a1 = acceleration(t, path_t, w_t, x, y, vx, vy)
         x2, y2, vx2, vy2 = x + half * vx, y + half * vy, vx + half * a1[0], vy + half * a1[1]
-        a2 = acceleration(t + half, x2, y2, vx2, vy2)
+        a2 = acceleration(t + half, path_h, w_h, x2, y2, vx2, vy2)
         x3, y3, vx3, vy3 = x + half * vx2, y + half * vy2, vx + half * a2[0], vy + half * a2[1]
-        a3 = acceleration(t + half, x3, y3, vx3, vy3)
+        a3 = acceleration(t + half, path_h, w_h, x3, y3, vx3, vy3)
         x4, y4 = x + period * vx3, y + period * vy3
         vx4, vy4 = vx + period * a3[0], vy + period * a3[1]
-        a4 = acceleration(t + period, x4, y4, vx4, vy4)
+        a4 = acceleration(t + period, path_e, w_e, x4, y4, vx4, vy4)
         x_new = x + s6 * (vx + 2.0 * (vx2 + vx3) + vx4)
         y_new = y + s6 * (vy + 2.0 * (vy2 + vy3) + vy4)
         vx_new = vx + s6 * (a1[0] + 2.0 * (a2[0] + a3[0]) + a4[0])

@@ -1,0 +1,442 @@
+"""Rigid-body terms of a tree of revolute joints in compiled kernels: the joint-space mass
+matrix, the bias torques and one frame's position and Jacobian, for many states at once.
+
+Pinocchio evaluates these per call from Python, a few microseconds of call overhead each; an arm
+batch of a closed chain needs the Jacobian and the constrained dynamics of every arm at every RK4
+stage, so the call overhead, not the arithmetic, set its speed. :class:`RigidTree` copies the
+model's constants (tree, joint placements, axes, inertias, armature, gravity, the frame's
+placement) into arrays once; the kernels loop over the states.
+
+The algorithms, in world coordinates (Featherstone, *Rigid Body Dynamics Algorithms*, 2008,
+ch. 3 and 5; Siciliano et al., *Robotics: Modelling, Planning and Control*, 2009, Sect. 3.1 and
+7.5):
+
+* forward kinematics: body ``b`` with parent ``a`` has ``R_b = R_a R0_b Rot(u_b, theta_b)`` and
+  origin ``p_b = p_a + R_a p0_b``; its world axis is ``z_b = R_a R0_b u_b``;
+* the mass matrix as the sum over bodies of ``m J_v^T J_v + J_w^T I J_w`` at each body's centre of
+  mass (column ``j`` of an ancestor joint: ``J_v = z_j x (c_b - p_j)``, ``J_w = z_j``), plus the
+  armature on the diagonal (Pinocchio's ``crba`` with ``model.armature``);
+* the bias torques ``C(theta, theta_d) theta_d + g(theta)`` by the recursive Newton-Euler
+  algorithm at zero joint acceleration with the base accelerating at ``-g`` (Pinocchio's
+  ``nonLinearEffects``);
+* the frame's world position and linear Jacobian (``LOCAL_WORLD_ALIGNED``, Pinocchio's
+  ``computeFrameJacobian(...)[:3]``): column ``j`` is ``z_j x (p_f - p_j)`` for the joints that
+  carry the frame.
+
+The results equal Pinocchio's to rounding (``tests/devices/test_rigid_tree.py`` compares them on
+every shipped model at random states, to 1e-12 relative).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from study.kernels import kernel
+
+__all__ = ["RigidTree", "mapped_dynamics", "mapped_handle_motion", "tree_terms"]
+
+_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
+         "JointModelRZ": (0.0, 0.0, 1.0)}
+"""Pinocchio's revolute joints about an axis of their frame, by short name, and the axis."""
+
+
+@dataclass(frozen=True)
+class RigidTree:
+    """A Pinocchio model's constants as arrays for the kernels (bodies in Pinocchio's joint
+    order, ``b = joint id - 1``; a parent precedes its children).
+
+    Attributes
+    ----------
+    parent : numpy.ndarray
+        (nb,) int: each body's parent body, -1 for the world.
+    rotation0, translation0 : numpy.ndarray
+        (nb, 3, 3) and (nb, 3), m: the joint's placement in its parent's frame at zero angle.
+    axis : numpy.ndarray
+        (nb, 3): the joint's unit axis in its own frame.
+    mass : numpy.ndarray
+        (nb,), kg.
+    lever : numpy.ndarray
+        (nb, 3), m: the centre of mass in the body's frame.
+    inertia : numpy.ndarray
+        (nb, 3, 3), kg m^2: rotational inertia about the centre of mass, body frame.
+    armature : numpy.ndarray
+        (nb,), kg m^2: added to the mass matrix's diagonal.
+    gravity : numpy.ndarray
+        (3,), m/s^2, world frame.
+    support : numpy.ndarray
+        (nb, nb) bool: ``support[b, j]`` when joint ``j`` moves body ``b`` (``j`` is ``b`` or an
+        ancestor of it).
+    frame_body : int
+        The body that carries the frame.
+    frame_translation : numpy.ndarray
+        (3,), m: the frame's origin in that body's frame.
+    """
+
+    parent: np.ndarray
+    rotation0: np.ndarray
+    translation0: np.ndarray
+    axis: np.ndarray
+    mass: np.ndarray
+    lever: np.ndarray
+    inertia: np.ndarray
+    armature: np.ndarray
+    gravity: np.ndarray
+    support: np.ndarray
+    frame_body: int
+    frame_translation: np.ndarray
+
+    @classmethod
+    def of(cls, model: pin.Model, frame: int) -> "RigidTree | None":
+        """The tree of ``model`` with frame id ``frame``, or ``None`` when a joint is not a
+        revolute joint about an axis of its frame (``JointModelRX``, ``RY``, ``RZ``), which the
+        kernels do not implement (the caller then keeps Pinocchio)."""
+        nb = model.njoints - 1
+        names = [model.joints[i].shortname() for i in range(1, model.njoints)]
+        if any(name not in _AXES for name in names) or any(
+                model.joints[i].idx_v != i - 1 for i in range(1, model.njoints)):
+            return None
+        parent = np.array([model.parents[i] - 1 for i in range(1, model.njoints)], dtype=np.int64)
+        support = np.zeros((nb, nb), dtype=np.bool_)
+        for b in range(nb):
+            j = b
+            while j >= 0:
+                support[b, j] = True
+                j = parent[j]
+        placements = [model.jointPlacements[i] for i in range(1, model.njoints)]
+        inertias = [model.inertias[i] for i in range(1, model.njoints)]
+        placement = model.frames[frame].placement  # (its rotation: only the origin is used)
+        return cls(
+            parent=parent,
+            rotation0=np.array([p.rotation for p in placements], dtype=float),
+            translation0=np.array([p.translation for p in placements], dtype=float),
+            axis=np.array([_AXES[name] for name in names], dtype=float),
+            mass=np.array([i.mass for i in inertias], dtype=float),
+            lever=np.array([i.lever for i in inertias], dtype=float),
+            inertia=np.array([i.inertia for i in inertias], dtype=float),
+            armature=np.array(model.armature, dtype=float),
+            gravity=np.array(model.gravity.linear, dtype=float),
+            support=support,
+            frame_body=int(model.frames[frame].parentJoint) - 1,
+            frame_translation=np.array(placement.translation, dtype=float))
+
+    @property
+    def arrays(self) -> tuple:
+        """The constants in the kernels' argument order."""
+        return (self.parent, self.rotation0, self.translation0, self.axis, self.mass, self.lever,
+                self.inertia, self.armature, self.gravity, self.support, self.frame_body,
+                self.frame_translation)
+
+
+@kernel
+def _cross(a, b, out):
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@kernel
+def _kinematics(parent, rotation0, translation0, axis, theta, R, p, z):
+    """World rotation ``R[b]``, joint origin ``p[b]`` (m) and world joint axis ``z[b]`` of every
+    body at the joint angles ``theta`` (rad)."""
+    nb = parent.shape[0]
+    before = np.empty((3, 3))
+    turn = np.empty((3, 3))
+    for b in range(nb):
+        a = parent[b]
+        if a < 0:  # (element by element: numba compiles array slicing slowly)
+            for r in range(3):
+                p[b, r] = translation0[b, r]
+                for c in range(3):
+                    before[r, c] = rotation0[b, r, c]
+        else:
+            for r in range(3):
+                for c in range(3):
+                    before[r, c] = (R[a, r, 0] * rotation0[b, 0, c] + R[a, r, 1] * rotation0[b, 1, c]
+                                    + R[a, r, 2] * rotation0[b, 2, c])
+                p[b, r] = p[a, r] + (R[a, r, 0] * translation0[b, 0]
+                                     + R[a, r, 1] * translation0[b, 1]
+                                     + R[a, r, 2] * translation0[b, 2])
+        u = axis[b]
+        s = np.sin(theta[b])
+        v = 1.0 - np.cos(theta[b])
+        # Rodrigues: I + sin [u]x + (1 - cos) [u]x^2, [u]x^2 = u u^T - I
+        for r in range(3):
+            for c in range(3):
+                turn[r, c] = v * u[r] * u[c]
+            turn[r, r] += 1.0 - v
+        turn[0, 1] -= s * u[2]
+        turn[1, 0] += s * u[2]
+        turn[0, 2] += s * u[1]
+        turn[2, 0] -= s * u[1]
+        turn[1, 2] -= s * u[0]
+        turn[2, 1] += s * u[0]
+        for r in range(3):
+            z[b, r] = before[r, 0] * u[0] + before[r, 1] * u[1] + before[r, 2] * u[2]
+            for c in range(3):
+                R[b, r, c] = (before[r, 0] * turn[0, c] + before[r, 1] * turn[1, c]
+                              + before[r, 2] * turn[2, c])
+
+
+@kernel
+def _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, armature, gravity,
+                support, frame_body, frame_translation, theta, theta_d, jacobian,
+                M, bias, frame_position, frame_jacobian):
+    """At the state ``(theta, theta_d)`` (rad, rad/s): the mass matrix into ``M`` (nb, nb;
+    kg m^2), the bias torques into ``bias`` (nb; N m), the frame's world position into
+    ``frame_position`` (3; m) and, if ``jacobian``, its linear Jacobian into ``frame_jacobian``
+    (3, nb; m/rad). See the module docstring."""
+    nb = parent.shape[0]
+    R = np.empty((nb, 3, 3))
+    p = np.empty((nb, 3))
+    z = np.empty((nb, 3))
+    _kinematics(parent, rotation0, translation0, axis, theta, R, p, z)
+    c = np.empty((nb, 3))        # centres of mass
+    Iw = np.empty((nb, 3, 3))    # world inertias about them
+    tmp = np.empty((3, 3))
+    for b in range(nb):
+        for r in range(3):
+            c[b, r] = p[b, r] + R[b, r, 0] * lever[b, 0] + R[b, r, 1] * lever[b, 1] + R[b, r, 2] * lever[b, 2]
+            for k in range(3):
+                tmp[r, k] = R[b, r, 0] * inertia[b, 0, k] + R[b, r, 1] * inertia[b, 1, k] + R[b, r, 2] * inertia[b, 2, k]
+        for r in range(3):
+            for k in range(3):
+                Iw[b, r, k] = tmp[r, 0] * R[b, k, 0] + tmp[r, 1] * R[b, k, 1] + tmp[r, 2] * R[b, k, 2]
+
+    # Mass matrix: sum over bodies of m Jv^T Jv + Jw^T I Jw.
+    for j in range(nb):
+        for k in range(nb):
+            M[j, k] = 0.0
+    jv = np.empty((nb, 3))
+    iz = np.empty(3)
+    arm = np.empty(3)
+    for b in range(nb):
+        for j in range(nb):
+            if support[b, j]:
+                for r in range(3):
+                    arm[r] = c[b, r] - p[j, r]
+                _cross(z[j], arm, jv[j])
+        for j in range(nb):
+            if not support[b, j]:
+                continue
+            for r in range(3):
+                iz[r] = Iw[b, r, 0] * z[j, 0] + Iw[b, r, 1] * z[j, 1] + Iw[b, r, 2] * z[j, 2]
+            for k in range(j + 1):
+                if support[b, k]:
+                    M[j, k] += mass[b] * (jv[j, 0] * jv[k, 0] + jv[j, 1] * jv[k, 1] + jv[j, 2] * jv[k, 2]) + (
+                        iz[0] * z[k, 0] + iz[1] * z[k, 1] + iz[2] * z[k, 2])
+    for j in range(nb):
+        M[j, j] += armature[j]
+        for k in range(j):
+            M[k, j] = M[j, k]
+
+    # Bias torques: Newton-Euler at zero joint acceleration, the base accelerating at -g.
+    w = np.empty((nb, 3))        # angular velocity
+    wd = np.empty((nb, 3))       # angular acceleration
+    ap = np.empty((nb, 3))       # acceleration of the joint origin
+    F = np.empty((nb, 3))        # force and moment (about the joint origin) the subtree needs
+    N = np.empty((nb, 3))
+    t1 = np.empty(3)
+    t2 = np.empty(3)
+    rvec = np.empty(3)
+    for b in range(nb):
+        a = parent[b]
+        if a < 0:
+            for r in range(3):
+                w[b, r] = z[b, r] * theta_d[b]
+                wd[b, r] = 0.0
+                ap[b, r] = -gravity[r]
+        else:
+            _cross(w[a], z[b], t1)
+            for r in range(3):
+                w[b, r] = w[a, r] + z[b, r] * theta_d[b]
+                wd[b, r] = wd[a, r] + t1[r] * theta_d[b]
+                rvec[r] = p[b, r] - p[a, r]
+            _cross(wd[a], rvec, t1)
+            _cross(w[a], rvec, t2)
+            _cross(w[a], t2, rvec)
+            for r in range(3):
+                ap[b, r] = ap[a, r] + t1[r] + rvec[r]
+        for r in range(3):
+            rvec[r] = c[b, r] - p[b, r]
+        _cross(wd[b], rvec, t1)
+        _cross(w[b], rvec, t2)
+        _cross(w[b], t2, arm)
+        for r in range(3):
+            F[b, r] = mass[b] * (ap[b, r] + t1[r] + arm[r])
+        for r in range(3):
+            t1[r] = Iw[b, r, 0] * w[b, 0] + Iw[b, r, 1] * w[b, 1] + Iw[b, r, 2] * w[b, 2]
+        _cross(w[b], t1, t2)
+        _cross(rvec, F[b], arm)
+        for r in range(3):
+            N[b, r] = (Iw[b, r, 0] * wd[b, 0] + Iw[b, r, 1] * wd[b, 1] + Iw[b, r, 2] * wd[b, 2]
+                       + t2[r] + arm[r])
+    for b in range(nb - 1, -1, -1):
+        bias[b] = z[b, 0] * N[b, 0] + z[b, 1] * N[b, 1] + z[b, 2] * N[b, 2]
+        a = parent[b]
+        if a >= 0:
+            for r in range(3):
+                rvec[r] = p[b, r] - p[a, r]
+            _cross(rvec, F[b], t1)
+            for r in range(3):
+                F[a, r] += F[b, r]
+                N[a, r] += N[b, r] + t1[r]
+
+    # The frame.
+    f = frame_body
+    for r in range(3):
+        frame_position[r] = p[f, r] + (R[f, r, 0] * frame_translation[0]
+                                       + R[f, r, 1] * frame_translation[1]
+                                       + R[f, r, 2] * frame_translation[2])
+    if jacobian:
+        for j in range(nb):
+            if support[f, j]:
+                for r in range(3):
+                    arm[r] = frame_position[r] - p[j, r]
+                _cross(z[j], arm, t1)
+                for r in range(3):
+                    frame_jacobian[r, j] = t1[r]
+            else:
+                for r in range(3):
+                    frame_jacobian[r, j] = 0.0
+
+
+@kernel
+def _frame_motion(parent, rotation0, translation0, axis, support, frame_body, frame_translation,
+                  theta, theta_d, position, velocity):
+    """The frame's world position (m) and velocity (m/s) at ``(theta, theta_d)``."""
+    nb = parent.shape[0]
+    R = np.empty((nb, 3, 3))
+    p = np.empty((nb, 3))
+    z = np.empty((nb, 3))
+    _kinematics(parent, rotation0, translation0, axis, theta, R, p, z)
+    f = frame_body
+    arm = np.empty(3)
+    col = np.empty(3)
+    for r in range(3):
+        position[r] = p[f, r] + (R[f, r, 0] * frame_translation[0] + R[f, r, 1] * frame_translation[1]
+                                 + R[f, r, 2] * frame_translation[2])
+        velocity[r] = 0.0
+    for j in range(nb):
+        if support[f, j]:
+            for r in range(3):
+                arm[r] = position[r] - p[j, r]
+            _cross(z[j], arm, col)
+            for r in range(3):
+                velocity[r] += col[r] * theta_d[j]
+
+
+@kernel
+def mapped_dynamics(parent, rotation0, translation0, axis, mass, lever, inertia, armature, gravity,
+                    support, frame_body, frame_translation, arms, q, qd, tau, force, push, s,
+                    dev_idx, out):
+    """Device-joint accelerations (rad/s^2) of the arms ``arms`` into ``out[arm]``, for a tree
+    driven in device coordinates ``q`` through ``theta = S q`` (``s``: (nb, dof), the identity on
+    the rows ``dev_idx``): the motor torques ``tau`` (N m, (n, dof)) act on the rows ``dev_idx``
+    and, if ``push``, the hand force ``force`` (N, (n, 3), world) at the frame as
+    ``J(theta)^T f``. The dynamics ``M theta_dd + b = tau_theta + C^T lambda`` on the
+    coordinates ``S q`` are those of ``S^T M S q_dd = S^T (tau_theta - b)``: a closed chain
+    whose loop is the linear constraint ``C theta = 0`` with ``C S = 0`` (Pinocchio's
+    ``forwardDynamics`` with that ``C``), or a reordered serial arm (``S`` a permutation,
+    ``pin.aba``). ``S^T M S`` is positive definite: solved by Cholesky."""
+    nb, dof = s.shape
+    theta = np.empty(nb)
+    theta_d = np.empty(nb)
+    M = np.empty((nb, nb))
+    bias = np.empty(nb)
+    position = np.empty(3)
+    J = np.zeros((3, nb))
+    torque = np.empty(nb)
+    MS = np.empty((nb, dof))
+    A = np.empty((dof, dof))
+    rhs = np.empty(dof)
+    for i in arms:
+        for r in range(nb):
+            t = 0.0
+            v = 0.0
+            for k in range(dof):
+                t += s[r, k] * q[i, k]
+                v += s[r, k] * qd[i, k]
+            theta[r] = t
+            theta_d[r] = v
+        _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
+                    gravity, support, frame_body, frame_translation, theta, theta_d, push, M,
+                    bias, position, J)
+        for r in range(nb):
+            torque[r] = -bias[r]
+            if push:
+                torque[r] += J[0, r] * force[i, 0] + J[1, r] * force[i, 1] + J[2, r] * force[i, 2]
+        for k in range(dof):
+            torque[dev_idx[k]] += tau[i, k]
+        for r in range(nb):
+            for k in range(dof):
+                t = 0.0
+                for m in range(nb):
+                    t += M[r, m] * s[m, k]
+                MS[r, k] = t
+        for a in range(dof):
+            t = 0.0
+            for r in range(nb):
+                t += s[r, a] * torque[r]
+            rhs[a] = t
+            for k in range(dof):
+                t = 0.0
+                for r in range(nb):
+                    t += s[r, a] * MS[r, k]
+                A[a, k] = t
+        # Cholesky A = L L^T in the lower triangle, then the two triangular solves.
+        for a in range(dof):
+            for k in range(a + 1):
+                t = A[a, k]
+                for m in range(k):
+                    t -= A[a, m] * A[k, m]
+                if k == a:
+                    A[a, a] = np.sqrt(t)
+                else:
+                    A[a, k] = t / A[k, k]
+        for a in range(dof):
+            t = rhs[a]
+            for m in range(a):
+                t -= A[a, m] * rhs[m]
+            rhs[a] = t / A[a, a]
+        for a in range(dof - 1, -1, -1):
+            t = rhs[a]
+            for m in range(a + 1, dof):
+                t -= A[m, a] * rhs[m]
+            rhs[a] = t / A[a, a]
+        for k in range(dof):
+            out[i, k] = rhs[k]
+
+
+@kernel
+def mapped_handle_motion(parent, rotation0, translation0, axis, support, frame_body,
+                         frame_translation, q, qd, s, position, velocity):
+    """The frame's world position (m) and velocity (m/s) of every arm, ``(n, 3)`` each, at the
+    device coordinates ``q``, ``qd`` (``theta = S q``)."""
+    nb, dof = s.shape
+    theta = np.empty(nb)
+    theta_d = np.empty(nb)
+    for i in range(q.shape[0]):
+        for r in range(nb):
+            t = 0.0
+            v = 0.0
+            for k in range(dof):
+                t += s[r, k] * q[i, k]
+                v += s[r, k] * qd[i, k]
+            theta[r] = t
+            theta_d[r] = v
+        _frame_motion(parent, rotation0, translation0, axis, support, frame_body,
+                      frame_translation, theta, theta_d, position[i], velocity[i])
+
+
+def tree_terms(tree: RigidTree, theta: np.ndarray, theta_d: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Mass matrix (kg m^2), bias torques (N m), frame position (m) and linear frame Jacobian
+    (m/rad) at one state: the kernel's results as new arrays (for tests and one-off use)."""
+    nb = tree.parent.shape[0]
+    M, bias, position, J = np.empty((nb, nb)), np.empty(nb), np.empty(3), np.empty((3, nb))
+    _tree_terms(*tree.arrays, np.asarray(theta, dtype=float), np.asarray(theta_d, dtype=float),
+                True, M, bias, position, J)
+    return M, bias, position, J
