@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 import numpy as np
 from study.protocol import load_protocol
-from study.session import draw_participant
+from study.run.session import draw_participant
 protocol = load_protocol(Path({protocol!r}), overrides={overrides!r})
 params = protocol.trial_params(protocol.conditions[-1])
 participant = draw_participant(protocol, 0)

@@ -15,7 +15,7 @@ import numpy as np
 from study.environments.pick_place import PickPlaceScene
 from study.environments.pick_place_config import PickPlaceConfig
 from study.protocol import load_protocol
-from study.session import draw_participant
+from study.run.session import draw_participant
 from timing import best_of, sized
 
 PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "friction_compensation.yaml"

@@ -44,7 +44,7 @@ from study.devices.arm import ArmDevice
 from study.environments.pick_place import PickPlaceScene
 from study.environments.pick_place_config import SCENE_X_AXIS, SCENE_Y_AXIS
 from study.protocol import load_protocol, make_plan
-from study.session import draw_participant, run_real_trials
+from study.run.session import draw_participant, run_real_trials
 from timing import best_of, per_call, recording_cost, sized
 
 PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "friction_compensation.yaml"

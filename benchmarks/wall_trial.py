@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from study.protocol import load_protocol
-from study.session import draw_participant
 from study.environments.virtual_wall import VirtualWall
+from study.protocol import load_protocol
+from study.run.session import draw_participant
 from timing import best_of, recording_cost
 
 PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "virtual_wall.yaml"

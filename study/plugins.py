@@ -1,7 +1,7 @@
 """Plug-ins from other packages, through Python entry points.
 
 A lab's package adds a task, a controller stage, a participant model or a report with no edit to
-this package: it declares an entry point in one of the groups of :data:`GROUPS` in its
+this package: it declares an entry point in one of the groups of :func:`groups` in its
 ``pyproject.toml``::
 
     [project.entry-points."study.tasks"]
@@ -23,11 +23,10 @@ from typing import Any, Callable, Generic, TypeVar
 
 from study.errors import PluginError
 
-__all__ = ["GROUPS", "Registry", "load_group", "resolve"]
+__all__ = ["Registry", "groups", "load_group", "registries", "resolve"]
 
-GROUPS = ("study.tasks", "study.stages", "study.participants", "study.reports",
-          "study.environments")
-"""The entry-point groups the registries read."""
+_REGISTRY_MODULE = "registry"
+"""Every room's registries live in its module of this name (``study/<room>/registry.py``)."""
 
 _T = TypeVar("_T")
 
@@ -41,7 +40,7 @@ def load_group(group: str, kind: type[_T], taken: dict[str, Any],
     Parameters
     ----------
     group : str
-        One of :data:`GROUPS`.
+        One of :func:`groups`.
     kind : type
         The record type each entry point must name.
     taken : dict
@@ -117,7 +116,7 @@ class Registry(Generic[_T]):
     Parameters
     ----------
     group : str
-        Entry-point group (one of :data:`GROUPS`).
+        Entry-point group (``study.<kind>s``).
     kind : type
         The record type.
     builtins : callable
@@ -170,3 +169,31 @@ class Registry(Generic[_T]):
         except KeyError:
             raise self._error(f"unknown {self.what} {name!r} ({self.what}s: "
                               f"{', '.join(self._records)})") from None
+
+
+def registries() -> list[Registry[Any]]:
+    """Every registry of the package: the :class:`Registry` objects of each room's registry
+    module (``study/<room>/registry.py``, imported now; they load no record until asked), in
+    room order."""
+    import importlib
+    import importlib.util
+    import pkgutil
+
+    import study
+
+    found: list[Registry[Any]] = []
+    for info in sorted(pkgutil.iter_modules(study.__path__), key=lambda m: m.name):
+        if not info.ispkg:
+            continue
+        name = f"study.{info.name}.{_REGISTRY_MODULE}"
+        if importlib.util.find_spec(name) is None:
+            continue
+        module = importlib.import_module(name)
+        found += [value for value in vars(module).values() if isinstance(value, Registry)]
+    return found
+
+
+def groups() -> tuple[str, ...]:
+    """The entry-point groups the registries read (:func:`registries`), one per plug-in
+    kind."""
+    return tuple(registry.group for registry in registries())

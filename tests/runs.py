@@ -99,7 +99,7 @@ class SmallRuns:
 
     def _build(self, cut: Cut, folder: Path) -> None:
         from study.protocol import load_protocol, make_plan
-        from study.runner import run_study
+        from study.run.runner import run_study
 
         source = REPO / "protocols" / f"{cut.protocol}.yaml"
         if cut.edit is not None:

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from study.analysis import analyze_run
 from study.cli import main
 from study.errors import DataError
 from study.protocol import load_protocol, make_plan
-from study.runner import run_study
+from study.run.analysis import analyze_run
+from study.run.runner import run_study
 from tests.helpers import TINY_PROTOCOL
 
 

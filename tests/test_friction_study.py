@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from study.protocol import load_protocol, make_plan
-from study.runner import run_study
+from study.run.runner import run_study
 
 PROTOCOLS = Path(__file__).resolve().parents[1] / "protocols"
 
@@ -112,7 +112,7 @@ def test_power_of_the_friction_study_from_its_digital_twin(small_runs):
     run's virtual trials, each with the comparison features against the real trial before it,
     and the power of the paper's design follows from them for both items and all seven
     effects."""
-    from study.twin import simulate_pool, twin_power
+    from study.run.twin import simulate_pool, twin_power
 
     protocol = load_protocol(PROTOCOLS / "friction_compensation.yaml", participants=2)
     trials = pd.read_csv(small_runs.path("friction_compensation") / "trials.csv")

@@ -7,10 +7,10 @@ from __future__ import annotations
 import pytest
 
 from study.protocol import load_protocol, make_plan
-from study.runner import run_study
+from study.run.runner import run_study
 from tests.helpers import in_fresh_process
 
-_LIBRARY = ("import study.protocol, study.stats, study.analysis, study.reports.registry, "
+_LIBRARY = ("import study.protocol, study.stats, study.run.analysis, study.reports.registry, "
             "study.reports.generic, study.reports.tables, study.reports.figures, "
             "study.studies.friction_compensation.report, study.tasks.registry; "
             "study.tasks.registry.task_specs(); study.reports.registry.report_specs()")

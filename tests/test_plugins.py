@@ -136,3 +136,19 @@ def test_plugin_stage_in_the_friction_chain(plugin_env, tmp_path) -> None:
     assert done.returncode == 0, done.stderr
     rows = (tmp_path / "run" / "trials.csv").read_text().splitlines()
     assert len(rows) == 1 + 4 and all(",ok," in row for row in rows[1:])
+
+
+def test_the_readme_names_every_entry_point_group_the_registries_read() -> None:
+    """The groups come from the registries themselves (every ``study/<room>/registry.py``), so
+    the README's list of groups is compared with them, not with a list of our own."""
+    import re
+
+    from study.plugins import groups, registries
+    from tests.helpers import REPO
+
+    assert len(registries()) == len(set(groups())) >= 6
+    assert all(re.fullmatch(r"study\.[a-z_]+s", g) for g in groups())
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("### Plug-ins"):]
+    sentence = section[:section.index("each naming a registry record")]
+    assert set(re.findall(r"`(study\.[a-z_]+)`", sentence)) == set(groups())

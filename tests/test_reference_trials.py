@@ -12,9 +12,9 @@ import dataclasses
 import pandas as pd
 import pytest
 
-from study.analysis import analyze_run
 from study.protocol import load_protocol, make_plan
-from study.runner import run_study
+from study.run.analysis import analyze_run
+from study.run.runner import run_study
 from study.tasks import registry
 from study.tasks.registry import task_spec
 from study.tasks.wall_reach.loop import simulate
@@ -108,7 +108,7 @@ def test_twin_pairs_each_virtual_trial_with_its_real_one(seen, write_protocol, t
     """Reference: a run of the same protocol. The pool keeps only the virtual trials, their
     physics equal to the run's virtual rows, each simulated after (and rated against) the same
     real trial as in the run."""
-    from study.twin import simulate_pool, twin_power
+    from study.run.twin import simulate_pool, twin_power
 
     protocol = load_protocol(write_protocol(REFERENCE_PROTOCOL), participants=2)
     run_study(protocol, make_plan(protocol), tmp_path / "run")

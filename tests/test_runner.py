@@ -17,7 +17,7 @@ import pytest
 from study.errors import RunFolderError
 from study.protocol import load_protocol, make_plan
 from study.recording import is_complete, read_topics
-from study.runner import run_study
+from study.run.runner import run_study
 from tests.helpers import REPO
 from tests.recording.test_recording_node import _missing as node_reader_missing
 from tests.recording.test_recording_node import _validate as node_validate
@@ -202,10 +202,10 @@ def test_dask_cluster_identical(reference_run, tmp_path, dask_scheduler):
 
 
 def test_a_second_process_is_refused_with_the_holders_pid(tiny_protocol, tmp_path):
-    from study.run_folder import RunLock
+    from study.run.folder import RunLock
 
     folder = tmp_path / "held"
-    script = ("import sys, time; from pathlib import Path; from study.run_folder import RunLock\n"
+    script = ("import sys, time; from pathlib import Path; from study.run.folder import RunLock\n"
               "with RunLock(Path(sys.argv[1])):\n    print('locked', flush=True); time.sleep(30)\n")
     holder = subprocess.Popen([sys.executable, "-c", script, str(folder)], stdout=subprocess.PIPE,
                               text=True, cwd=REPO)
@@ -248,7 +248,7 @@ def test_force_refuses_what_it_cannot_replace(tiny_protocol, tmp_path, monkeypat
 
 
 def test_force_keeps_the_old_run_until_the_new_one_is_on_disk(tiny_protocol, tmp_path):
-    from study.run_folder import REPLACED_FOLDER
+    from study.run.folder import REPLACED_FOLDER
 
     run = tmp_path / "run"
     _run(tiny_protocol, run, participants=1)
@@ -380,13 +380,13 @@ def test_a_full_disk_fails_the_run_on_one_line(tiny_protocol, tmp_path, monkeypa
     import errno
     import json
 
-    import study.runner
     from study.cli import main
+    import study.run.runner
 
     def full(job, report):
         raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "run" / "x.mcap"))
 
-    monkeypatch.setattr(study.runner, "run_session", full)
+    monkeypatch.setattr(study.run.runner, "run_session", full)
     assert main(["run", str(tiny_protocol), "--out", str(tmp_path / "run")]) == 1
     err = capsys.readouterr().err
     assert "x.mcap: No space left on device; free the space" in err and "Traceback" not in err
@@ -409,8 +409,8 @@ def test_a_folder_the_machine_refuses_is_one_line(tiny_protocol, tmp_path, monke
     by hand: the tests may run as root, whom file modes do not stop.)"""
     import os
 
-    import study.run_folder
     from study.cli import main
+    import study.run.folder
 
     real_open = os.open
 
@@ -419,7 +419,7 @@ def test_a_folder_the_machine_refuses_is_one_line(tiny_protocol, tmp_path, monke
             raise OSError(number, os.strerror(number), str(path))
         return real_open(path, *args, **kwargs)
 
-    monkeypatch.setattr(study.run_folder.os, "open", refuse)
+    monkeypatch.setattr(study.run.folder.os, "open", refuse)
     out = tmp_path / "run"
     assert main(["run", str(tiny_protocol), "--out", str(out)]) == code
     err = capsys.readouterr().err

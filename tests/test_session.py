@@ -1,4 +1,4 @@
-"""Sessions simulate a participant's trials in batches (study.session.run_planned_trials and
+"""Sessions simulate a participant's trials in batches (study.run.session.run_planned_trials and
 simulate_trials): the reference is the same trials run one by one with run_planned_trial, each
 virtual trial rated against the measures of the real trial just before it, as a session did
 before trials were batched."""
@@ -11,9 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from study import session
 from study.protocol import load_protocol, make_plan
-from study.session import draw_participant, run_planned_trial, run_planned_trials, simulate_trials
+from study.run import session
+from study.run.session import (draw_participant, run_planned_trial, run_planned_trials,
+                               simulate_trials)
 
 PROTOCOLS = Path(__file__).resolve().parents[1] / "protocols"
 

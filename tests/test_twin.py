@@ -7,9 +7,9 @@ import pandas as pd
 import pytest
 
 from study.protocol import load_protocol, make_plan
-from study.runner import run_study
-from study.session import draw_participant
-from study.twin import simulate_pool, twin_power, twin_study_p_values
+from study.run.runner import run_study
+from study.run.session import draw_participant
+from study.run.twin import simulate_pool, twin_power, twin_study_p_values
 
 
 @pytest.fixture(scope="module")

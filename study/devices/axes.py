@@ -23,7 +23,7 @@ import numpy as np
 
 from study.stability.zwidth import Axis, high_frequency_damping
 
-__all__ = ["Hand", "population_hand", "one_dof_axis", "arm_joint_axis", "arm_handle_axis", "arm_joint_limits",
+__all__ = ["Hand", "one_dof_axis", "arm_joint_axis", "arm_handle_axis", "arm_joint_limits",
            "WORLD_DIRECTIONS"]
 
 WORLD_DIRECTIONS = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
@@ -35,14 +35,6 @@ class Hand(NamedTuple):
     mass: float
     damping: float
     stiffness: float
-
-
-def population_hand() -> Hand:
-    """The synthetic participant population's mean hand (Tsuji et al. 1995; Mussa-Ivaldi et al.
-    1985: see :mod:`study.participants.synthetic`)."""
-    from study.participants.synthetic import DEFAULT_POPULATION as P
-
-    return Hand(P["hand_mass"].mean, P["hand_damping"].mean, P["hand_stiffness"].mean)
 
 
 def one_dof_axis(config, hand: Hand | None = None) -> Axis:

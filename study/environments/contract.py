@@ -4,7 +4,8 @@ construction and its tick.
 A protocol's ``environment.type`` names one. It plugs in through an :class:`EnvironmentSpec` in
 the environment registry (:mod:`study.environments.registry`): a configuration model (pydantic,
 with ``type: Literal[name]``), the class that renders it (an import string, loaded when a trial
-runs) and the tasks whose ``environment`` section it can be. An environment may record fields of
+runs) and the kind of task it serves (:data:`CONTACT_1DOF`: a task that asks it for a force at
+each sample, and names that kind in its ``TaskSpec.environment_kind``). An environment may record fields of
 its own per controller sample and report measures of its own per trial; a protocol's recording
 and ``trials.csv`` then carry them after the task's (:attr:`EnvironmentSpec.state_fields`,
 :attr:`EnvironmentSpec.measures`).
@@ -17,7 +18,11 @@ from typing import Protocol, runtime_checkable
 
 from pydantic import BaseModel
 
-__all__ = ["EnvironmentSpec", "ContactEnvironment"]
+__all__ = ["EnvironmentSpec", "ContactEnvironment", "CONTACT_1DOF"]
+
+CONTACT_1DOF = "contact_1dof"
+"""The environments of a 1-DOF task: a :class:`ContactEnvironment`, asked each controller sample
+for the force to render at the measured position and velocity."""
 
 
 @runtime_checkable
@@ -51,8 +56,9 @@ class EnvironmentSpec:
     """Its configuration model (``type: Literal[name]``; light: pydantic only)."""
     implementation: str
     """``"module:Class"``; ``Class(config, period_s)`` renders one trial's environment."""
-    tasks: tuple[str, ...]
-    """The tasks whose ``environment`` section it can be."""
+    serves: str
+    """The kind of task it serves (:data:`CONTACT_1DOF`): the tasks whose
+    ``environment_kind`` is this can name it in their ``environment`` section."""
     state_fields: tuple[tuple[str, str], ...] = ()
     """(name, description with unit) of each per-sample field it records after the task's."""
     measures: tuple[str, ...] = ()

@@ -11,7 +11,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictInt, model_validator
 from study.quantities import Flag, KeyProblem, Fraction, NonNegative, Positive, Real
 
 __all__ = ["PLANE_NORMAL", "SCENE_X_AXIS", "SCENE_Y_AXIS", "TABLE_HALF_LENGTH_M",
-           "PickPlaceConfig", "scene_to_world", "world_to_scene"]
+           "PickPlaceConfig", "scene_to_world", "world_to_scene", "scene_path"]
 
 SCENE_X_AXIS: tuple[float, float, float] = (0.0, 1.0, 0.0)
 """World unit vector of scene x (horizontal, along the transfer): world +y."""
@@ -140,3 +140,10 @@ class PickPlaceConfig(BaseModel):
         return self.table_height + 0.5 * self.object_height
 
 
+def scene_path(env: PickPlaceConfig, task: Any) -> tuple[tuple[float, float], ...]:
+    """Start, via point and end of the object's centre, scene coordinates, m: from the start
+    target over the cylinder (``task.via_height`` above its top, ``task`` the pick-and-place
+    task's section) to the end target."""
+    rest = env.rest_height
+    apex = env.cylinder_top + task.via_height + 0.5 * env.object_height
+    return (env.start, rest), (env.cylinder_position, apex), (env.end, rest)

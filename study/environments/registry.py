@@ -8,7 +8,7 @@ their own parameters name.)
 
 from __future__ import annotations
 
-from study.environments.contract import EnvironmentSpec
+from study.environments.contract import CONTACT_1DOF, EnvironmentSpec
 from study.plugins import Registry
 
 __all__ = ["REGISTRY", "environment_specs", "environment_spec", "environments_of"]
@@ -21,11 +21,11 @@ def _builtins() -> tuple[EnvironmentSpec, ...]:
 
     return (
         EnvironmentSpec("virtual_wall", VirtualWallConfig,
-                        "study.environments.virtual_wall:VirtualWall", ("wall_reach",),
+                        "study.environments.virtual_wall:VirtualWall", CONTACT_1DOF,
                         impedances="study.environments.impedances:virtual_wall",
                         description="000's wall, optionally through a virtual coupling"),
         EnvironmentSpec("switched_environment", SwitchedEnvironmentConfig,
-                        "study.environments.switched:SwitchedEnvironment", ("wall_reach",),
+                        "study.environments.switched:SwitchedEnvironment", CONTACT_1DOF,
                         state_fields=SWITCHED_STATE_FIELDS, measures=SWITCHED_MEASURES,
                         impedances="study.environments.impedances:switched_environment",
                         description="002's two environments switched, with or without its "
@@ -55,6 +55,7 @@ environment_spec = REGISTRY.get
 """The environment called ``name`` (``KeyError`` naming the registered ones if there is none)."""
 
 
-def environments_of(task: str) -> list[EnvironmentSpec]:
-    """The environments a task's ``environment`` section can be, in registry order."""
-    return [spec for spec in environment_specs().values() if task in spec.tasks]
+def environments_of(kind: str) -> list[EnvironmentSpec]:
+    """The environments of ``kind`` (a task's ``environment_kind``): those its ``environment``
+    section can be, in registry order."""
+    return [spec for spec in environment_specs().values() if spec.serves == kind]

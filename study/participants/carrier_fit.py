@@ -56,7 +56,7 @@ _DURATIONS_S = (0.3, 4.0)
 
 def _geometry(params: Any) -> dict[str, float]:
     from study.participants.carrier import crossing_time
-    from study.tasks.pick_and_place.params import scene_path
+    from study.environments.pick_place_config import scene_path
 
     (x0, y0), (xv, yv), (x1, _) = scene_path(params.environment, params.task)
     return {"amplitude": x1 - x0, "via_fraction": crossing_time(x0, x1, xv, 1.0),

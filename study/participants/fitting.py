@@ -53,7 +53,7 @@ class FitContext:
     population: Mapping[str, Any]
     params: Any = None
     mapping: Any = None
-    """How the logs are cleaned (:class:`~study.logs.config.LogMapping`; default its
+    """How the logs are cleaned (:class:`~study.people_logs.config.LogMapping`; default its
     defaults)."""
 
 

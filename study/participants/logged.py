@@ -1,14 +1,14 @@
 """Participants replayed from logs: the motions and forces real people made, against any
 controller.
 
-A logged participant is one logged person (:class:`~study.logs.trials.LoggedPerson`) whose
+A logged participant is one logged person (:class:`~study.people_logs.trials.LoggedPerson`) whose
 trials are replayed in their logged order: planned trial ``k`` of the session replays the
 person's ``k``-th usable logged trial (cycling when the plan is longer than the log). Its motor
-side is the log laid onto the task (:func:`~study.logs.replay.lay_onto`), in one of two modes:
+side is the log laid onto the task (:func:`~study.people_logs.replay.lay_onto`), in one of two modes:
 
 * ``position`` (an active user): the hand is the task's impedance model, and its equilibrium
   point is the motor command rebuilt from the logged motion and, where logged, force
-  (:func:`~study.logs.equilibrium.equilibrium_path`): against the logged device and controller
+  (:func:`~study.people_logs.equilibrium.equilibrium_path`): against the logged device and controller
   the replayed handle follows the logged one; against another controller the same command meets
   other forces. A log without force is taken as the person's unperturbed movement: the
   equilibrium point follows it.
@@ -36,10 +36,10 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from study.logs.config import LoggedParticipants
-from study.logs.replay import Replay, TaskFrame, lay_onto, settled_movement_time
-from study.logs.trials import LoggedPerson, LoggedTrial
 from study.participants.contract import Question
+from study.people_logs.config import LoggedParticipants
+from study.people_logs.replay import Replay, TaskFrame, lay_onto, settled_movement_time
+from study.people_logs.trials import LoggedPerson, LoggedTrial
 
 __all__ = ["LoggedParticipant", "LoggedReacher", "LoggedCarrier", "LoggedPath",
            "HAND_TRAITS"]
@@ -192,7 +192,7 @@ class LoggedReacher(LoggedParticipant):
         x = start_m + disp[:, 0]
         v = vel[:, 0]
         if self.config.mode == "position" and replay.force_n is not None:
-            from study.logs.equilibrium import equilibrium_path, impedance_drive
+            from study.people_logs.equilibrium import equilibrium_path, impedance_drive
 
             period = float(t_s[1] - t_s[0])
             m, b, k = (float(self.traits[name]) for name in HAND_TRAITS)
@@ -292,7 +292,7 @@ class LoggedCarrier(LoggedParticipant):
 
     @classmethod
     def frame_of(cls, params: Any) -> TaskFrame:
-        from study.tasks.pick_and_place.params import scene_path
+        from study.environments.pick_place_config import scene_path
 
         return cls._frame(*scene_path(params.environment, params.task))
 
@@ -318,7 +318,7 @@ class LoggedCarrier(LoggedParticipant):
         t = np.arange(0.0, stop + _TABLE_PERIOD_S, _TABLE_PERIOD_S)
         disp, vel, acc = (a[:, :2] for a in replay.motion(t))
         if self.config.mode == "position" and replay.force_n is not None:
-            from study.logs.equilibrium import equilibrium_path, impedance_drive
+            from study.people_logs.equilibrium import equilibrium_path, impedance_drive
 
             m_h, b, k = (float(self.traits[name]) for name in HAND_TRAITS)
             # the carrier's hand: F = K (x_eq - x) + B (v_eq - v) + (m_h + m) a_eq

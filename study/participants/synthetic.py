@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar, Mapping
+from typing import Any, ClassVar, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -51,7 +51,7 @@ from study.participants.ordinal import draw_ratings
 from study.participants.population import DrawnParticipant, TraitDistribution, TraitRange
 
 __all__ = ["DEFAULT_POPULATION", "TRAIT_RANGES", "FEATURES", "SyntheticParticipant", "judgement",
-           "rate_many", "RATED_MEASURES", "STIFFNESS_FLOOR_N_PER_M"]
+           "rate_many", "RATED_MEASURES", "STIFFNESS_FLOOR_N_PER_M", "population_hand"]
 
 DEFAULT_POPULATION: dict[str, TraitDistribution] = {
     "hand_mass": TraitDistribution(mean=1.5, sd=0.3, min=1.0, max=2.0),
@@ -193,3 +193,12 @@ def judgement(feature: str, felt_stiffness_n_per_m: np.ndarray, vibration_rms_n:
         buzz = vibration_rms_n / np.asarray(traits["vibration_threshold"])
         return gain * (0.5 - np.log1p(buzz))
     raise ValueError(f"unknown feature {feature!r} (known: {', '.join(FEATURES)})")
+
+
+def population_hand() -> Any:
+    """The synthetic participant population's mean hand (Tsuji et al. 1995; Mussa-Ivaldi et al.
+    1985): a :class:`~study.devices.axes.Hand` for the linear analyses of a device held by it."""
+    from study.devices.axes import Hand
+
+    P = DEFAULT_POPULATION
+    return Hand(P["hand_mass"].mean, P["hand_damping"].mean, P["hand_stiffness"].mean)

@@ -11,7 +11,7 @@ movement's onset ``t0`` and duration ``D`` this is linear in ``(K, B, m, K A, B 
 * A recording of this platform is fitted as its loop ran: the equilibrium point held over each
   controller period from the trial's start (``t0 = 0``), and each term the period's mean (the
   recorded force is the period's mean force).
-* A CSV log is cleaned first (:func:`~study.logs.signal.clean_trial`: glitches, gaps, a uniform
+* A CSV log is cleaned first (:func:`~study.people_logs.signal.clean_trial`: glitches, gaps, a uniform
   base, the 10 Hz low-pass) and fitted sample by sample; the regressors pass through the same
   zero-phase filter as the force and motion (the equation is linear, so it holds between the
   filtered signals), and the onset ``t0`` is searched too.
@@ -25,7 +25,7 @@ Zeger 1986). The movement time is the geometric mean of the ``D``; the motor noi
 of ``log D`` and of the amplitude ``A`` relative to the task's (start -> target, or the mean
 ``A``), the model's ``A (1 + s N)`` and ``D exp(s N)``. A log without force gives the movement
 time only: the time between the speed landmarks over the fraction of a minimum-jerk movement
-they span (:func:`~study.logs.signal.minimum_jerk_fraction`).
+they span (:func:`~study.people_logs.signal.minimum_jerk_fraction`).
 
 Answering side, from each trial's measures and answers (:mod:`study.stats.ordinal_fit`, the
 model's own cut-points); a log without measures (a CSV log) has none fitted.
@@ -54,8 +54,8 @@ import numpy as np
 from study.errors import LogError
 from study.participants.fitting import Estimate, FitContext, PersonFit, geometric_mean
 from study.participants.minimum_jerk import minimum_jerk_profile
-from study.stats.regression import clustered_se
 from study.participants.synthetic import STIFFNESS_FLOOR_N_PER_M
+from study.stats.regression import clustered_se
 
 __all__ = ["fit_person", "fit_reach", "ReachFit"]
 
@@ -150,7 +150,7 @@ def _fit_trial(trial: Any, mapping: Any) -> ReachFit:
         t, xbar, vbar, abar, f = _recorded_regressors(trial)
         return fit_reach(t, xbar, vbar, abar, f, x0=float(trial.position_m[0, 0]),
                          duration=trial.movement_time_s)
-    from study.logs.signal import clean_trial, low_pass, movement_landmarks
+    from study.people_logs.signal import clean_trial, low_pass, movement_landmarks
 
     where = f"{trial.source}: trial {trial.trial}"
     clean = clean_trial(trial, mapping, where)
@@ -171,7 +171,7 @@ def _motor(trials: Sequence, context: FitContext
            ) -> tuple[dict[str, Estimate], list[str], int]:
     """Hand mass, damping, stiffness, movement time and motor noise from the trials that have
     force."""
-    from study.logs.config import LogMapping
+    from study.people_logs.config import LogMapping
 
     mapping = context.mapping or LogMapping()
     notes: list[str] = []
@@ -225,8 +225,8 @@ def _motor(trials: Sequence, context: FitContext
 def _movement_time_from_motion(trials: Sequence, context: FitContext
                                ) -> tuple[dict[str, Estimate], list[str]]:
     """The movement time of a log without force, from its speed landmarks."""
-    from study.logs.config import LogMapping
-    from study.logs.signal import clean_trial, minimum_jerk_fraction, movement_landmarks
+    from study.people_logs.config import LogMapping
+    from study.people_logs.signal import clean_trial, minimum_jerk_fraction, movement_landmarks
 
     mapping = context.mapping or LogMapping()
     durations, notes = [], []

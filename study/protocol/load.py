@@ -9,12 +9,10 @@ from __future__ import annotations
 
 import dataclasses
 
-import hashlib
 import itertools
 import math
 import re
 import typing
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,120 +21,20 @@ from pydantic import BaseModel, TypeAdapter
 
 from study.devices.models import device_model_dirs, find_device_model
 from study.errors import ProtocolError
-from study.participants.contract import ParticipantSpec, Question
+from study.participants.contract import Question
 from study.participants.population import TraitDistribution, range_problem
-from study.quantities import KeyProblem
 from study.participants.registry import participant_spec, participant_specs
-from study.protocol.model import (NAME_PATTERN, RESERVED_COLUMNS, ExplicitCondition, ProtocolSpec)
-from study.protocol.params import as_tree, get_path, parse_path, with_values
+from study.protocol.model import NAME_PATTERN, RESERVED_COLUMNS, ExplicitCondition, ProtocolSpec
+from study.param_paths import as_tree, get_path, parse_path, with_values
 from study.protocol.schedule import Condition
+from study.protocol.validated import Protocol
 from study.protocol.yaml_source import SourceMap, dotted, load_yaml, plain_number, safe_load
-from study.tasks.contract import PARAMETER_SECTIONS, TaskSpec
-from study.tasks.registry import task_spec, task_specs
+from study.quantities import KeyProblem
+from study.tasks.contract import PARAMETER_SECTIONS, TaskSpec, measures_of
+from study.tasks.registry import task_specs
 
 __all__ = ["Protocol", "load_protocol", "load_spec", "population_with_file"]
 
-
-
-@dataclass(frozen=True)
-class Protocol:
-    """A validated protocol, ready to be planned and run."""
-
-    file: str
-    """The file as named by the user."""
-    text: str
-    """Exact text of the file."""
-    spec: ProtocolSpec
-    """The parsed protocol (participant count and seed after command-line overrides)."""
-    source: SourceMap
-    """Line of every key, for later error messages."""
-    parameters: dict[str, Any]
-    """Trial parameter tree with defaults filled and ``--set`` overrides applied, before any
-    factor level."""
-    factor_paths: dict[str, tuple[str | int, ...]]
-    """Factor name -> parsed parameter path."""
-    conditions: tuple[Condition, ...]
-    """The condition table, in table order."""
-    questions: tuple[Question, ...]
-    """The questionnaire."""
-    overrides: tuple[str, ...]
-    """``--set`` overrides as given."""
-    logged: Any = None
-    """The logged participants (:class:`~study.logs.cast.LoggedCast`), or None without
-    ``participants.logged``."""
-    base: str = ""
-    """The folder the files the protocol names were resolved against (absolute)."""
-    inputs: tuple[tuple[str, str], ...] = ()
-    """(file as the protocol names it, sha256) of every file the protocol reads beside itself
-    (its logs, its population file): a resumed run must find them unchanged."""
-
-    @property
-    def task(self) -> TaskSpec:
-        """The task the protocol runs (``task.type``)."""
-        return task_spec(self.parameters["task"]["type"])
-
-    @property
-    def participant_model(self) -> ParticipantSpec:
-        """The participant model that performs the trials (``participants.model`` for the
-        protocol's task)."""
-        return participant_spec(self.spec.participants.model, self.task.name)
-
-    @property
-    def environment(self) -> Any:
-        """The registered environment of the protocol's ``environment.type``
-        (:class:`~study.environments.contract.EnvironmentSpec`), or None for a task whose scene
-        is its own."""
-        return environment_of(self.task, self.parameters.get("environment"))
-
-    @property
-    def measures(self) -> tuple[str, ...]:
-        """Summary measures of a trial (``trials.csv`` columns after the ratings): the task's,
-        then its environment's."""
-        return measures_of(self.task, self.parameters.get("environment"))
-
-    @property
-    def state_fields(self) -> tuple[tuple[str, str], ...]:
-        """Per-sample fields of the task's state topic: the task's, then its environment's."""
-        env = self.environment
-        return self.task.state_fields + (env.state_fields if env is not None else ())
-
-    @property
-    def sha256(self) -> str:
-        """Hash of the protocol text."""
-        return hashlib.sha256(self.text.encode()).hexdigest()
-
-    @property
-    def factors(self) -> tuple[str, ...]:
-        """Factor names in protocol order."""
-        return tuple(self.spec.factors)
-
-    def reference_params(self) -> Any:
-        """Trial parameters of a reference trial: the protocol's, with no factor level."""
-        return self.task.params.model_validate(self.parameters)
-
-    def trial_params(self, condition: Condition) -> Any:
-        """Trial parameters of ``condition``, an instance of the task's parameter model
-        (validated when the protocol was loaded)."""
-        values = [(self.factor_paths[f], self.spec.factors[f].levels[label])
-                  for f, label in condition.levels]
-        return self.task.params.model_validate(with_values(self.parameters, values))
-
-
-def environment_of(task: TaskSpec, environment: Any) -> Any:
-    """The registered environment ``environment`` (a protocol's section) names for ``task``, or
-    None (not registered for the task: a scene the task renders itself)."""
-    from study.environments.registry import environment_specs
-
-    kind = environment.get("type") if isinstance(environment, dict) else None
-    spec = environment_specs().get(kind) if isinstance(kind, str) else None
-    return spec if spec is not None and task.name in spec.tasks else None
-
-
-def measures_of(task: TaskSpec, environment: Any) -> tuple[str, ...]:
-    """A trial's measures: the task's, then those of its environment (see
-    :func:`environment_of`)."""
-    env = environment_of(task, environment)
-    return task.measures + (env.measures if env is not None else ())
 
 
 def _read(path: str | Path) -> tuple[str, Any, SourceMap]:
@@ -225,7 +123,7 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
     _check_analysis(spec, conditions, source, task)
     _check_report(spec, source)
     if spec.participants.logged is not None and read_logs:
-        from study.logs.cast import load_cast
+        from study.protocol.cast import load_cast
 
         cast = load_cast(protocol, base)
         logs = spec.participants.logged.source
@@ -244,7 +142,7 @@ def population_with_file(spec: ProtocolSpec, source: SourceMap, base: Path
         return spec, ()
     import yaml
 
-    from study.run_folder import file_sha256
+    from study.files import file_sha256
 
     where = "participants.population_file"
     path = base / name

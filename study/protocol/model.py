@@ -12,9 +12,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, field_validator
 
-from study.logs.config import LoggedParticipants
 from study.participants.population import TraitDistribution
-from study.run_folder import RESERVED_COLUMNS
+from study.people_logs.config import LoggedParticipants
+from study.tasks.contract import RESERVED_COLUMNS
 
 __all__ = [
     "Factor",

@@ -7,10 +7,10 @@ import io
 
 import numpy as np
 
-from study.protocol.load import Protocol
 from study.protocol.schedule import (ORDER_STREAM, Condition, NoOrderError, Plan, PlannedTrial,
                                      check_counterbalance, latin_square, order_with_max_run,
                                      participant_label, seed_sequence, trial_seed, williams_design)
+from study.protocol.validated import Protocol
 
 __all__ = ["make_plan", "plan_csv", "condition_label", "PLAN_COLUMNS"]
 

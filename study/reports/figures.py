@@ -23,16 +23,16 @@ import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from scipy import stats
 
 from study.errors import DataError, StudyError
+from study.reports.canvas import new_figure, save_figure
+from study.run.analysis import cell_means
+from study.run.folder import PROTOCOL_FILE, load_trials
 from study.stats.anova import AnovaResult
 from study.stats.checks import check_correction
 from study.stats.publish import format_f, format_p_value, p_value
-from study.analysis import cell_means
-from study.run_folder import PROTOCOL_FILE, load_trials
 
 __all__ = [
     "FIGURE_FORMATS",
@@ -52,8 +52,6 @@ _FIGSIZE = (4.8, 3.6)
 _DPI = 150
 """Resolution of raster figures, in dots per inch."""
 
-_NO_DATE = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}
-"""Metadata that keeps the creation time out of vector files."""
 
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">")
 _MAX_LISTED = 3
@@ -320,9 +318,9 @@ def plot_run(
     ----------
     folder : path
         Run folder; its ``trials.csv`` is read with
-        :func:`study.run_folder.load_trials`.
+        :func:`study.run.folder.load_trials`.
     results : sequence of AnovaResult
-        The analyses of the run (as from :func:`study.analysis.analyze_run`); each
+        The analyses of the run (as from :func:`study.run.analysis.analyze_run`); each
         gives the dependent variable, factors, subject column and level order to draw.
     out_dir : path
         Output folder, created if missing; existing figures are overwritten.
@@ -355,7 +353,7 @@ def plot_run(
     -----
     Levels are drawn in the order the run's ``protocol.yaml`` lists them (else in the
     order of ``result.levels``). The data are those the analysis of
-    :func:`~study.analysis.analyze_run` sees: trials whose ``status`` is not
+    :func:`~study.run.analysis.analyze_run` sees: trials whose ``status`` is not
     ``ok`` are left out, and the observations are averaged per subject and cell of the
     full design before the figures average over the other factors, so every cell weighs
     the same as in the ANOVA. Titles give the dependent
@@ -413,9 +411,7 @@ def _levels(column: pd.Series) -> list[Hashable]:
 
 
 def _new_axes() -> Axes:
-    figure = Figure(figsize=_FIGSIZE, dpi=_DPI, layout="constrained")
-    FigureCanvasAgg(figure)
-    return figure.add_subplot()
+    return new_figure(*_FIGSIZE, dpi=_DPI).add_subplot()
 
 
 def _y_label(dv: str, ci: float) -> str:
@@ -447,7 +443,7 @@ def _protocol_levels(folder: Path) -> dict[str, list[str]]:
 def _cell_means(
     trials: pd.DataFrame, result: AnovaResult, order: dict[str, list[str]]
 ) -> pd.DataFrame:
-    """Per subject and cell means of ``result.dv`` (:func:`study.analysis.cell_means`),
+    """Per subject and cell means of ``result.dv`` (:func:`study.run.analysis.cell_means`),
     levels ordered as in ``order`` (the protocol), then as in ``result.levels``, then by first
     appearance in ``trials``."""
     columns = [result.subject, *result.within, result.dv]
@@ -472,9 +468,5 @@ def _title(result: AnovaResult, factors: list[str], effect: Any, correction: str
 
 def _save(figure: Figure, stem: Path, formats: Sequence[str]) -> list[Path]:
     """Save a figure once per format, without time stamps so reruns give the same files."""
-    paths = []
-    for fmt in formats:
-        path = stem.with_name(f"{stem.name}.{fmt}")
-        figure.savefig(path, format=fmt, metadata=_NO_DATE.get(fmt))
-        paths.append(path)
-    return paths
+    return [save_figure(figure, stem.with_name(f"{stem.name}.{fmt}"), stem.name, fmt=fmt)
+            for fmt in formats]

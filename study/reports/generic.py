@@ -20,7 +20,7 @@ from rich.text import Text
 from study.errors import RunFolderError
 from study.protocol.load import load_spec
 from study.protocol.model import ProtocolSpec
-from study.run_folder import PROTOCOL_FILE, load_trials
+from study.run.folder import PROTOCOL_FILE, load_trials
 
 __all__ = ["GenericReport", "build_generic_report", "write_generic_report", "REPORT_FILE"]
 
@@ -154,9 +154,9 @@ def build_generic_report(folder: Path) -> GenericReport:
     RunFolderError
         If the folder lacks ``protocol.yaml`` or ``trials.csv``.
     DataError
-        As for :func:`study.analysis.analyze_run`.
+        As for :func:`study.run.analysis.analyze_run`.
     """
-    from study.analysis import analyze_run
+    from study.run.analysis import analyze_run
 
     folder = Path(folder)
     protocol_file = folder / PROTOCOL_FILE

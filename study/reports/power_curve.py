@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from study.errors import StudyError
+from study.reports.canvas import new_figure, save_figure
 from study.stats.checks import CORRECTION_NAMES
 from study.stats.power import TARGET_POWER, PowerResult
 
@@ -39,12 +39,8 @@ def power_curve(result: PowerResult, path: str | Path) -> Path:
     horizontal lines mark :data:`TARGET_POWER` and ``alpha`` (the power of a null
     effect). Rendering uses matplotlib's Agg canvas and leaves pyplot's state alone.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     path = Path(path)
-    figure = Figure(figsize=(6.4, 4.2), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure(6.4, 4.2)
     axes = figure.add_subplot()
     frame = result.to_frame()
     order = np.argsort(result.ns)
@@ -68,8 +64,4 @@ def power_curve(result: PowerResult, path: str | Path) -> Path:
                    fontsize="medium")
     axes.grid(True, alpha=0.3)
     axes.legend(loc="lower right", fontsize="small")
-    try:
-        figure.savefig(path, format="png", dpi=120)
-    except OSError as exc:
-        raise StudyError(f"cannot write the power curve to {path}: {exc.strerror or exc}") from None
-    return path
+    return save_figure(figure, path, "power curve", fmt="png", dpi=120)

@@ -7,13 +7,13 @@ from pathlib import Path
 
 import numpy as np
 
-from study.reports.zwidth_figure import save_png
+from study.reports.canvas import new_figure, save_figure
 
 __all__ = ["recovery_figure"]
 
 
 def recovery_figure(traits: Sequence, path: str | Path) -> Path:
-    """Write one panel per trait (:class:`~study.logs.recover.TraitRecovery`): fitted against
+    """Write one panel per trait (:class:`~study.run.recover.TraitRecovery`): fitted against
     true value per participant, the identity line, and the trait's bias, RMS error and
     correlation.
 
@@ -22,14 +22,10 @@ def recovery_figure(traits: Sequence, path: str | Path) -> Path:
     StudyError
         If the file cannot be written.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     shown = list(traits)
     columns = min(4, max(len(shown), 1))
     rows = max(-(-len(shown) // columns), 1)
-    figure = Figure(figsize=(3.0 * columns, 2.9 * rows), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure(3.0 * columns, 2.9 * rows)
     axes = figure.subplots(rows, columns, squeeze=False)
     for ax in axes.ravel()[len(shown):]:
         ax.set_visible(False)
@@ -44,4 +40,4 @@ def recovery_figure(traits: Sequence, path: str | Path) -> Path:
         ax.set_xlabel("true", fontsize="small")
         ax.set_ylabel("fitted", fontsize="small")
         ax.grid(True, alpha=0.3)
-    return save_png(figure, Path(path), "recovery", 130)
+    return save_figure(figure, Path(path), "recovery", fmt="png", dpi=130)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from study.reports.zwidth_figure import save_png
+from study.reports.canvas import new_figure, save_figure
 
 __all__ = ["replay_figure"]
 
@@ -13,7 +13,7 @@ _MAX_PANELS = 6
 
 
 def replay_figure(tracks: Sequence, path: str | Path) -> Path:
-    """Write up to six replayed trials (:class:`~study.logs.compare.ReplayTrack`) beside their
+    """Write up to six replayed trials (:class:`~study.run.compare.ReplayTrack`) beside their
     logs: the path in the task's plane (along, up) for a planar task, else the position over
     time; the log laid onto the task dashed, the replayed handle solid.
 
@@ -22,14 +22,10 @@ def replay_figure(tracks: Sequence, path: str | Path) -> Path:
     StudyError
         If the file cannot be written.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     shown = list(tracks)[:_MAX_PANELS]
     columns = min(3, len(shown))
     rows = -(-len(shown) // columns)
-    figure = Figure(figsize=(3.4 * columns, 2.9 * rows), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure(3.4 * columns, 2.9 * rows)
     axes = figure.subplots(rows, columns, squeeze=False)
     for ax in axes.ravel()[len(shown):]:
         ax.set_visible(False)
@@ -55,4 +51,4 @@ def replay_figure(tracks: Sequence, path: str | Path) -> Path:
         ax.set_title(label, fontsize="x-small")
         ax.grid(True, alpha=0.3)
     axes.ravel()[0].legend(fontsize="x-small", loc="best")
-    return save_png(figure, Path(path), "replay", 150)
+    return save_figure(figure, Path(path), "replay", fmt="png", dpi=150)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from study.reports.zwidth_figure import save_png
+from study.reports.canvas import new_figure, save_figure
 from study.stability.transparency import BAND_DB, PUBLISHED_BANDWIDTH_HZ, TransparencyEstimate
 
 __all__ = ["bode_figure"]
@@ -24,12 +24,8 @@ def bode_figure(curves: Mapping[str, TransparencyEstimate], path: str | Path,
     StudyError
         If the file cannot be written.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     path = Path(path)
-    figure = Figure(figsize=(7.5, 6.0), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure(7.5, 6.0)
     magnitude, phase = figure.subplots(2, 1, sharex=True)
     magnitude.axhspan(-BAND_DB, BAND_DB, color="0.9", zorder=0)
     for label, estimate in curves.items():
@@ -62,4 +58,4 @@ def bode_figure(curves: Mapping[str, TransparencyEstimate], path: str | Path,
     phase.set_ylabel("phase (deg)")
     phase.set_xlabel("frequency (Hz)")
     phase.grid(True, which="both", alpha=0.3)
-    return save_png(figure, path, "transparency", 110)
+    return save_figure(figure, path, "transparency", fmt="png", dpi=110)

@@ -7,18 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from study.errors import StudyError
+from study.reports.canvas import new_figure, save_figure
 
-__all__ = ["zwidth_figure", "posture_figure", "switching_figure", "region_zwidth", "save_png"]
-
-
-def save_png(figure, path: Path, what: str, dpi: int) -> Path:
-    """Write ``figure`` as a PNG at ``path``; a disk that refuses it is a one-line StudyError."""
-    try:
-        figure.savefig(path, format="png", dpi=dpi)
-    except OSError as exc:
-        raise StudyError(f"cannot write the {what} figure to {path}: {exc.strerror or exc}") from None
-    return path
+__all__ = ["zwidth_figure", "posture_figure", "switching_figure", "region_zwidth"]
 
 
 def zwidth_figure(result, path: str | Path) -> Path:
@@ -32,12 +23,8 @@ def zwidth_figure(result, path: str | Path) -> Path:
     StudyError
         If the file cannot be written.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     path = Path(path)
-    figure = Figure(figsize=(6.4, 4.6), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure(6.4, 4.6)
     axes = figure.add_subplot()
     KK, BB = np.meshgrid(result.K, result.B)
     axes.scatter(BB[result.stable], KK[result.stable], s=9, color="tab:green", alpha=0.5,
@@ -61,7 +48,7 @@ def zwidth_figure(result, path: str | Path) -> Path:
     axes.set_title(f"Z-width of {result.axis.name} at {1 / result.period_s:g} Hz", fontsize="medium")
     axes.grid(True, alpha=0.3)
     axes.legend(loc="upper left", fontsize="small")
-    return save_png(figure, path, "Z-width", 120)
+    return save_figure(figure, path, "Z-width", fmt="png", dpi=120)
 
 
 def posture_figure(azimuths, elevations, angles, smoothed, regions, rows, path: str | Path) -> Path:
@@ -73,12 +60,8 @@ def posture_figure(azimuths, elevations, angles, smoothed, regions, rows, path: 
     StudyError
         If the file cannot be written.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     path = Path(path)
-    figure = Figure(figsize=(12.0, 7.0), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure(12.0, 7.0)
     grid = figure.add_gridspec(2, 3)
     extent = [float(np.degrees(azimuths[0])), float(np.degrees(azimuths[-1])),
               float(np.degrees(elevations[0])), float(np.degrees(elevations[-1]))]
@@ -97,7 +80,7 @@ def posture_figure(azimuths, elevations, angles, smoothed, regions, rows, path: 
         figure.colorbar(image, ax=axes, label="joint3 (deg)")
     for k, region in enumerate(regions):
         region_zwidth(figure.add_subplot(grid[1, k]), rows, region)
-    return save_png(figure, path, "posture", 110)
+    return save_figure(figure, path, "posture", fmt="png", dpi=110)
 
 
 def region_zwidth(axes, rows, region: str) -> None:
@@ -134,12 +117,8 @@ def switching_figure(runs: dict, path: str | Path) -> Path:
     StudyError
         If the file cannot be written.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     path = Path(path)
-    figure = Figure(figsize=(3.6 * len(runs), 3.6), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure(3.6 * len(runs), 3.6)
     for i, (title, run) in enumerate(runs.items()):
         axes = figure.add_subplot(1, len(runs), i + 1)
         x2, x3 = run.states[:, 1], run.states[:, 2]
@@ -155,4 +134,4 @@ def switching_figure(runs: dict, path: str | Path) -> Path:
                        fontsize="small")
         axes.grid(True, alpha=0.3)
         axes.legend(fontsize="small")
-    return save_png(figure, path, "switching", 110)
+    return save_figure(figure, path, "switching", fmt="png", dpi=110)

@@ -1,7 +1,8 @@
 """The seeds' analysis tools: passivity margins, virtual-coupling design, Z-width, joint-space
 stiffness limits, switched environments and transparency (light at import: numpy and scipy; a
-Z-width's plant is discretised exactly, as the devices' are; 001's offline cancellation loads
-the arm's model when called)."""
+Z-width's plant is discretised exactly, as the devices' are). 001's offline cancellation, which
+needs the controller's regressor, is :mod:`study.control.offline_cancellation`; the transparency
+of a run's recordings is :mod:`study.run.recorded`."""
 
 from study.stability.coupling_design import (DEFAULT_WEIGHT, EXAMPLE_000, CouplingDesign,
                                              PublishedCoupling, admittance_error, design_coupling)

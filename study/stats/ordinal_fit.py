@@ -112,8 +112,6 @@ def fit_cumulative_probit(answers: np.ndarray, x: np.ndarray, scale: tuple[int, 
     """
     from scipy.optimize import minimize
 
-    from study.participants.ordinal import even_cutpoints
-
     y = np.asarray(answers, dtype=float)
     x = np.asarray(x, dtype=float)
     keep = np.isfinite(y) & np.isfinite(x)
@@ -123,7 +121,11 @@ def fit_cumulative_probit(answers: np.ndarray, x: np.ndarray, scale: tuple[int, 
         raise ValueError(f"{y.size} answers are too few to fit")
     if ((y < lo) | (y > hi) | (y != np.round(y))).any():
         raise ValueError(f"answers must be whole numbers in [{lo}, {hi}]")
-    cut = np.concatenate(([-np.inf], even_cutpoints(hi - lo + 1), [np.inf]))
+    # the cut-points the rating models answer through, one latent unit apart and centred
+    # (study.participants.ordinal.even_cutpoints; written out here so that the statistics do not
+    # depend on the participant models; tests/logs/test_fitting.py draws answers through it)
+    n_points = hi - lo + 1
+    cut = np.concatenate(([-np.inf], np.arange(1, n_points) - n_points / 2.0, [np.inf]))
     k = (y - lo).astype(int)
     lower, upper = cut[k], cut[k + 1]
     spread = float(np.std(x))

@@ -135,7 +135,7 @@ class PowerResult:
         for each effect the sample sizes in the order of ``ns``.
     source : str, optional
         Where the studies come from when not from ``mu``, ``sd`` and ``r`` (the digital twin
-        of a protocol, :mod:`study.twin`); titles of tables and figures name it.
+        of a protocol, :mod:`study.run.twin`); titles of tables and figures name it.
     """
 
     levels: tuple[int, ...]

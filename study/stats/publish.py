@@ -172,7 +172,7 @@ def publication_table(
     ----------
     results : sequence of AnovaResult
         One analysis per dependent variable (as from
-        :func:`study.analysis.analyze_run`); dependent variables must be unique.
+        :func:`study.run.analysis.analyze_run`); dependent variables must be unique.
     alpha : float, optional
         Significance level (default 0.05): an effect with ``p < alpha`` is significant.
     correction : {"none", "gg", "hf"}, optional

@@ -16,8 +16,6 @@ checks that passed.
 from __future__ import annotations
 
 import math
-
-import keyword
 from typing import Any
 
 import numpy as np
@@ -25,78 +23,13 @@ from pydantic import BaseModel
 
 from study.contract_check import ContractError, fail, same
 from study.errors import StudyError
+from study.tasks.contract import task_declaration_problems
 
-__all__ = ["ContractError", "UNIT_SUFFIXES", "check_task", "task_declaration_problems"]
-
-UNIT_SUFFIXES = ("_m", "_m_s", "_m_s2", "_n", "_n_m", "_n_s_m", "_n_per_m", "_n_m_per_rad",
-                 "_n_m_s_per_rad", "_rad", "_rad_s", "_rad_s2", "_s", "_kg", "_j", "_w", "_hz",
-                 "_1")
-"""Endings of a per-sample field's name that give its SI unit (``_1``: dimensionless)."""
-
-
-
-def _names(kind: str, names: tuple[str, ...], problems: list[str]) -> None:
-    if not names:
-        problems.append(f"no {kind}")
-    if len(set(names)) != len(names):
-        problems.append(f"{kind} has duplicate names")
-    for name in names:
-        if not name.isidentifier() or keyword.iskeyword(name) or name != name.lower():
-            problems.append(f"{kind} {name!r} is not a lower-case identifier")
-
-
-def task_declaration_problems(spec: Any) -> list[str]:
-    """What is wrong with a task's record as declared (no import, no run): the registry refuses a
-    plug-in with any of these problems."""
-    from study.run_folder import RESERVED_COLUMNS
-    from study.tasks.contract import PARAMETER_SECTIONS, TaskSpec
-
-    if not isinstance(spec, TaskSpec):
-        return [f"a task's record is a TaskSpec, found {type(spec).__name__}"]
-    problems: list[str] = []
-    if not (isinstance(spec.params, type) and issubclass(spec.params, BaseModel)):
-        problems.append("params is not a pydantic model")
-    else:
-        missing = [s for s in PARAMETER_SECTIONS if s not in spec.params.model_fields]
-        if missing:
-            problems.append(f"params lacks the sections {missing}")
-    if not spec.device_types:
-        problems.append("device_types is empty")
-    if not spec.state_topic.startswith("/"):
-        problems.append(f"state_topic {spec.state_topic!r} is not an absolute topic")
-    fields = tuple(name for name, _ in spec.state_fields)
-    _names("state field", fields, problems)
-    for name, text in spec.state_fields:
-        if not name.endswith(UNIT_SUFFIXES):
-            problems.append(f"state field {name!r} does not end with a unit ({', '.join(UNIT_SUFFIXES)})")
-        if not text.strip():
-            problems.append(f"state field {name!r} has no description")
-    if spec.hand_log is not None:
-        log = spec.hand_log
-        axes = {len(log.position), len(log.velocity), len(log.force)}
-        if len(axes) != 1 or not 1 <= len(log.position) <= 3:
-            problems.append("hand_log needs 1 to 3 position, velocity and force fields alike")
-        unknown = [f for f in (*log.position, *log.velocity, *log.force) if f not in fields]
-        if unknown:
-            problems.append(f"hand_log names fields that are not state fields: {unknown}")
-    _names("measure", spec.measures, problems)
-    clash = sorted(set(spec.measures) & set(RESERVED_COLUMNS))
-    if clash:
-        problems.append(f"measures take reserved trials.csv columns {clash}")
-    if spec.verdict is not None and (len(spec.verdict) != 2
-                                     or not set(spec.verdict) <= set(spec.measures)):
-        problems.append(f"verdict names (unstable, marginal) measures of the task, found "
-                        f"{spec.verdict!r}")
-    for name in ("simulate", "simulate_batch"):
-        value = getattr(spec, name)
-        if value is not None and (not isinstance(value, str) or ":" not in value):
-            problems.append(f"{name} is not an import string 'module:function', found {value!r}")
-    return problems
-
+__all__ = ["ContractError", "check_task"]
 
 def _environment_fields(spec: Any, params: BaseModel) -> tuple[tuple[str, str], ...]:
     """The state fields the trial's registered environment records after the task's."""
-    from study.protocol.load import environment_of
+    from study.tasks.contract import environment_of
 
     environment = getattr(params, "environment", None)
     dumped = environment.model_dump() if isinstance(environment, BaseModel) else None

@@ -14,6 +14,7 @@ validating or planning a protocol never loads the physics stack.
 
 from __future__ import annotations
 
+import keyword
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Protocol
@@ -23,10 +24,26 @@ from pydantic import BaseModel
 
 from study.tasks.result import TrialRecord
 
-__all__ = ["PARAMETER_SECTIONS", "TaskSpec", "Simulate", "SimulateBatch", "HandLog"]
+__all__ = ["PARAMETER_SECTIONS", "TaskSpec", "Simulate", "SimulateBatch", "HandLog",
+           "environment_of", "measures_of", "task_declaration_problems", "UNIT_SUFFIXES",
+           "PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "PARTICIPANT_KIND_COLUMN",
+           "RESERVED_COLUMNS"]
 
 PARAMETER_SECTIONS: tuple[str, ...] = ("device", "controller", "environment", "task")
 """The sections of a trial's parameters (fields of a task's parameter model, keys of a protocol)."""
+
+PLAN_COLUMNS_OF_TRIAL: tuple[str, ...] = ("participant", "session", "block", "trial", "repetition",
+                                          "condition")
+"""The first columns of ``trials.csv``: where the trial stands in the plan."""
+OUTCOME_COLUMNS: tuple[str, ...] = ("seed", "status", "duration_s")
+"""The columns after the factors' levels: the trial's seed, how it ended and how long it
+simulated (s)."""
+PARTICIPANT_KIND_COLUMN = "participant_kind"
+"""The column that tells logged from synthetic participants (only in a run that has both
+kinds or logged ones)."""
+RESERVED_COLUMNS: tuple[str, ...] = (*PLAN_COLUMNS_OF_TRIAL, *OUTCOME_COLUMNS, "samples", "kind",
+                                     PARTICIPANT_KIND_COLUMN)
+"""Columns of ``trials.csv`` that factor, question and measure names may not take."""
 
 
 class Simulate(Protocol):
@@ -109,6 +126,10 @@ class TaskSpec:
     (``ControllerChain.compute(sensed_force=..., applied_torque=...)``): a stage that
     :attr:`~study.control.contract.StageConfig.needs_force_sensor` runs only in such a task."""
 
+    environment_kind: str | None = None
+    """The kind of registered environment its ``environment`` section names
+    (:data:`study.environments.contract.CONTACT_1DOF`); None: the task renders a scene of its
+    own."""
     hand_log: HandLog | None = None
     """The fields of its recordings that a logged participant replays (None: its
     participant moves no handle, or its recordings are not replayable)."""
@@ -159,3 +180,84 @@ def _positive(value: Any) -> bool:
         return value not in (None, "") and float(value) > 0.0
     except (TypeError, ValueError):
         return False
+
+
+def environment_of(task: TaskSpec, environment: Any) -> Any:
+    """The registered environment ``environment`` (a protocol's section) names for ``task``, or
+    None (not registered for the task: a scene the task renders itself)."""
+    from study.environments.registry import environment_specs
+
+    kind = environment.get("type") if isinstance(environment, dict) else None
+    spec = environment_specs().get(kind) if isinstance(kind, str) else None
+    return (spec if spec is not None and task.environment_kind is not None
+            and spec.serves == task.environment_kind else None)
+
+
+def measures_of(task: TaskSpec, environment: Any) -> tuple[str, ...]:
+    """A trial's measures: the task's, then those of its environment (see
+    :func:`environment_of`)."""
+    env = environment_of(task, environment)
+    return task.measures + (env.measures if env is not None else ())
+
+
+UNIT_SUFFIXES = ("_m", "_m_s", "_m_s2", "_n", "_n_m", "_n_s_m", "_n_per_m", "_n_m_per_rad",
+                 "_n_m_s_per_rad", "_rad", "_rad_s", "_rad_s2", "_s", "_kg", "_j", "_w", "_hz",
+                 "_1")
+"""Endings of a per-sample field's name that give its SI unit (``_1``: dimensionless)."""
+
+
+
+def _names(kind: str, names: tuple[str, ...], problems: list[str]) -> None:
+    if not names:
+        problems.append(f"no {kind}")
+    if len(set(names)) != len(names):
+        problems.append(f"{kind} has duplicate names")
+    for name in names:
+        if not name.isidentifier() or keyword.iskeyword(name) or name != name.lower():
+            problems.append(f"{kind} {name!r} is not a lower-case identifier")
+
+
+def task_declaration_problems(spec: Any) -> list[str]:
+    """What is wrong with a task's record as declared (no import, no run): the registry refuses a
+    plug-in with any of these problems."""
+    if not isinstance(spec, TaskSpec):
+        return [f"a task's record is a TaskSpec, found {type(spec).__name__}"]
+    problems: list[str] = []
+    if not (isinstance(spec.params, type) and issubclass(spec.params, BaseModel)):
+        problems.append("params is not a pydantic model")
+    else:
+        missing = [s for s in PARAMETER_SECTIONS if s not in spec.params.model_fields]
+        if missing:
+            problems.append(f"params lacks the sections {missing}")
+    if not spec.device_types:
+        problems.append("device_types is empty")
+    if not spec.state_topic.startswith("/"):
+        problems.append(f"state_topic {spec.state_topic!r} is not an absolute topic")
+    fields = tuple(name for name, _ in spec.state_fields)
+    _names("state field", fields, problems)
+    for name, text in spec.state_fields:
+        if not name.endswith(UNIT_SUFFIXES):
+            problems.append(f"state field {name!r} does not end with a unit ({', '.join(UNIT_SUFFIXES)})")
+        if not text.strip():
+            problems.append(f"state field {name!r} has no description")
+    if spec.hand_log is not None:
+        log = spec.hand_log
+        axes = {len(log.position), len(log.velocity), len(log.force)}
+        if len(axes) != 1 or not 1 <= len(log.position) <= 3:
+            problems.append("hand_log needs 1 to 3 position, velocity and force fields alike")
+        unknown = [f for f in (*log.position, *log.velocity, *log.force) if f not in fields]
+        if unknown:
+            problems.append(f"hand_log names fields that are not state fields: {unknown}")
+    _names("measure", spec.measures, problems)
+    clash = sorted(set(spec.measures) & set(RESERVED_COLUMNS))
+    if clash:
+        problems.append(f"measures take reserved trials.csv columns {clash}")
+    if spec.verdict is not None and (len(spec.verdict) != 2
+                                     or not set(spec.verdict) <= set(spec.measures)):
+        problems.append(f"verdict names (unstable, marginal) measures of the task, found "
+                        f"{spec.verdict!r}")
+    for name in ("simulate", "simulate_batch"):
+        value = getattr(spec, name)
+        if value is not None and (not isinstance(value, str) or ":" not in value):
+            problems.append(f"{name} is not an import string 'module:function', found {value!r}")
+    return problems

@@ -21,6 +21,7 @@ class TrialRecord(NamedTuple):
     """One array per state field of the task, one value per controller sample."""
     measures: dict[str, float]
     """Summary measures of the trial (``trials.csv`` columns), in the task's order."""
+
     @property
     def n_samples(self) -> int:
         """Number of controller samples."""
@@ -32,19 +33,11 @@ class TrialRecord(NamedTuple):
         return self.n_samples * self.period_ns / 1e9
 
 
-
-
 class TrialResult(NamedTuple):
     """One trial as a session records it: its physics and the participant's answers."""
 
-    status: str
-    """``ok``, ``unstable`` (the loop diverged and was stopped) or ``time_limit``."""
-    period_ns: int
-    """Controller period, ns."""
-    samples: dict[str, np.ndarray]
-    """One array per state field of the task, one value per controller sample."""
-    measures: dict[str, float]
-    """Summary measures of the trial (``trials.csv`` columns), in the task's order."""
+    record: TrialRecord
+    """The physics, as the task's ``simulate`` returned it."""
     ratings: dict[str, int | None]
     """Answer per question; None where the participant gave none (an unstable trial, a real
     reference trial, nothing to compare with)."""
@@ -52,17 +45,37 @@ class TrialResult(NamedTuple):
     @classmethod
     def answered(cls, record: TrialRecord, ratings: Mapping[str, int | None]) -> TrialResult:
         """``record`` with the participant's ``ratings``."""
-        return cls(*record, dict(ratings))
+        return cls(record, dict(ratings))
+
+    @property
+    def status(self) -> str:
+        """The record's status: ``ok``, ``unstable`` or ``time_limit``."""
+        return self.record.status
+
+    @property
+    def period_ns(self) -> int:
+        """Controller period, ns."""
+        return self.record.period_ns
+
+    @property
+    def samples(self) -> dict[str, np.ndarray]:
+        """One array per state field of the task, one value per controller sample."""
+        return self.record.samples
+
+    @property
+    def measures(self) -> dict[str, float]:
+        """Summary measures of the trial, in the task's order."""
+        return self.record.measures
 
     @property
     def n_samples(self) -> int:
         """Number of controller samples."""
-        return len(next(iter(self.samples.values())))
+        return self.record.n_samples
 
     @property
     def duration_s(self) -> float:
         """Simulated duration, s."""
-        return self.n_samples * self.period_ns / 1e9
+        return self.record.duration_s
 
 
 def answer_trial(participant: Any, questions: Sequence[Any], kind: str, record: TrialRecord,

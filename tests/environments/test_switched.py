@@ -132,7 +132,7 @@ def test_bad_factor_levels_get_one_line_and_exit_2(old, new, fragment, write_pro
 
 def test_the_protocol_crosses_guard_and_requests_and_adds_the_environments_columns(capsys) -> None:
     from study.protocol import load_protocol
-    from study.run_folder import trial_columns
+    from study.run.folder import trial_columns
 
     assert main(["validate", str(PROTOCOL)]) == 0
     assert "6 conditions x 2 repetitions" in capsys.readouterr().out
@@ -145,7 +145,7 @@ def test_the_protocol_crosses_guard_and_requests_and_adds_the_environments_colum
 
 def test_a_wall_protocol_keeps_its_columns() -> None:
     from study.protocol import load_protocol
-    from study.run_folder import trial_columns
+    from study.run.folder import trial_columns
 
     protocol = load_protocol(REPO / "protocols" / "virtual_wall.yaml")
     assert "switches" not in trial_columns(protocol)
@@ -201,7 +201,7 @@ def test_the_guards_decisions_do_not_hang_on_the_last_bits(small_runs, tmp_path)
     import pandas as pd
 
     from study.protocol import load_protocol, make_plan
-    from study.runner import run_study
+    from study.run.runner import run_study
 
     shared = pd.read_csv(small_runs.path("switching") / "trials.csv")
     protocol = load_protocol(PROTOCOL, participants=1, overrides=("task.start=-0.050000001",))

@@ -8,7 +8,7 @@ import pytest
 
 from study.protocol import load_protocol
 from study.protocol.plan import make_plan
-from study.runner import run_study
+from study.run.runner import run_study
 from tests.helpers import TINY_PROTOCOL
 
 

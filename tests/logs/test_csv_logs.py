@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from study.errors import LogError
-from study.logs.config import LogMapping
-from study.logs.equilibrium import equilibrium_path
-from study.logs.read import read_csv_log
-from study.logs.replay import SETTLE_S, TaskFrame, lay_onto
-from study.logs.signal import drop_glitches, movement_landmarks
 from study.participants.minimum_jerk import minimum_jerk
+from study.people_logs.config import LogMapping
+from study.people_logs.equilibrium import equilibrium_path
+from study.people_logs.read import read_csv_log
+from study.people_logs.replay import SETTLE_S, TaskFrame, lay_onto
+from study.people_logs.signal import drop_glitches, movement_landmarks
 from tests.helpers import REPO, TINY_PROTOCOL, study_command
 
 RATE_HZ = 100.0
@@ -61,7 +61,7 @@ def test_a_conventional_csv_reads_in_its_units(tmp_path: Path) -> None:
 def test_chord_mapping_lays_the_reach_onto_the_task() -> None:
     t = np.arange(0.0, 2.0, 1.0 / RATE_HZ)
     x, _ = minimum_jerk(t - 0.3, 0.0, 0.3, 0.8)
-    from study.logs.trials import LoggedTrial
+    from study.people_logs.trials import LoggedTrial
 
     trial = LoggedTrial("log.csv", 1, t, np.column_stack([x, 0.5 * x, 0 * x]), None)
     replay = lay_onto(trial, WALL, LogMapping(), "log.csv: trial 1")
@@ -201,7 +201,7 @@ def test_more_logged_people_than_participants_is_refused(tmp_path: Path) -> None
 
 
 def test_a_1d_log_on_a_planar_task_rises_as_told() -> None:
-    from study.logs.trials import LoggedTrial
+    from study.people_logs.trials import LoggedTrial
 
     t = np.arange(0.0, 2.0, 1.0 / RATE_HZ)
     x, _ = minimum_jerk(t - 0.3, 0.0, 0.3, 0.8)
@@ -224,7 +224,7 @@ def test_missing_rows_and_empty_logs_are_refused(tmp_path: Path, make, message: 
 
 
 def test_one_person_in_two_formats_is_refused(tmp_path: Path) -> None:
-    from study.logs.read import read_logs
+    from study.people_logs.read import read_logs
 
     folder = tmp_path / "logs"
     folder.mkdir()
@@ -243,7 +243,7 @@ def test_the_csv_export_fits_the_recorded_hand() -> None:
     """The 200 Hz CSV export of a recorded session, cleaned, filtered and fitted sample by
     sample, gives the hand its recording gives (484.5 N/m, 9.82 N s/m, 1.336 kg): measured
     477.4, 9.64 and 1.331 (the 200 Hz samples and the filter blur the wall's impact)."""
-    from study.logs.fit import fit_participants
+    from study.run.fit import fit_participants
 
     (fit,) = fit_participants(REPO / "data" / "logged" / "wall_reach_csv", "wall_reach").fits
     assert fit.traits["hand_stiffness"].value == pytest.approx(484.47, rel=0.03)

@@ -44,9 +44,9 @@ def test_the_ordinal_fit_agrees_with_statsmodels_ordered_model() -> None:
 
 
 def test_the_motor_fit_recovers_the_simulated_hand(logged_run: Path) -> None:
-    from study.logs.fit import fit_participants
     from study.protocol import load_protocol
-    from study.session import draw_participant
+    from study.run.fit import fit_participants
+    from study.run.session import draw_participant
 
     result = fit_participants(logged_run, "wall_reach")
     protocol = load_protocol(logged_run.parent / "tiny.yaml")
@@ -72,7 +72,7 @@ def test_fit_participants_writes_a_population_a_protocol_samples_from(
     protocol.write_text(TINY_PROTOCOL.replace(
         "  count: 3\n", "  count: 3\n  population_file: population.yaml\n"), encoding="utf-8")
     from study.protocol import load_protocol
-    from study.session import draw_participant
+    from study.run.session import draw_participant
 
     loaded = load_protocol(protocol)
     stiffness = fitted["population"]["hand_stiffness"]

@@ -52,11 +52,11 @@ def _protocol(tmp_path: Path) -> Path:
 
 
 def test_the_real_reaches_are_read_and_laid_onto_the_transfer() -> None:
-    from study.logs.config import LogColumns, LogFormat, LogMapping
-    from study.logs.read import read_logs
-    from study.participants.logged import LoggedCarrier
-    from study.logs.replay import lay_onto
     from study.errors import LogError
+    from study.participants.logged import LoggedCarrier
+    from study.people_logs.config import LogColumns, LogFormat, LogMapping
+    from study.people_logs.read import read_logs
+    from study.people_logs.replay import lay_onto
     from tests.helpers import friction_params
 
     fmt = LogFormat(columns=LogColumns(
@@ -89,7 +89,7 @@ def test_the_real_reaches_replay_on_the_arm(tmp_path: Path) -> None:
     from study.protocol import load_protocol
     from study.protocol.plan import make_plan
     from study.recording.reader import read_topics
-    from study.runner import run_study
+    from study.run.runner import run_study
 
     protocol = load_protocol(_protocol(tmp_path))
     plan = make_plan(protocol)

@@ -13,7 +13,7 @@ import pytest
 from study.protocol import load_protocol
 from study.protocol.plan import make_plan
 from study.recording.reader import read_topics
-from study.runner import run_study
+from study.run.runner import run_study
 from tests.helpers import REPO
 
 STATE = "/arm/state"
@@ -80,8 +80,8 @@ def test_a_recorded_transfer_replays_on_the_arm(recorded: Path, tmp_path: Path,
 def test_the_carrier_is_fitted_to_its_recording(recorded: Path) -> None:
     """The carrier's hand, fitted to its recorded virtual trials (variable projection over the
     movement time, the loop's period and sub-step means), is the simulated one."""
-    from study.logs.fit import fit_participants
-    from study.session import draw_participant
+    from study.run.fit import fit_participants
+    from study.run.session import draw_participant
 
     (fit,) = fit_participants(recorded, "pick_and_place").fits
     true = draw_participant(load_protocol(recorded.parent / "recorded.yaml"), 0).traits

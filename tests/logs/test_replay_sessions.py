@@ -19,7 +19,7 @@ import pytest
 from study.protocol import load_protocol
 from study.protocol.plan import make_plan
 from study.recording.reader import read_topics
-from study.runner import run_study
+from study.run.runner import run_study
 from tests.helpers import TINY_PROTOCOL
 
 STATE = "/device/state"
@@ -129,7 +129,7 @@ def test_analyze_treats_both_kinds_alike(logged_run: Path, tmp_path: Path) -> No
     """The mixed run's ANOVA is statsmodels AnovaRM's on its cell means, every participant in."""
     from statsmodels.stats.anova import AnovaRM
 
-    from study.analysis import analyze_run
+    from study.run.analysis import analyze_run
 
     logs = tmp_path / "logs"
     logs.mkdir()
@@ -180,7 +180,7 @@ def test_a_run_resumes_only_with_the_logs_it_started_with(logged_run: Path,
 
 
 def test_a_run_folder_reloads_its_logs_from_where_it_ran(position_replay: Path) -> None:
-    from study.run_folder import load_run_protocol
+    from study.run.folder import load_run_protocol
 
     protocol = load_run_protocol(position_replay)  # its protocol.yaml names the logs relatively
     assert protocol.logged is not None and len(protocol.logged) == 3
@@ -188,7 +188,7 @@ def test_a_run_folder_reloads_its_logs_from_where_it_ran(position_replay: Path) 
 
 def test_a_run_folder_refuses_logs_changed_since_the_run(logged_run: Path, tmp_path: Path) -> None:
     from study.errors import RunFolderError
-    from study.run_folder import load_run_protocol
+    from study.run.folder import load_run_protocol
 
     logs = tmp_path / "logs"
     logs.mkdir()

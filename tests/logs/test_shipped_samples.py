@@ -11,7 +11,7 @@ import pandas as pd
 from study.protocol import load_protocol
 from study.protocol.plan import make_plan
 from study.recording.reader import read_topics
-from study.runner import run_study
+from study.run.runner import run_study
 from tests.helpers import REPO
 
 SAMPLES = REPO / "data" / "logged"

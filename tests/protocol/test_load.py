@@ -231,7 +231,7 @@ def test_own_arm_model_resolves_its_urdf_beside_it(tmp_path):
     into the lab's own device_models/, and a trial runs on it."""
     import numpy as np
 
-    from study.session import draw_participant
+    from study.run.session import draw_participant
 
     protocol = load_protocol(_own_arm_project(tmp_path))
     params = protocol.trial_params(protocol.conditions[0])

@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 
 from study.cli import main
 from study.protocol import load_protocol, make_plan
-from study.session import draw_participant, run_planned_trials, trial_row
+from study.run.session import draw_participant, run_planned_trials, trial_row
 from tests.helpers import REPO, examples
 
 FULL = {"virtual_wall": 200, "coupling_variants": 150, "friction_compensation": 150}

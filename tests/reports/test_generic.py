@@ -14,8 +14,8 @@ from study.errors import ProtocolError
 from study.protocol import load_protocol, make_plan
 from study.reports.generic import REPORT_FILE, write_generic_report
 from study.reports.registry import GENERIC, report_for
-from study.run_folder import load_trials
-from study.runner import run_study
+from study.run.folder import load_trials
+from study.run.runner import run_study
 from tests.helpers import TINY_PROTOCOL
 
 

@@ -19,9 +19,9 @@ import pytest
 from rich.console import Console
 from scipy import stats
 
-from study.analysis import analyze_run
 from study.errors import DataError, RunFolderError
 from study.recording import SessionWriter
+from study.run.analysis import analyze_run
 from study.stats import rm_anova
 from study.stats.publish import format_f
 from study.studies.friction_compensation import report

@@ -16,7 +16,7 @@ import math
 import pytest
 
 from study.cli import main
-from study.run_folder import load_trials
+from study.run.folder import load_trials
 from tests.helpers import REPO
 
 

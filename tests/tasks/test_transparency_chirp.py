@@ -179,7 +179,7 @@ def test_a_transparency_run_reports_bandwidth_per_condition(small_runs, tmp_path
 def test_001s_offline_bandwidth_follows_the_filters_cut_off() -> None:
     """The README's reading of 001's offline evaluation: its bandwidth is set by the zero-phase
     filter's cut-off (about 0.88 of it), not by the device."""
-    from study.stability.cancellation import offline_cancellation
+    from study.control.offline_cancellation import offline_cancellation
 
     params, record = _run("none")
     device = ArmDevice(params.device, None)

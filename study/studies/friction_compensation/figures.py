@@ -5,22 +5,22 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import pandas as pd
 
-from study.analysis import cell_means
 from study.errors import DataError, RunFolderError
+from study.reports.canvas import new_figure, save_figure
+from study.run.analysis import cell_means
+from study.run.folder import load_trials, session_recording
 from study.stats.anova import AnovaResult
 from study.stats.publish import format_f, format_p_value
-from study.run_folder import load_trials, session_recording
 from study.studies.friction_compensation.published import (AXES, COMPONENTS, DV_LABELS, FACTORS,
                                                           FACTOR_LABELS, LEVEL_ORDER,
                                                           PAPER_CONDITION, PAPER_TABLE3_TEXT,
                                                           effect_label)
-from study.tasks.pick_and_place import TASK as PICK_AND_PLACE
 from study.studies.friction_compensation.tables import (canonical_effect, check_friction_trials,
                                                        results_by_dv, virtual_trials)
+from study.tasks.pick_and_place import TASK as PICK_AND_PLACE
 
 __all__ = ["STATE_TOPIC", "figure8", "figure9"]
 
@@ -41,15 +41,6 @@ def _force_field(part: str, axis: str) -> str:
 _DPI = 150
 
 
-
-
-def _new_figure(width: float, height: float, *, rows: int = 1, cols: int = 1, **kwargs: Any):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(width, height), dpi=_DPI, layout="constrained")
-    FigureCanvasAgg(figure)
-    return figure, figure.subplots(rows, cols, squeeze=False, **kwargs)
 
 
 def _pick_trial(trials: pd.DataFrame, participant: str | None, trial: int | None,
@@ -144,7 +135,7 @@ def figure8(folder: Path, participant: str | None = None, trial: int | None = No
               "damping": ("tab:red", ":", "Damping compensation"),
               "inertia": ("tab:green", "--", "Inertia compensation"),
               "object": ("tab:blue", "-.", "Force on the virtual object")}
-    figure, axes = _new_figure(6.4, 7.2, rows=3, sharex=True)
+    figure, axes = new_figure(6.4, 7.2, dpi=_DPI, rows=3, sharex=True)
     t = samples["t"].to_numpy(dtype=float)
     for ax, axis in zip(axes[:, 0], AXES):
         for part in ("damping", "inertia", "object", "total"):
@@ -160,13 +151,12 @@ def figure8(folder: Path, participant: str | None = None, trial: int | None = No
     figure.suptitle(f"{who}, trial {number} ({row['condition']}): HI control effort and its "
                     "components", fontsize="medium")
     path = folder / "figure8.png" if path is None else Path(path)
-    figure.savefig(path, format="png")
-    return path
+    return save_figure(figure, path, path.stem, fmt="png")
 
 
 def _cells(trials: pd.DataFrame, dv: str) -> pd.DataFrame:
     """Per participant and cell of the full design, the mean of ``dv`` (ok virtual trials),
-    factors categorical with ``off`` before ``on`` (:func:`study.analysis.cell_means`)."""
+    factors categorical with ``off`` before ``on`` (:func:`study.run.analysis.cell_means`)."""
     cells = cell_means(virtual_trials(trials), dv, FACTORS, order={f: LEVEL_ORDER for f in FACTORS})
     for factor in FACTORS:
         cells[factor] = cells[factor].cat.remove_unused_categories()
@@ -191,7 +181,7 @@ def figure9(trials: pd.DataFrame, results: Sequence[AnovaResult], path: Path) ->
         A friction run's ``trials.csv``; ok virtual trials are averaged per participant and
         cell of the full design first, so every cell weighs as in the ANOVA.
     results : sequence of AnovaResult
-        The run's analyses (:func:`study.analysis.analyze_run`); their tests are
+        The run's analyses (:func:`study.run.analysis.analyze_run`); their tests are
         quoted in the panel titles beside the paper's.
     path : path
         PNG file to write.
@@ -213,7 +203,7 @@ def figure9(trials: pd.DataFrame, results: Sequence[AnovaResult], path: Path) ->
 
     check_friction_trials(trials)
     by_dv = results_by_dv(results)
-    figure, axes = _new_figure(9.6, 4.0, cols=2)
+    figure, axes = new_figure(9.6, 4.0, dpi=_DPI, rows=1, cols=2)
     left, right = axes[0]
     bar_graph(_cells(trials, "perceived_load"), "perceived_load", "mu1", "participant", ax=left)
     left.axhline(4.0, color="0.4", linestyle="--", linewidth=1.0, zorder=1)
@@ -230,6 +220,5 @@ def figure9(trials: pd.DataFrame, results: Sequence[AnovaResult], path: Path) ->
     if legend is not None:
         legend.set_title(f"{FACTOR_LABELS['mu1']} compensation")
     path = Path(path)
-    figure.savefig(path, format="png")
-    return path
+    return save_figure(figure, path, path.stem, fmt="png")
 

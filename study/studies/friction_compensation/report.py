@@ -20,8 +20,8 @@ from rich.console import Group, RenderableType
 from rich.table import Table
 from rich.text import Text
 
-from study.analysis import analyze_run
-from study.run_folder import TRIALS_FILE, load_trials
+from study.run.analysis import analyze_run
+from study.run.folder import TRIALS_FILE, load_trials
 from study.stats.anova import AnovaResult
 from study.stats.publish import format_f, format_p_value
 from study.stats.tables import ALPHA
@@ -349,9 +349,9 @@ class FrictionReport:
     folder : pathlib.Path
         The run folder.
     trials : pandas.DataFrame
-        Its ``trials.csv`` (as :func:`study.run_folder.load_trials` reads it).
+        Its ``trials.csv`` (as :func:`study.run.folder.load_trials` reads it).
     results : tuple of AnovaResult
-        The protocol's analysis (:func:`study.analysis.analyze_run`).
+        The protocol's analysis (:func:`study.run.analysis.analyze_run`).
     table2 : pandas.DataFrame
         :func:`table2` of condition ``C8``, over the whole trial (movement and hold).
     table2_movement : pandas.DataFrame or None

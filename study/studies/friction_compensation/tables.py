@@ -8,8 +8,8 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from study.analysis import analysed_values
 from study.errors import DataError
+from study.run.analysis import analysed_values
 from study.stats.anova import AnovaResult
 from study.stats.tables import ALPHA
 from study.studies.friction_compensation.published import (AXES, COMPONENTS, DVS, EFFECTS,
@@ -83,7 +83,7 @@ def table2(trials: pd.DataFrame, condition: str = PAPER_CONDITION,
     Parameters
     ----------
     trials : pandas.DataFrame
-        A friction run's ``trials.csv`` (as from :func:`study.run_folder.load_trials`).
+        A friction run's ``trials.csv`` (as from :func:`study.run.folder.load_trials`).
         Only trials of ``condition`` of kind ``virtual`` (every row if there is no ``kind``
         column) with status ``ok`` are used.
     condition : str, optional
@@ -208,7 +208,7 @@ def table3(results: Sequence[AnovaResult]) -> pd.DataFrame:
     Parameters
     ----------
     results : sequence of AnovaResult
-        The run's analyses (as from :func:`study.analysis.analyze_run`); those of
+        The run's analyses (as from :func:`study.run.analysis.analyze_run`); those of
         ``realism`` and ``perceived_load`` over ``mu1``, ``mu2``, ``mu3`` are used, others
         ignored.
 

@@ -20,8 +20,9 @@ from typing import Any
 from rich.table import Table
 
 from study.errors import DataError
+from study.files import atomic_write
 from study.protocol.load import load_spec
-from study.run_folder import PROTOCOL_FILE, atomic_write, load_trials
+from study.run.folder import PROTOCOL_FILE, load_trials
 from study.stability.verdict import MARGINAL, STABLE, UNSTABLE, zwidth_limit
 
 __all__ = ["PostureReport", "zwidth_rows", "zwidth_csv", "write", "FACTORS"]
@@ -128,14 +129,11 @@ def write(folder: Path) -> PostureReport:
 
 
 def _figure(rows, path: Path) -> None:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    from study.reports.zwidth_figure import region_zwidth, save_png
+    from study.reports.canvas import new_figure, save_figure
+    from study.reports.zwidth_figure import region_zwidth
 
     regions = sorted({r["region"] for r in rows})
-    figure = Figure(figsize=(4.0 * len(regions), 3.6), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure(4.0 * len(regions), 3.6)
     for i, region in enumerate(regions):
         region_zwidth(figure.add_subplot(1, len(regions), i + 1), rows, region)
-    save_png(figure, path, "Z-width", 110)
+    save_figure(figure, path, "Z-width", fmt="png", dpi=110)

@@ -9,7 +9,7 @@ the mean and SD over participants of two bandwidths:
 - *001's offline evaluation*: ``(F_M + f_P_hat) / F_D`` of the same recording, the manipulator
   force estimated by batch least squares and added back to the measured force, as 001 evaluated
   its method in software on recorded data (``offline_bandwidth_hz``,
-  :mod:`study.stability.cancellation`). This is the number 001's 35 Hz is comparable with.
+  :mod:`study.control.offline_cancellation`). This is the number 001's 35 Hz is comparable with.
 
 The extension factor divides a condition's bandwidth by the reference condition's closed-loop
 bandwidth, the reference being the first level of the protocol's first factor (``none`` in
@@ -28,8 +28,9 @@ import numpy as np
 from rich.table import Table
 
 from study.errors import DataError
+from study.files import atomic_write
 from study.protocol.load import load_spec
-from study.run_folder import PROTOCOL_FILE, atomic_write, load_trials
+from study.run.folder import PROTOCOL_FILE, load_trials
 from study.stability.transparency import PUBLISHED_BANDWIDTH_HZ
 
 __all__ = ["TransparencyReport", "bandwidth_rows", "write"]
@@ -148,7 +149,7 @@ def _figure(folder: Path, reference: str, path: Path) -> None:
     """Each condition's mean ``G_T`` from the recordings, and 001's offline evaluation of the
     reference condition's recordings."""
     from study.reports.transparency_figure import bode_figure
-    from study.stability.recorded import condition_means, recorded_transparency
+    from study.run.recorded import condition_means, recorded_transparency
 
     trials = recorded_transparency(folder)
     curves = condition_means(trials)
@@ -163,9 +164,9 @@ def _offline_curves(folder: Path, trials) -> list:
     with the trial's device and chirp direction)."""
     from study.devices.arm import ArmDevice
     from study.recording import read_topics
-    from study.run_folder import load_run_protocol
-    from study.stability.cancellation import offline_cancellation
-    from study.stability.recorded import RecordedTrial
+    from study.run.folder import load_run_protocol
+    from study.control.offline_cancellation import offline_cancellation
+    from study.run.recorded import RecordedTrial
     from study.stability.transparency import estimate_transparency
 
     if not trials:

@@ -132,7 +132,8 @@ from study.participants.carrier import (PROFILE_BINS, CarrierParticipant, held_f
                                        reference_features)
 from study.tasks.pick_and_place.fields import FRICTION_MEASURES, FRICTION_STATE_FIELDS
 from study.tasks.pick_and_place.guide import HandleGuide
-from study.tasks.pick_and_place.params import FrictionTrialParams, scene_path
+from study.environments.pick_place_config import scene_path
+from study.tasks.pick_and_place.params import FrictionTrialParams
 from study.tasks.result import TrialRecord
 
 __all__ = ["handle_start", "simulate", "simulate_batch"]

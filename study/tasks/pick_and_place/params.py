@@ -11,10 +11,11 @@ from study.control.chain_config import ControllerChainConfig
 from study.control.sampling import MOVEMENT_RATE_HZ, check_sampling
 from study.devices.arm_config import ArmDeviceConfig
 from study.environments.pick_place_config import PickPlaceConfig
-from study.protocol.params import as_tree
-from study.quantities import MAX_TRIAL_S, Duration, KeyProblem, NonNegative, Positive, Real, TimeLimit
+from study.param_paths import as_tree
+from study.quantities import (MAX_TRIAL_S, Duration, KeyProblem, NonNegative, Positive, Real,
+                              TimeLimit)
 
-__all__ = ["PickPlaceTask", "FrictionTrialParams", "scene_path"]
+__all__ = ["PickPlaceTask", "FrictionTrialParams"]
 
 
 class PickPlaceTask(BaseModel):
@@ -91,12 +92,3 @@ class FrictionTrialParams(BaseModel):
         """Dump sequences (the chain, mu, per-joint lists) as lists, as a protocol writes them,
         so that a factor path such as ``controller.chain[1].mu[0]`` indexes the dumped tree."""
         return as_tree(handler(self))
-
-
-
-def scene_path(env: PickPlaceConfig, task: PickPlaceTask) -> tuple[tuple[float, float], ...]:
-    """Start, via point and end of the object's centre, scene coordinates, m: from the start
-    target over the cylinder (``task.via_height`` above its top) to the end target."""
-    rest = env.rest_height
-    apex = env.cylinder_top + task.via_height + 0.5 * env.object_height
-    return (env.start, rest), (env.cylinder_position, apex), (env.end, rest)

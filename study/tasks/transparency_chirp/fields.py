@@ -35,7 +35,7 @@ STATE_FIELDS: tuple[tuple[str, str], ...] = (
 )
 """Per-sample fields of the arm state topic, with units (joints 1-3: the device's first three
 joints, NaN for joints it does not have). The joint angles, torques and the sensor's force vector
-are what 001's offline evaluation (:mod:`study.stability.cancellation`) reads."""
+are what 001's offline evaluation (:mod:`study.control.offline_cancellation`) reads."""
 
 MEASURES: tuple[str, ...] = ("bandwidth_hz", "within_band", "gain_db_at_10hz",
                              "gain_db_at_30hz", "rms_force_error_n", "offline_bandwidth_hz",
@@ -48,7 +48,7 @@ MEASURES: tuple[str, ...] = ("bandwidth_hz", "within_band", "gain_db_at_10hz",
 - ``gain_db_at_10hz``, ``gain_db_at_30hz``: ``|G_T|`` there, dB;
 - ``rms_force_error_n``: RMS of ``F_D - F_M``, N;
 - ``offline_bandwidth_hz``: the bandwidth of ``(F_M + f_P_hat) / F_D`` by 001's own offline
-  evaluation of this recording (:mod:`study.stability.cancellation`), Hz, and
+  evaluation of this recording (:mod:`study.control.offline_cancellation`), Hz, and
   ``offline_estimate_error`` its parameters' torque error (fraction);
 - ``estimate_error``, ``estimate_run_error``: the adaptive stage's final estimate's torque error
   over the arm's reference states and over the states this run visited (fractions; NaN without

@@ -19,7 +19,7 @@ import numpy as np
 
 from study.control.chain import ControllerChain
 from study.devices.arm import ArmDevice
-from study.stability.cancellation import offline_cancellation
+from study.control.offline_cancellation import offline_cancellation
 from study.stability.transparency import estimate_transparency, linear_chirp
 from study.tasks.result import TrialRecord
 from study.tasks.transparency_chirp.fields import (DESIRED_FIELD, MEASURED_FIELD, MEASURES,

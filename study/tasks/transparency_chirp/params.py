@@ -44,7 +44,7 @@ class TransparencyChirpTask(BaseModel):
         "1 / resolution_hz s)."))
     offline_filter_hz: Positive = Field(50.0, description=(
         "Cut-off of the zero-phase low-pass of 001's offline evaluation of the cancellation "
-        "(study.stability.cancellation), Hz (estimate: half the chirp's top; the offline "
+        "(study.control.offline_cancellation), Hz (estimate: half the chirp's top; the offline "
         "bandwidth follows it)."))
 
     @model_validator(mode="after")
@@ -58,7 +58,7 @@ class TransparencyChirpTask(BaseModel):
             raise KeyProblem("duration_s", f"{self.duration_s:g} s holds fewer than two "
                                            f"segments of 1/resolution_hz = "
                                            f"{1.0 / self.resolution_hz:g} s")
-        from study.stability.cancellation import MIN_DURATION_S
+        from study.control.offline_cancellation import MIN_DURATION_S
 
         if self.duration_s < MIN_DURATION_S:
             raise KeyProblem("duration_s", f"{self.duration_s:g} s is shorter than the "

@@ -5,6 +5,7 @@ Its parameters (:mod:`~study.tasks.wall_reach.params`), recorded fields and meas
 is imported when a trial runs.
 """
 
+from study.environments.contract import CONTACT_1DOF
 from study.tasks.contract import HandLog, TaskSpec
 from study.tasks.wall_reach.fields import MEASURES, STATE_FIELDS
 from study.tasks.wall_reach.params import TrialParams
@@ -13,6 +14,7 @@ __all__ = ["TASK"]
 
 TASK = TaskSpec(
     name="wall_reach",
+    environment_kind=CONTACT_1DOF,
     params=TrialParams,
     device_types=("impedance_1dof",),
     state_topic="/device/state",

@@ -8,12 +8,13 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validat
 
 from study.control.sampling import MOVEMENT_RATE_HZ, ControllerConfig, check_sampling
 from study.devices.one_dof_config import OneDofDeviceConfig
+from study.environments.contract import CONTACT_1DOF
 from study.environments.registry import environments_of
 from study.quantities import Duration, KeyProblem, Real, TimeLimit
 
 __all__ = ["WallReachTask", "TrialParams", "WallReachEnvironment"]
 
-_ENVIRONMENTS = tuple(spec.config for spec in environments_of("wall_reach"))
+_ENVIRONMENTS = tuple(spec.config for spec in environments_of(CONTACT_1DOF))
 WallReachEnvironment = Annotated[
     Union[_ENVIRONMENTS],  # type: ignore[valid-type]
     Field(discriminator="type"),

@@ -22,7 +22,7 @@ class ToyReport:
 
 
 def write(folder: Path) -> ToyReport:
-    from study.run_folder import load_trials
+    from study.run.folder import load_trials
 
     trials = load_trials(Path(folder))
     table = trials.groupby("condition")["final_error_m"].mean().to_dict()

@@ -26,11 +26,11 @@ from typing import NamedTuple
 import numpy as np
 
 from study.errors import StudyError
-from study.protocol.load import Protocol
 from study.protocol.plan import make_plan
 from study.protocol.schedule import PlannedTrial, seed_sequence
-from study.session import draw_participant, simulate_trials
+from study.protocol.validated import Protocol
 from study.parallel import map_in_order
+from study.run.session import draw_participant, simulate_trials
 from study.stats.anova import rm_anova_cells
 from study.stats.power import PowerRecord, PowerResult
 

@@ -1,6 +1,6 @@
 """``study recover``: parameter recovery. A protocol's synthetic population (known traits) is
 simulated, the participant model is fitted back to the recordings and answers
-(:func:`~study.logs.fit.fit_participants`), and each trait's estimates are compared with the
+(:func:`~study.run.fit.fit_participants`), and each trait's estimates are compared with the
 truth: bias, RMS error and correlation (the check of a fitting procedure that cognitive
 modelling asks for before fitted parameters are trusted: Wilson and Collins, eLife 8, 2019)."""
 
@@ -114,11 +114,11 @@ def recover(protocol_file: str | Path, participants: int = 20, *, out: str | Pat
         A protocol with logged participants (their traits are not known), or a model without a
         fitter.
     """
-    from study.logs.fit import fit_participants
     from study.protocol import load_protocol
     from study.protocol.plan import make_plan
-    from study.runner import run_study
-    from study.session import draw_participant
+    from study.run.fit import fit_participants
+    from study.run.runner import run_study
+    from study.run.session import draw_participant
 
     from study.participants.registry import participant_spec
 

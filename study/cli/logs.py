@@ -1,6 +1,6 @@
 """The commands of ``study`` about logged participants: ``replay`` (how a run's logged
 participants followed their logs), ``fit-participants`` and ``recover`` (thin: parse, call
-:mod:`study.logs`, print)."""
+:mod:`study.people_logs`, print)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from typing import Any, Callable
 from rich.markup import escape
 from rich.table import Table
 
-from study.cli_console import _err, _out
+from study.cli.console import _err, _out
 
 __all__ = ["add_log_parsers", "LOG_COMMANDS"]
 
@@ -60,8 +60,8 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from study.errors import StudyError
-    from study.logs.fit import fit_participants
-    from study.run_folder import atomic_write
+    from study.files import atomic_write
+    from study.run.fit import fit_participants
 
     out = Path(args.out)
     if out.is_dir():
@@ -102,8 +102,8 @@ def _plain(value: Any) -> Any:
 
 def _cmd_recover(args: argparse.Namespace) -> int:
     from study.errors import StudyError
-    from study.logs.recover import recover
     from study.parallel import check_workers
+    from study.run.recover import recover
 
     if not 2 <= args.participants <= 10_000:
         raise StudyError(f"--participants {args.participants}: must lie in [2, 10000]")
@@ -143,7 +143,7 @@ def _cmd_recover(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from study.logs.compare import replay_tracks
+    from study.run.compare import replay_tracks
 
     tracks = replay_tracks(args.run, args.participant)
     if args.plot:

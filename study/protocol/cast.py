@@ -58,9 +58,9 @@ def load_cast(protocol: Any, base: str | Path | None = None) -> LoggedCast:
     LogError
         A log that cannot be read or replayed, naming the file and the problem.
     """
-    from study.logs.read import log_files, read_logs
-    from study.run_folder import file_sha256
+    from study.files import file_sha256
     from study.participants.registry import logged_spec
+    from study.people_logs.read import log_files, read_logs
 
     spec, source, task = protocol.spec, protocol.source, protocol.task
     config = spec.participants.logged
@@ -111,7 +111,7 @@ def load_cast(protocol: Any, base: str | Path | None = None) -> LoggedCast:
 
 def _replay_problem(model: Any, trial: Any, config: Any, params: list[Any]) -> str | None:
     """Why ``trial`` cannot be replayed with some of ``params`` (None if it can)."""
-    from study.logs.replay import lay_onto
+    from study.people_logs.replay import lay_onto
 
     where = f"{trial.source}: trial {trial.trial}"
     for p in params:

@@ -125,7 +125,7 @@ class CleanTrial:
 
 
 def clean_trial(trial: Any, mapping: Any, where: str) -> CleanTrial:
-    """A logged trial (:class:`~study.logs.trials.LoggedTrial`) cleaned as the module's
+    """A logged trial (:class:`~study.people_logs.trials.LoggedTrial`) cleaned as the module's
     docstring says: glitches dropped (CSV logs), the log cut at the first gap longer than
     ``mapping.max_gap_s``, shorter gaps bridged, a uniform time base, the low-pass
     (``mapping.filter_hz``; default 10 Hz for a CSV log, none for this platform's recordings)

@@ -76,7 +76,7 @@ def recordings_of(path: str | Path) -> tuple[list[Path], Path | None]:
 
 def _chirp_bands(folder: Path) -> dict[str, tuple[float, float]]:
     """``condition -> (start_hz, end_hz)`` of a run folder's protocol."""
-    from study.run_folder import load_run_protocol
+    from study.run.folder import load_run_protocol
 
     protocol = load_run_protocol(folder)
     bands = {}

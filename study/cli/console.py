@@ -1,6 +1,6 @@
 """Where the ``study`` command prints: stdout and stderr consoles of a width that cuts no
 table cell when the output goes to a file or a pipe, and errors kept to one line. Shared by the
-command families (``study.cli``, ``study.cli_logs``, ``study.cli_stability``)."""
+command families (``study.cli``, ``study.cli.logs``, ``study.cli.stability``)."""
 
 from __future__ import annotations
 

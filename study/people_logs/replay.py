@@ -6,7 +6,7 @@ three for a task in a vertical plane (along the path from start to target, up, a
 normal). Positions are displacements from the task's start; the logged force keeps its size
 (only turned into the task's axes).
 
-Two ways to lay a log onto a task (:class:`~study.logs.config.LogMapping`):
+Two ways to lay a log onto a task (:class:`~study.people_logs.config.LogMapping`):
 
 * ``as_logged``: the log's axes project onto the task's as they stand (:attr:`TaskFrame.axes_of_log`),
   time from the logged trial's first sample;
@@ -26,9 +26,9 @@ from typing import NamedTuple
 import numpy as np
 
 from study.errors import LogError
-from study.logs.config import LogMapping
-from study.logs.signal import clean_trial, movement_landmarks
-from study.logs.trials import LoggedTrial
+from study.people_logs.config import LogMapping
+from study.people_logs.signal import clean_trial, movement_landmarks
+from study.people_logs.trials import LoggedTrial
 
 __all__ = ["TaskFrame", "Replay", "lay_onto", "SETTLE_S", "alignment",
            "settled_movement_time"]

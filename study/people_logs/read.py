@@ -4,7 +4,7 @@ A recording of this platform holds everything a logger at the handle records (th
 :class:`~study.tasks.contract.HandLog` fields), each trial's answers and condition, and the
 participant's traits. A CSV log holds one row per sample: time, one to three position columns
 and, where a force sensor was read, as many force columns; optional participant, trial,
-dropout and rating columns (:class:`~study.logs.config.LogFormat`). Without a format a CSV log
+dropout and rating columns (:class:`~study.people_logs.config.LogFormat`). Without a format a CSV log
 follows the convention ``time_s`` (or ``time_ms``), ``x_m``/``y_m``/``z_m`` (or ``_mm``,
 ``_cm``), ``force_x_n`` ..., ``participant``, ``trial``, ``condition`` and ``rating_<question>``.
 
@@ -22,8 +22,8 @@ from typing import Iterable
 import numpy as np
 
 from study.errors import LogError, RecordingError
-from study.logs.config import FORCE_UNITS, POSITION_UNITS, TIME_UNITS, LogColumns, LogFormat
-from study.logs.trials import LoggedPerson, LoggedTrial
+from study.people_logs.config import FORCE_UNITS, POSITION_UNITS, TIME_UNITS, LogColumns, LogFormat
+from study.people_logs.trials import LoggedPerson, LoggedTrial
 
 __all__ = ["read_logs", "read_recording", "read_csv_log", "log_files", "EVENTS_TOPIC"]
 
@@ -38,7 +38,7 @@ def log_files(source: Path) -> list[Path]:
         return [source]
     if not source.is_dir():
         raise LogError(f"{source}: no such log file or folder")
-    from study.run_folder import MANIFEST_FILE
+    from study.files import MANIFEST_FILE
 
     # a run folder's own tables (plan, trials) are no logs: only its session recordings are
     kinds = (".mcap",) if (source / MANIFEST_FILE).is_file() else (".mcap", ".csv")
@@ -207,7 +207,7 @@ def read_csv_log(path: Path, fmt: LogFormat | None = None) -> list[LoggedPerson]
     """The people and trials of a CSV log.
 
     Lost samples (a non-zero ``dropout`` flag, or a missing position) are kept as NaN
-    positions: bridging them is the replay's (:mod:`study.logs.signal`), which knows how long a
+    positions: bridging them is the replay's (:mod:`study.people_logs.signal`), which knows how long a
     gap it can bridge.
 
     Raises

@@ -18,11 +18,11 @@ from typing import Any, Callable, Iterator, Sequence
 import numpy as np
 
 from study.errors import RunFolderError
-from study.protocol.load import Protocol
 from study.protocol.plan import condition_label
 from study.protocol.schedule import TRAITS_STREAM, PlannedTrial, seed_sequence
+from study.protocol.validated import Protocol
 from study.recording import SessionWriter, copy_messages
-from study.run_folder import PARTICIPANT_KIND_COLUMN, recording_path
+from study.run.folder import PARTICIPANT_KIND_COLUMN, recording_path
 from study.tasks.result import TrialRecord, TrialResult, answer_trial
 
 __all__ = ["SessionJob", "trial_row", "draw_participant", "participant_kind", "performer",

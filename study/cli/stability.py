@@ -10,7 +10,7 @@ from typing import Any, Callable
 
 from rich.table import Table
 
-from study.cli_console import _err, _out
+from study.cli.console import _err, _out
 
 __all__ = ["add_stability_parsers", "STABILITY_COMMANDS"]
 
@@ -177,7 +177,7 @@ def _device_and_rate(name: str, overrides: list[str]) -> tuple[Any, float, Any]:
     from study.devices.one_dof_config import OneDofDeviceConfig
     from study.errors import ProtocolError, StudyError
     from study.protocol.load import _parse_value, error_location
-    from study.protocol.params import get_path, parse_path, set_path
+    from study.param_paths import get_path, parse_path, set_path
     from study.protocol.yaml_source import dotted, load_yaml
 
     here = Path.cwd() / "zwidth"
@@ -220,8 +220,8 @@ def _device_and_rate(name: str, overrides: list[str]) -> tuple[Any, float, Any]:
 
 
 def _cmd_zwidth(args: argparse.Namespace) -> int:
-    from study.devices.axes import (arm_handle_axis, arm_joint_axis, arm_joint_limits,
-                                    one_dof_axis, population_hand)
+    from study.devices.axes import arm_handle_axis, arm_joint_axis, arm_joint_limits, one_dof_axis
+    from study.participants.synthetic import population_hand
     from study.errors import StudyError
     from study.stability.verdict import SUSTAINED
     from study.stability.zwidth import parse_range, simulate_zwidth
@@ -298,7 +298,7 @@ def _cmd_posture(args: argparse.Namespace) -> int:
     arm = ArmDevice(device, None, model_dir=folder)
     rows = compare_postures(arm, K, B, period_s=period)
     if args.csv:
-        from study.run_folder import atomic_write
+        from study.files import atomic_write
         from study.studies.optimal_posture.report import zwidth_csv
 
         atomic_write(Path(args.csv), zwidth_csv(rows))
@@ -391,7 +391,7 @@ def _cmd_switching(args: argparse.Namespace) -> int:
 
 def _cmd_transparency(args: argparse.Namespace) -> int:
     from study.errors import StudyError
-    from study.stability.recorded import condition_means, recorded_transparency
+    from study.run.recorded import condition_means, recorded_transparency
     from study.stability.transparency import PUBLISHED_BANDWIDTH_HZ
 
     if args.band is not None and not 0.0 <= args.band[0] < args.band[1]:

@@ -54,10 +54,10 @@ def _protocol_of(source: Path, protocol_file: str | Path | None) -> Any:
     first recording's attachment; None for CSV logs without one."""
     import json
 
-    from study.logs.read import log_files
+    from study.people_logs.read import log_files
     from study.protocol.load import load_spec, population_with_file
     from study.recording.reader import read_attachment
-    from study.run_folder import MANIFEST_FILE, PROTOCOL_FILE
+    from study.run.folder import MANIFEST_FILE, PROTOCOL_FILE
 
     if protocol_file is not None:
         spec, source_map = load_spec(protocol_file)
@@ -90,10 +90,10 @@ def _trial_params(source: Path, protocol_file: str | Path | None) -> Any:
     import yaml
 
     from study.errors import ProtocolError
-    from study.logs.read import log_files
+    from study.people_logs.read import log_files
     from study.protocol.load import load_protocol
     from study.recording.reader import read_attachment
-    from study.run_folder import MANIFEST_FILE, load_run_protocol
+    from study.run.folder import MANIFEST_FILE, load_run_protocol
 
     try:
         if protocol_file is not None:
@@ -133,10 +133,10 @@ def fit_participants(source: str | Path, task: str, model: str = "synthetic", *,
         An unknown task or model, a model without a fitter, logs of another task, or logs that
         cannot be read.
     """
-    from study.logs.read import read_logs
     from study.participants.contract import Question
     from study.participants.fitting import FitContext, fitted_population
     from study.participants.registry import participant_spec
+    from study.people_logs.read import read_logs
     from study.plugins import resolve
     from study.tasks.registry import task_spec
 

@@ -13,7 +13,7 @@ import pandas as pd
 
 from study.errors import DataError, RunFolderError
 from study.protocol.load import load_spec
-from study.run_folder import MANIFEST_FILE, PROTOCOL_FILE, TRIALS_FILE, load_trials
+from study.run.folder import MANIFEST_FILE, PROTOCOL_FILE, TRIALS_FILE, load_trials
 from study.stats.anova import AnovaResult
 from study.stats.anova_frame import rm_anova
 from study.stats.posthoc import PosthocResult, pairwise

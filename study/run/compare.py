@@ -77,8 +77,8 @@ def replay_tracks(folder: str | Path, participant: str | None = None) -> list[Re
     """
     from study.protocol.plan import condition_label, make_plan
     from study.recording.reader import read_topics
-    from study.run_folder import load_run_protocol, session_recording
-    from study.session import draw_participant, performer
+    from study.run.folder import load_run_protocol, session_recording
+    from study.run.session import draw_participant, performer
 
     folder = Path(folder)
     protocol = load_run_protocol(folder)

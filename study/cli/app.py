@@ -16,7 +16,7 @@ from typing import Any, Callable, Sequence
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from study.cli_console import _err, _one_line, _out
+from study.cli.console import _err, _one_line, _out
 from study.errors import MachineError, StudyError
 
 __all__ = ["main", "build_parser"]
@@ -38,8 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"study {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    from study.cli_logs import add_log_parsers
-    from study.cli_stability import add_stability_parsers
+    from study.cli.logs import add_log_parsers
+    from study.cli.stability import add_stability_parsers
 
     add_stability_parsers(sub)
     add_log_parsers(sub)
@@ -233,7 +233,7 @@ def _print_stability(protocol: Any, as_json: bool) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from study.runner import RunTerminated, run_study
+    from study.run.runner import RunTerminated, run_study
 
     from study.parallel import check_workers
 
@@ -352,7 +352,7 @@ def _cmd_posthoc(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    from study.analysis import analyze_run, posthoc_run
+    from study.run.analysis import analyze_run, posthoc_run
 
     folder = Path(args.folder)
     results = analyze_run(folder, drop_incomplete=args.drop_incomplete,
@@ -396,7 +396,7 @@ def _cmd_power(args: argparse.Namespace) -> int:
                                       jobs=args.jobs, dask=args.dask)}
     else:
         from study.protocol import load_protocol
-        from study.twin import simulate_pool, twin_power
+        from study.run.twin import simulate_pool, twin_power
 
         protocol = load_protocol(args.protocol)
         _err.print(f"simulating {args.pool} participants of {args.protocol} ...", markup=False)
@@ -425,7 +425,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from study.plugins import resolve
     from study.protocol.load import load_spec
     from study.reports.registry import report_for
-    from study.run_folder import PROTOCOL_FILE
+    from study.run.folder import PROTOCOL_FILE
 
     folder = Path(args.folder)
     protocol_file = folder / PROTOCOL_FILE
@@ -506,8 +506,8 @@ _COMMANDS = {"validate": _cmd_validate, "plan": _cmd_plan, "run": _cmd_run,
 
 
 def _command(name: str) -> Callable[[argparse.Namespace], int]:
-    from study.cli_logs import LOG_COMMANDS
-    from study.cli_stability import STABILITY_COMMANDS
+    from study.cli.logs import LOG_COMMANDS
+    from study.cli.stability import STABILITY_COMMANDS
 
     return _COMMANDS.get(name) or STABILITY_COMMANDS.get(name) or LOG_COMMANDS[name]
 

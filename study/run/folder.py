@@ -10,7 +10,7 @@
     DIR/sub-01/sub-01_ses-01.mcap  one recording per participant-session (recording_path)
     DIR/.lock                      held (an OS file lock) by the one process that writes the run
 
-The runner writes it (:mod:`study.runner`), sessions append to it (:mod:`study.session`), the
+The runner writes it (:mod:`study.run.runner`), sessions append to it (:mod:`study.run.session`), the
 analyses and reports read it; all of them go through this module for names and columns.
 """
 
@@ -25,44 +25,23 @@ from types import TracebackType
 from typing import TYPE_CHECKING
 
 from study.errors import ENVIRONMENT_ERRNOS, DataError, MachineError, RunFolderError
+from study.files import (LOCK_FILE, MANIFEST_FILE, PLAN_FILE, PROTOCOL_FILE, REPLACED_FOLDER,
+                         TRIALS_FILE, atomic_write)
+from study.tasks.contract import (OUTCOME_COLUMNS, PARTICIPANT_KIND_COLUMN, PLAN_COLUMNS_OF_TRIAL,
+                                  RESERVED_COLUMNS)
 
 if TYPE_CHECKING:
     import pandas as pd
 
-    from study.protocol.load import Protocol
     from study.protocol.schedule import PlannedTrial
+    from study.protocol.validated import Protocol
 
-__all__ = ["load_run_protocol", "LOCK_FILE", "REPLACED_FOLDER", "RunLock", "PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "RESERVED_COLUMNS", "PARTICIPANT_KIND_COLUMN", "PROTOCOL_FILE",
-           "PLAN_FILE", "MANIFEST_FILE", "TRIALS_FILE", "trial_columns", "recording_path",
-           "session_recording", "file_sha256", "atomic_write", "csv_line", "read_trial_rows", "load_trials"]
-
-LOCK_FILE = ".lock"
-"""The file whose exclusive OS lock the writing process holds (its pid inside)."""
-REPLACED_FOLDER = ".replaced"
-"""Where ``--force`` moves the old run until the new one has started writing."""
-PROTOCOL_FILE = "protocol.yaml"
-"""Exact copy of the protocol the run started with."""
-PLAN_FILE = "plan.csv"
-"""The whole schedule (:func:`study.protocol.plan.plan_csv`)."""
-MANIFEST_FILE = "manifest.json"
-"""Versions, protocol sha256, seed, wall-clock times and status of the run."""
-TRIALS_FILE = "trials.csv"
-"""One row per finished trial, columns :func:`trial_columns`."""
-
-
-PLAN_COLUMNS_OF_TRIAL: tuple[str, ...] = ("participant", "session", "block", "trial", "repetition",
-                                          "condition")
-"""The first columns of ``trials.csv``: where the trial stands in the plan."""
-OUTCOME_COLUMNS: tuple[str, ...] = ("seed", "status", "duration_s")
-"""The columns after the factors' levels: the trial's seed, how it ended and how long it
-simulated (s)."""
-PARTICIPANT_KIND_COLUMN = "participant_kind"
-"""The column that tells logged from synthetic participants (only in a run that has both
-kinds or logged ones)."""
-RESERVED_COLUMNS: tuple[str, ...] = (*PLAN_COLUMNS_OF_TRIAL, *OUTCOME_COLUMNS, "samples", "kind",
-                                     PARTICIPANT_KIND_COLUMN)
-"""Columns of ``trials.csv`` that factor, question and measure names may not take."""
-
+__all__ = ["trial_columns", "recording_path", "session_recording", "csv_line", "read_trial_rows",
+           "load_trials", "RunLock", "load_run_protocol",
+           # the layout, defined in study.files and study.tasks.contract
+           "LOCK_FILE", "REPLACED_FOLDER", "PROTOCOL_FILE", "PLAN_FILE", "MANIFEST_FILE",
+           "TRIALS_FILE", "PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "RESERVED_COLUMNS",
+           "PARTICIPANT_KIND_COLUMN"]
 
 def trial_columns(protocol: Protocol) -> list[str]:
     """Columns of ``trials.csv`` for ``protocol``, in order: the plan's identification, ``kind``
@@ -84,33 +63,6 @@ def recording_path(folder: Path, trial: PlannedTrial) -> Path:
 def session_recording(folder: Path, participant: str, session: int) -> Path:
     """``DIR/sub-01/sub-01_ses-01.mcap``: the recording of one participant-session."""
     return Path(folder) / participant / f"{participant}_ses-{int(session):02d}.mcap"
-
-
-def file_sha256(path: Path) -> str:
-    """The sha256 of a file's bytes (hex), read in blocks: what a run's manifest records of
-    each file its protocol reads beside itself."""
-    import hashlib
-
-    digest = hashlib.sha256()
-    with open(path, "rb") as file:
-        for block in iter(lambda: file.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def atomic_write(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a synced temporary file and a rename (a crash leaves
-    the old file or the new one, never half of one)."""
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:  # a full disk, a kill: no temporary file is left behind
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def csv_line(row: dict[str, str], columns: list[str]) -> str:

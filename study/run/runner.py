@@ -30,15 +30,16 @@ from typing import Any, Callable
 
 from study import __version__
 from study.errors import RecordingError, RunFolderError
-from study.parallel import check_workers, dask_client
-from study.protocol.load import Protocol
+from study.files import atomic_write
 from study.protocol.plan import plan_csv
 from study.protocol.schedule import Plan
+from study.protocol.validated import Protocol
 from study.recording import EVENTS_TOPIC, is_complete, read_topics
-from study.run_folder import (LOCK_FILE, MANIFEST_FILE, PLAN_FILE, PROTOCOL_FILE, REPLACED_FOLDER,
-                              TRIALS_FILE, RunLock, atomic_write, csv_line, read_trial_rows,
-                              recording_path, trial_columns)
-from study.session import SessionJob, run_session
+from study.run.folder import (LOCK_FILE, MANIFEST_FILE, PLAN_FILE, PROTOCOL_FILE, REPLACED_FOLDER,
+                              TRIALS_FILE, RunLock, csv_line, read_trial_rows, recording_path,
+                              trial_columns)
+from study.parallel import check_workers, dask_client
+from study.run.session import SessionJob, run_session
 
 __all__ = ["RunSummary", "RunTerminated", "run_study"]
 
