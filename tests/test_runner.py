@@ -332,6 +332,27 @@ def test_resume_rebuilds_a_session_whose_recording_lost_finished_trials(tiny_pro
     assert manifest["status"] == "complete" and manifest["runs"][-1]["repaired"] == notes
 
 
+@pytest.mark.parametrize("left", [b"", b"\x89MC"], ids=["empty", "cut_in_its_magic"])
+def test_resume_after_a_stop_while_a_session_file_was_created(tiny_protocol, tmp_path,
+                                                             reference_run, left):
+    """A run stopped (SIGTERM, a kill) just after it created the second session's recording,
+    before that file held its first bytes: the session has no finished trial, so resuming
+    starts it afresh instead of reading the file. Reference: the uninterrupted run."""
+    _, reference, _ = reference_run
+    folder = tmp_path / "run"
+    _run(tiny_protocol, folder)
+    lines = (folder / "trials.csv").read_text().splitlines(keepends=True)
+    kept = [line for line in lines if not line.startswith("sub-02,")]
+    assert len(kept) < len(lines)
+    (folder / "trials.csv").write_text("".join(kept))
+    (folder / "sub-02" / "sub-02_ses-01.mcap").write_bytes(left)
+    summary = _run(tiny_protocol, folder, resume=True)
+    assert summary.ran == len(lines) - len(kept)
+    assert (folder / "trials.csv").read_bytes() == (reference / "trials.csv").read_bytes()
+    _assert_same_recordings(reference, folder)
+    assert not list(folder.glob("sub-*/*.interrupted"))
+
+
 def test_a_rebuilt_trial_must_give_its_row_again(tiny_protocol, tmp_path):
     """trials.csv rows that the protocol and seed do not give (edited by hand, or from another
     run) are not silently joined to a rebuilt recording."""

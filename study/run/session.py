@@ -133,7 +133,10 @@ def _open_recording(job: SessionJob, participant: Any) -> SessionWriter:
 
     An existing recording is moved aside as ``*.mcap.interrupted``, its messages of finished
     trials are copied into a fresh file, and the old one is removed once the copy is on disk. A
-    crash during the repair leaves the ``.interrupted`` file, which the next attempt uses.
+    crash during the repair leaves the ``.interrupted`` file, which the next attempt uses. A
+    session with no finished trial keeps nothing of its old recording, which is not read: a run
+    stopped while the session's file was being created may have left it empty, or cut inside
+    its first bytes.
     """
     path = recording_path(job.folder, job.trials[0])
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -147,7 +150,8 @@ def _open_recording(job: SessionJob, participant: Any) -> SessionWriter:
                            description=f"One controller sample of the {task.name} loop per "
                                        "message")
     if interrupted.exists():
-        copy_messages(interrupted, writer, before_ns=job.done_ns)
+        if job.done:  # (the messages of its finished trials, before done_ns)
+            copy_messages(interrupted, writer, before_ns=job.done_ns)
         writer.end_trial()
         interrupted.unlink()
     return writer
