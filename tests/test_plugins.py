@@ -5,6 +5,7 @@ and the contract checkers over every registered plug-in."""
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import shutil
@@ -46,11 +47,15 @@ def test_toy_study_runs_through_the_command_line(plugin_env, tmp_path) -> None:
     protocol = tmp_path / "toy_reach.yaml"
     protocol.write_text((TOY / "toy_reach.yaml").read_text())
     out = tmp_path / "run"
-    validated, listed, checked, ran, analysed, reported = (
+    cushion = tmp_path / "toy_cushion.yaml"  # the platform's wall_reach in the lab's environment
+    cushion.write_text((TOY / "toy_cushion.yaml").read_text())
+    validated, listed, checked, ran, analysed, reported, cushion_ran, cushion_analysed = (
         subprocess.CompletedProcess(None, d["code"], d["stdout"], d["stderr"])
         for d in in_fresh_process(["validate", protocol], ["plugins", "--json"],
                                   ["check", protocol], ["run", protocol, "--out", out],
                                   ["analyze", out, "--json"], ["report", out, "--json"],
+                                  ["run", cushion, "--out", tmp_path / "cushion"],
+                                  ["analyze", tmp_path / "cushion", "--json"],
                                   env=plugin_env))
     done = validated
     assert done.returncode == 0, done.stderr
@@ -62,6 +67,7 @@ def test_toy_study_runs_through_the_command_line(plugin_env, tmp_path) -> None:
     assert origins[("stage", "toy_constant_force")] == "toy-lab"
     assert origins[("participant", "synthetic@toy_reach")] == "toy-lab"
     assert origins[("task", "wall_reach")] == "study"
+    assert origins[("environment", "toy_cushion")] == "toy-lab"
     done = checked
     assert done.returncode == 0, done.stderr
     assert "task toy_reach: ok (declarations, imports, short trial, determinism, answers)" in \
@@ -82,6 +88,16 @@ def test_toy_study_runs_through_the_command_line(plugin_env, tmp_path) -> None:
     assert json.loads(done.stdout)["report"] == "toy"
     assert "toy_report report; wrote" in done.stderr
     assert (out / "toy_report.md").read_text().startswith("# Toy report")
+    # an environment from outside study/: the wall-reach task renders it, as it serves the kind
+    # of task wall_reach is, with no edit to the task or the environment registry
+    assert cushion_ran.returncode == 0, cushion_ran.stderr
+    rows = list(csv.DictReader((tmp_path / "cushion" / "trials.csv").open()))
+    assert len(rows) == 4 and {r["cushion"] for r in rows} == {"soft", "hard"}
+    assert all(r["status"] == "ok" for r in rows)
+    felt = {r["cushion"]: float(r["felt_stiffness_n_per_m"]) for r in rows}
+    assert felt["hard"] > felt["soft"] > 0.0  # the hand felt the cushion, stiffer when stiffer
+    assert cushion_analysed.returncode == 0, cushion_analysed.stderr
+    assert json.loads(cushion_analysed.stdout)[0]["dv"] == "stiffness"
 
 
 def test_without_the_plugin_the_task_is_unknown(tmp_path) -> None:
