@@ -1,5 +1,6 @@
-"""The package's import graph, read from the source with ``ast`` (no import runs): no cycle, and
-the rooms layered top-down as the README's layout lists them.
+"""The package's import graph, read from the source with ``ast`` (no import runs): no cycle, the
+rooms layered top-down as the README's layout lists them, and imports inside functions only
+where they keep the importing module light.
 
 Every import counts, those inside functions and under ``TYPE_CHECKING`` too: a cycle hidden in a
 function is still a cycle in the design. The one way up the layers is a registry, the seam the
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import ast
 import re
+import sys
 from pathlib import Path
 
 from tests.helpers import REPO
@@ -24,6 +26,13 @@ ROOMS = ("cli", "studies", "reports", "run", "protocol", "tasks", "participants"
 BASE = ("errors", "quantities", "kernels", "lazy", "plugins", "contract_check", "files",
         "parallel", "param_paths")
 """The top-level modules every room may use (the room ``base``)."""
+
+
+def _library(name: str) -> bool:
+    """Whether top-level package ``name`` is a library outside Python's own (numpy, pydantic,
+    Pinocchio, ...): what an import inside a function may put off, so that ``study --help`` and
+    the light commands do not pay for it."""
+    return name not in sys.stdlib_module_names and name not in ("__future__", "study")
 
 
 def _modules() -> dict[str, Path]:
@@ -160,3 +169,71 @@ def test_the_readme_layout_lists_the_rooms_in_order():
     assert listed == [r for r in ROOMS if r != "base"]
     base = block[block.index("(base)"):]
     assert sorted(re.findall(r"([a-z_]+)\.py", base)) == sorted(BASE)
+
+
+def _top_level_imports() -> tuple[dict[str, set[str]], dict[str, set[str]]]:
+    """Per module: the modules of ours and the other top-level packages it imports when it is
+    imported (outside functions and ``TYPE_CHECKING``)."""
+    modules = _modules()
+    known = set(modules)
+    ours: dict[str, set[str]] = {}
+    theirs: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        skip: set[int] = set()
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) or (
+                    isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)):
+                skip.update(id(sub) for sub in ast.walk(node) if sub is not node)
+        ours[name], theirs[name] = set(), set()
+        for node in ast.walk(tree):
+            if id(node) in skip or not isinstance(node, (ast.Import, ast.ImportFrom)):
+                continue
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            else:
+                targets = [f"{node.module}.{a.name}" for a in node.names] + [node.module or ""]
+            for target in targets:
+                if target.split(".")[0] != "study":
+                    theirs[name].add(target.split(".")[0])
+                    continue
+                while target and target not in known:
+                    target = target.rpartition(".")[0]
+                if target and target not in ("study", name):
+                    ours[name].add(target)
+    return ours, theirs
+
+
+def test_imports_inside_functions_keep_the_importer_light():
+    """An import of ours inside a function either loads a library (:func:`_library`) that the
+    importing module does not load when it is imported (what keeps ``study --help``,
+    ``study validate`` and the other light commands light), or looks a record up in a registry
+    (the one way up the layers). Any other belongs at the top of the module."""
+    ours, theirs = _top_level_imports()
+    modules = set(ours)
+
+    def packages(name: str) -> list[str]:
+        parts = name.split(".")
+        return [".".join(parts[:i]) for i in range(2, len(parts)) if ".".join(parts[:i]) in modules]
+
+    memo: dict[str, frozenset[str]] = {}
+
+    def heavy(name: str) -> frozenset[str]:
+        if name not in memo:
+            memo[name] = frozenset()  # (no cycle at the top level: a guard, not a result)
+            found = {library for library in theirs[name] if _library(library)}
+            for target in ours[name] | set(packages(name)):
+                if target != name:
+                    found |= heavy(target)
+            memo[name] = frozenset(found)
+        return memo[name]
+
+    needless = []
+    for name, imports in _graph().items():
+        for target, line, local in imports:
+            if not local or name.endswith(".registry") or target.endswith(".registry"):
+                continue
+            gained = heavy(target).union(*(heavy(p) for p in packages(target))) - heavy(name)
+            if not gained:
+                needless.append(f"{name}:{line} imports {target} inside a function")
+    assert sorted(set(needless)) == []

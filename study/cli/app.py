@@ -17,7 +17,11 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from study.cli.console import _err, _one_line, _out
-from study.errors import MachineError, StudyError
+from study.cli.logs import LOG_COMMANDS, add_log_parsers
+from study.cli.stability import STABILITY_COMMANDS, add_stability_parsers
+from study.errors import MachineError, RunFolderError, StudyError
+from study.parallel import check_workers
+from study.plugins import resolve
 
 __all__ = ["main", "build_parser"]
 
@@ -37,9 +41,6 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"study {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
-    from study.cli.logs import add_log_parsers
-    from study.cli.stability import add_stability_parsers
 
     add_stability_parsers(sub)
     add_log_parsers(sub)
@@ -195,8 +196,6 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _print_stability(protocol: Any, as_json: bool) -> int:
-    from study.errors import StudyError
-
     task = protocol.task
     if task.stability is None:
         raise StudyError(f"task {task.name} predicts no passivity margins (its TaskSpec has no "
@@ -234,8 +233,6 @@ def _print_stability(protocol: Any, as_json: bool) -> int:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from study.run.runner import RunTerminated, run_study
-
-    from study.parallel import check_workers
 
     check_workers(args.jobs, args.dask)
     protocol, plan = _load(args)
@@ -421,8 +418,6 @@ def _cmd_power(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from study.errors import RunFolderError
-    from study.plugins import resolve
     from study.protocol.load import load_spec
     from study.reports.registry import report_for
     from study.run.folder import PROTOCOL_FILE
@@ -506,9 +501,6 @@ _COMMANDS = {"validate": _cmd_validate, "plan": _cmd_plan, "run": _cmd_run,
 
 
 def _command(name: str) -> Callable[[argparse.Namespace], int]:
-    from study.cli.logs import LOG_COMMANDS
-    from study.cli.stability import STABILITY_COMMANDS
-
     return _COMMANDS.get(name) or STABILITY_COMMANDS.get(name) or LOG_COMMANDS[name]
 
 

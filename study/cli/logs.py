@@ -12,6 +12,11 @@ from rich.markup import escape
 from rich.table import Table
 
 from study.cli.console import _err, _out
+from study.errors import StudyError
+from study.files import atomic_write
+from study.parallel import check_workers
+from study.reports.replay_figure import replay_figure
+from study.run.fit import fit_participants
 
 __all__ = ["add_log_parsers", "LOG_COMMANDS"]
 
@@ -25,7 +30,6 @@ def add_log_parsers(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--plot", metavar="FILE", help="write the logged and replayed motion of the "
                                                   "first six trials as a PNG")
-
 
     p = sub.add_parser("fit-participants", help="fit a participant model to logged people and "
                                                 "write the population they make")
@@ -58,10 +62,6 @@ def add_log_parsers(sub: Any) -> None:
 
 def _cmd_fit(args: argparse.Namespace) -> int:
     from pathlib import Path
-
-    from study.errors import StudyError
-    from study.files import atomic_write
-    from study.run.fit import fit_participants
 
     out = Path(args.out)
     if out.is_dir():
@@ -101,8 +101,6 @@ def _plain(value: Any) -> Any:
 
 
 def _cmd_recover(args: argparse.Namespace) -> int:
-    from study.errors import StudyError
-    from study.parallel import check_workers
     from study.run.recover import recover
 
     if not 2 <= args.participants <= 10_000:
@@ -147,8 +145,6 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
     tracks = replay_tracks(args.run, args.participant)
     if args.plot:
-        from study.reports.replay_figure import replay_figure
-
         replay_figure(tracks, args.plot)
         _err.print(f"wrote {args.plot}", markup=False)
     rows = [t.row() for t in tracks]

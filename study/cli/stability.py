@@ -11,6 +11,10 @@ from typing import Any, Callable
 from rich.table import Table
 
 from study.cli.console import _err, _out
+from study.devices.models import device_model_dirs, find_device_model
+from study.errors import ProtocolError, StudyError
+from study.files import atomic_write
+from study.param_paths import get_path, parse_path, set_path
 
 __all__ = ["add_stability_parsers", "STABILITY_COMMANDS"]
 
@@ -90,8 +94,6 @@ def add_stability_parsers(sub: Any) -> None:
 
 
 def _coefficients(text: str, what: str) -> tuple[float, ...]:
-    from study.errors import StudyError
-
     try:
         return tuple(float(v) for v in text.split(","))
     except ValueError:
@@ -99,7 +101,6 @@ def _coefficients(text: str, what: str) -> tuple[float, ...]:
 
 
 def _cmd_design_coupling(args: argparse.Namespace) -> int:
-    from study.errors import StudyError
     from study.stability import (EXAMPLE_000, admittance_error, coupling_margin, design_coupling,
                                  passivity_margin, wall_impedance)
     from study.stability.passivity import check_period
@@ -173,11 +174,8 @@ def _device_and_rate(name: str, overrides: list[str]) -> tuple[Any, float, Any]:
 
     from study.control.sampling import ControllerConfig
     from study.devices.arm_config import ArmDeviceConfig
-    from study.devices.models import device_model_dirs, find_device_model
     from study.devices.one_dof_config import OneDofDeviceConfig
-    from study.errors import ProtocolError, StudyError
     from study.protocol.load import _parse_value, error_location
-    from study.param_paths import get_path, parse_path, set_path
     from study.protocol.yaml_source import dotted, load_yaml
 
     here = Path.cwd() / "zwidth"
@@ -222,7 +220,6 @@ def _device_and_rate(name: str, overrides: list[str]) -> tuple[Any, float, Any]:
 def _cmd_zwidth(args: argparse.Namespace) -> int:
     from study.devices.axes import arm_handle_axis, arm_joint_axis, arm_joint_limits, one_dof_axis
     from study.participants.synthetic import population_hand
-    from study.errors import StudyError
     from study.stability.verdict import SUSTAINED
     from study.stability.zwidth import parse_range, simulate_zwidth
 
@@ -287,7 +284,6 @@ def _cmd_posture(args: argparse.Namespace) -> int:
 
     from study.devices.arm import ArmDevice
     from study.devices.redundancy import REGIONS, SPHERE, compare_postures, posture_map, smooth_map
-    from study.errors import StudyError
     from study.stability.zwidth import parse_range
 
     K, B = parse_range(args.K, "K"), parse_range(args.B, "B")
@@ -298,7 +294,6 @@ def _cmd_posture(args: argparse.Namespace) -> int:
     arm = ArmDevice(device, None, model_dir=folder)
     rows = compare_postures(arm, K, B, period_s=period)
     if args.csv:
-        from study.files import atomic_write
         from study.studies.optimal_posture.report import zwidth_csv
 
         atomic_write(Path(args.csv), zwidth_csv(rows))
@@ -348,7 +343,6 @@ def _cmd_posture(args: argparse.Namespace) -> int:
 
 
 def _cmd_switching(args: argparse.Namespace) -> int:
-    from study.errors import StudyError
     from study.stability.switching import simulate_switched_environments
 
     periods: list[float | None] = []
@@ -390,7 +384,6 @@ def _cmd_switching(args: argparse.Namespace) -> int:
 
 
 def _cmd_transparency(args: argparse.Namespace) -> int:
-    from study.errors import StudyError
     from study.run.recorded import condition_means, recorded_transparency
     from study.stability.transparency import PUBLISHED_BANDWIDTH_HZ
 

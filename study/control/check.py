@@ -9,8 +9,11 @@ import numpy as np
 from pydantic import BaseModel
 
 from study.contract_check import ContractError, fail
+from study.control.chain_config import ControllerChainConfig
 from study.control.contract import StageSpec, stage_declaration_problems
+from study.devices.models import shipped_models_dir
 from study.errors import StudyError
+from study.plugins import resolve
 
 __all__ = ["ContractError", "check_stage", "stage_declaration_problems"]
 
@@ -41,8 +44,6 @@ def check_stage(spec: Any, *, config: BaseModel | None = None,
     if not isinstance(spec, StageSpec) or not isinstance(spec.config, type):
         fail(what, problems)
     try:
-        from study.plugins import resolve
-
         stage_class = resolve(spec.implementation)
         if not callable(getattr(stage_class, "build", None)):
             problems.append(f"{spec.implementation} has no build(configs, context)")
@@ -60,9 +61,7 @@ def check_stage(spec: Any, *, config: BaseModel | None = None,
         except Exception:  # noqa: BLE001 - a config with required fields needs an example
             return ["declarations", "imports"]
     from study.control.chain import ControllerChain
-    from study.control.chain_config import ControllerChainConfig
     from study.devices.arm import ArmDevice
-    from study.devices.models import shipped_models_dir
 
     arm = ArmDevice.from_file(shipped_models_dir() / f"{device}.yaml", 50.0)
     chain_config = ControllerChainConfig(chain=(config,))

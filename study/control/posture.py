@@ -22,6 +22,7 @@ import numpy as np
 
 from study.control.batching import _as_batch, _Batched, _same
 from study.control.contract import StageContext
+from study.devices.redundancy import Sphere, posture_map, smooth_map
 
 __all__ = ["OptimalPosture", "MAP_AZIMUTHS", "MAP_ELEVATIONS"]
 
@@ -41,8 +42,6 @@ def _smoothed_map(device: Any, centre: tuple, radius: float, redundant: str,
     azimuth): computed once per process for each device configuration and sphere (every trial
     builds a device of its own; the map depends only on its configuration)."""
     from scipy.interpolate import RegularGridInterpolator
-
-    from study.devices.redundancy import Sphere, posture_map, smooth_map
 
     key = (device.config.model_dump_json(), centre, radius, redundant, critical)
     if key not in _MAPS:

@@ -21,6 +21,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from study.errors import StudyError
+from study.stability.joint_limits import cartesian_stiffness_limit, joint_stiffness_limits
 from study.stability.zwidth import Axis, high_frequency_damping
 
 __all__ = ["Hand", "one_dof_axis", "arm_joint_axis", "arm_handle_axis", "arm_joint_limits",
@@ -56,8 +58,6 @@ def arm_joint_axis(config, joint: str, hand: Hand | None = None, model_dir=None)
     """Joint ``joint`` of an arm (:class:`~study.devices.arm_config.ArmDeviceConfig`) at its home
     posture, the other joints held."""
     if joint not in config.joints:
-        from study.errors import StudyError
-
         raise StudyError(f"{config.model} has no joint {joint!r} (joints: {', '.join(config.joints)})")
     i = config.joints.index(joint)
     _, _, M, J = _arm(config, model_dir)
@@ -90,7 +90,6 @@ def arm_joint_limits(config, period_s: float, model_dir=None) -> dict:
     """003's joint-space limits of an arm and their Cartesian consequence at its home posture:
     ``{"joints": [...], "limits": [...] (N m/rad), "cartesian": {axis: {"K_max": N/m,
     "critical": joint}}}`` (:mod:`study.stability.joint_limits`)."""
-    from study.stability.joint_limits import cartesian_stiffness_limit, joint_stiffness_limits
 
     _, _, _, J = _arm(config, model_dir)
     damping = np.asarray(config.damping) + np.asarray(config.viscous_friction)

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from study.errors import StudyError
-from study.stability.zwidth import ArmAxis
+from study.stability.zwidth import ArmAxis, simulate_zwidth
 
 __all__ = ["Sphere", "SPHERE", "REGIONS", "compare_postures", "golden_section", "posture_at", "critical_lever",
            "optimal_redundant_angle", "posture_map", "smooth_map", "posture_axis",
@@ -195,7 +195,6 @@ def compare_postures(device, K, B, sphere: Sphere = SPHERE, regions=None, period
     each region's contact point: rows ``{region, posture, angle, B, K_max, K_marginal,
     boundary}`` (the simulated limit on the grid ``K``, the stiffnesses judged marginal and the
     exact limit of the linear loop, N/m)."""
-    from study.stability.zwidth import simulate_zwidth
 
     rows = []
     home = float(device.config.home[device.config.joints.index(redundant)])

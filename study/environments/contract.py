@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 from pydantic import BaseModel
+from study.plugins import resolve
 
 __all__ = ["EnvironmentSpec", "ContactEnvironment", "CONTACT_1DOF"]
 
@@ -72,6 +73,5 @@ class EnvironmentSpec:
 
     def build(self, config: BaseModel, period_s: float) -> ContactEnvironment:
         """The environment of one trial (its class imported now)."""
-        from study.plugins import resolve
 
         return resolve(self.implementation)(config, period_s)

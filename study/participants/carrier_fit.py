@@ -25,7 +25,6 @@ timing is the geometry's in this model, not a trait.
 
 Answering side (:mod:`study.stats.ordinal_fit`, the model's cut-points), from the virtual
 trials' comparison features:
-
 * ``perceived_load``: ``y* = g (log r / w + e1) + bias + e2`` is a probit on ``log r`` with
   slope ``g / w`` and noise ``sqrt(1 + g^2)``: the fit gives the load gain ``g``, the Weber
   fraction ``w`` and the bias.
@@ -44,9 +43,10 @@ from typing import Any
 
 import numpy as np
 
+from study.environments.pick_place_config import SCENE_X_AXIS, SCENE_Y_AXIS, scene_path
 from study.errors import LogError
+from study.participants.carrier import SET_DOWN_WARP, crossing_time, held_fraction
 from study.participants.fitting import Estimate, FitContext, PersonFit, geometric_mean
-from study.participants.carrier import SET_DOWN_WARP, held_fraction
 from study.participants.minimum_jerk import minimum_jerk_profile
 
 __all__ = ["fit_person"]
@@ -55,9 +55,6 @@ _DURATIONS_S = (0.3, 4.0)
 
 
 def _geometry(params: Any) -> dict[str, float]:
-    from study.participants.carrier import crossing_time
-    from study.environments.pick_place_config import scene_path
-
     (x0, y0), (xv, yv), (x1, _) = scene_path(params.environment, params.task)
     return {"amplitude": x1 - x0, "via_fraction": crossing_time(x0, x1, xv, 1.0),
             "rise": yv - y0, "mass": params.environment.object_mass,
@@ -86,7 +83,6 @@ def _plan(t: np.ndarray, duration: float, fraction: float) -> tuple[np.ndarray, 
 
 def _scene(trial: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Displacement, velocity (scene along, up) and force (scene) of a recorded trial."""
-    from study.environments.pick_place_config import SCENE_X_AXIS, SCENE_Y_AXIS
 
     axes = np.array([SCENE_X_AXIS, SCENE_Y_AXIS], dtype=float).T  # world -> scene columns
     x = (trial.position_m - trial.position_m[0]) @ axes

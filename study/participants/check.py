@@ -8,6 +8,8 @@ from typing import Any
 import numpy as np
 
 from study.contract_check import ContractError, fail, same
+from study.participants.contract import ParticipantSpec, Question
+from study.participants.population import TraitDistribution, TraitRange, range_problem
 
 __all__ = ["ContractError", "check_participant", "participant_declaration_problems"]
 
@@ -15,8 +17,6 @@ __all__ = ["ContractError", "check_participant", "participant_declaration_proble
 def participant_declaration_problems(spec: Any) -> list[str]:
     """What is wrong with a participant model's record as declared (no run): the registry
     refuses a plug-in with any of these problems."""
-    from study.participants.contract import ParticipantSpec
-    from study.participants.population import TraitDistribution, TraitRange, range_problem
 
     if not isinstance(spec, ParticipantSpec):
         return [f"a participant model's record is a ParticipantSpec, found {type(spec).__name__}"]
@@ -64,7 +64,6 @@ def check_participant(spec: Any, *, seed: int = 0) -> list[str]:
     ContractError
         Listing every problem.
     """
-    from study.participants.contract import Question
 
     what = (f"participant model {getattr(spec, 'name', spec)!r} of task "
             f"{getattr(spec, 'task', '?')!r}")

@@ -5,7 +5,6 @@ A logged participant is one logged person (:class:`~study.people_logs.trials.Log
 trials are replayed in their logged order: planned trial ``k`` of the session replays the
 person's ``k``-th usable logged trial (cycling when the plan is longer than the log). Its motor
 side is the log laid onto the task (:func:`~study.people_logs.replay.lay_onto`), in one of two modes:
-
 * ``position`` (an active user): the hand is the task's impedance model, and its equilibrium
   point is the motor command rebuilt from the logged motion and, where logged, force
   (:func:`~study.people_logs.equilibrium.equilibrium_path`): against the logged device and controller
@@ -36,8 +35,11 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
+from study.environments.pick_place_config import (PLANE_NORMAL, SCENE_X_AXIS, SCENE_Y_AXIS,
+                                                  scene_path)
 from study.participants.contract import Question
 from study.people_logs.config import LoggedParticipants
+from study.people_logs.equilibrium import equilibrium_path, impedance_drive
 from study.people_logs.replay import Replay, TaskFrame, lay_onto, settled_movement_time
 from study.people_logs.trials import LoggedPerson, LoggedTrial
 
@@ -192,8 +194,6 @@ class LoggedReacher(LoggedParticipant):
         x = start_m + disp[:, 0]
         v = vel[:, 0]
         if self.config.mode == "position" and replay.force_n is not None:
-            from study.people_logs.equilibrium import equilibrium_path, impedance_drive
-
             period = float(t_s[1] - t_s[0])
             m, b, k = (float(self.traits[name]) for name in HAND_TRAITS)
             # the wall task's hand: F = K (x_eq - x) + B (v_eq - v) - m_h a, no feedforward
@@ -284,22 +284,17 @@ class LoggedCarrier(LoggedParticipant):
     @staticmethod
     def _frame(start: tuple[float, float], via: tuple[float, float],
                end: tuple[float, float]) -> TaskFrame:
-        from study.environments.pick_place_config import PLANE_NORMAL, SCENE_X_AXIS, SCENE_Y_AXIS
-
         axes = np.array([SCENE_X_AXIS, SCENE_Y_AXIS, PLANE_NORMAL], dtype=float)
         return TaskFrame("pick_and_place", 3, float(end[0] - start[0]),
                          float(via[1] - start[1]), axes)
 
     @classmethod
     def frame_of(cls, params: Any) -> TaskFrame:
-        from study.environments.pick_place_config import scene_path
-
         return cls._frame(*scene_path(params.environment, params.task))
 
     def handle_track(self, samples: Mapping[str, np.ndarray]) -> tuple[tuple[str, ...], np.ndarray]:
         """The handle's recorded displacement from its start along the transfer and up (scene,
         samples x 2), from a trial's recorded samples."""
-        from study.environments.pick_place_config import SCENE_X_AXIS, SCENE_Y_AXIS
 
         handle = np.column_stack([np.asarray(samples[f"handle_{a}_m"], dtype=float)
                                   for a in "xyz"])
@@ -318,8 +313,6 @@ class LoggedCarrier(LoggedParticipant):
         t = np.arange(0.0, stop + _TABLE_PERIOD_S, _TABLE_PERIOD_S)
         disp, vel, acc = (a[:, :2] for a in replay.motion(t))
         if self.config.mode == "position" and replay.force_n is not None:
-            from study.people_logs.equilibrium import equilibrium_path, impedance_drive
-
             m_h, b, k = (float(self.traits[name]) for name in HAND_TRAITS)
             # the carrier's hand: F = K (x_eq - x) + B (v_eq - v) + (m_h + m) a_eq
             # + (m + m_h) g up - m_h g up - m_h a, its feedforward carrying the expected object
@@ -330,9 +323,6 @@ class LoggedCarrier(LoggedParticipant):
         table = np.column_stack([start[0] + disp[:, 0], start[1] + disp[:, 1], vel, acc])
         force = None
         if self.config.mode == "force":
-            from study.environments.pick_place_config import (PLANE_NORMAL, SCENE_X_AXIS,
-                                                              SCENE_Y_AXIS)
-
             world = np.array([SCENE_X_AXIS, SCENE_Y_AXIS, PLANE_NORMAL], dtype=float)
             force = replay.force(t, hold=True) @ world  # along, up, normal -> world
         return LoggedPath((float(start[0]), float(start[1])), (float(end[0]), float(end[1])),

@@ -11,7 +11,6 @@ answers each Likert item through a cumulative-probit model (:mod:`study.particip
 with a personal gain and a personal bias per item.
 
 Default population (every value can be replaced in the protocol's ``participants.population``):
-
 ============================  ==================  ===============================================
 trait                          default             source
 ============================  ==================  ===============================================
@@ -45,6 +44,7 @@ from typing import Any, ClassVar, Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
+from study.devices.axes import Hand
 from study.participants.contract import Question
 from study.participants.minimum_jerk import minimum_jerk
 from study.participants.ordinal import draw_ratings
@@ -198,7 +198,6 @@ def judgement(feature: str, felt_stiffness_n_per_m: np.ndarray, vibration_rms_n:
 def population_hand() -> Any:
     """The synthetic participant population's mean hand (Tsuji et al. 1995; Mussa-Ivaldi et al.
     1985): a :class:`~study.devices.axes.Hand` for the linear analyses of a device held by it."""
-    from study.devices.axes import Hand
 
     P = DEFAULT_POPULATION
     return Hand(P["hand_mass"].mean, P["hand_damping"].mean, P["hand_stiffness"].mean)

@@ -5,7 +5,6 @@ Motor side, from the logged motion and force of each trial. The model's hand pus
 with ``F = K (x_eq - x) + B (v_eq - v) - m a`` about a minimum-jerk equilibrium point
 ``x_eq = x0 + A p((t - t0) / D)`` from the start ``x0`` (Flash and Hogan 1985). Given the
 movement's onset ``t0`` and duration ``D`` this is linear in ``(K, B, m, K A, B A)``:
-
     F = K (x0 - x) - B v - m a + (K A) p((t - t0) / D) + (B A) p'((t - t0) / D) / D.
 
 * A recording of this platform is fitted as its loop ran: the equilibrium point held over each
@@ -55,6 +54,10 @@ from study.errors import LogError
 from study.participants.fitting import Estimate, FitContext, PersonFit, geometric_mean
 from study.participants.minimum_jerk import minimum_jerk_profile
 from study.participants.synthetic import STIFFNESS_FLOOR_N_PER_M
+from study.people_logs.config import LogMapping
+from study.people_logs.signal import (clean_trial, low_pass, minimum_jerk_fraction,
+                                      movement_landmarks)
+from study.stats.ordinal_fit import fit_cumulative_probit
 from study.stats.regression import clustered_se
 
 __all__ = ["fit_person", "fit_reach", "ReachFit"]
@@ -150,7 +153,6 @@ def _fit_trial(trial: Any, mapping: Any) -> ReachFit:
         t, xbar, vbar, abar, f = _recorded_regressors(trial)
         return fit_reach(t, xbar, vbar, abar, f, x0=float(trial.position_m[0, 0]),
                          duration=trial.movement_time_s)
-    from study.people_logs.signal import clean_trial, low_pass, movement_landmarks
 
     where = f"{trial.source}: trial {trial.trial}"
     clean = clean_trial(trial, mapping, where)
@@ -171,7 +173,6 @@ def _motor(trials: Sequence, context: FitContext
            ) -> tuple[dict[str, Estimate], list[str], int]:
     """Hand mass, damping, stiffness, movement time and motor noise from the trials that have
     force."""
-    from study.people_logs.config import LogMapping
 
     mapping = context.mapping or LogMapping()
     notes: list[str] = []
@@ -225,8 +226,6 @@ def _motor(trials: Sequence, context: FitContext
 def _movement_time_from_motion(trials: Sequence, context: FitContext
                                ) -> tuple[dict[str, Estimate], list[str]]:
     """The movement time of a log without force, from its speed landmarks."""
-    from study.people_logs.config import LogMapping
-    from study.people_logs.signal import clean_trial, minimum_jerk_fraction, movement_landmarks
 
     mapping = context.mapping or LogMapping()
     durations, notes = [], []
@@ -248,8 +247,6 @@ def _movement_time_from_motion(trials: Sequence, context: FitContext
 
 def _answers(trials: Sequence, context: FitContext
              ) -> tuple[dict[str, Estimate], dict[str, Estimate], dict[str, float], list[str]]:
-    from study.stats.ordinal_fit import fit_cumulative_probit
-
     traits: dict[str, Estimate] = {}
     biases: dict[str, Estimate] = {}
     held: dict[str, float] = {}

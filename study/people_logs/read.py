@@ -22,6 +22,7 @@ from typing import Iterable
 import numpy as np
 
 from study.errors import LogError, RecordingError
+from study.files import MANIFEST_FILE
 from study.people_logs.config import FORCE_UNITS, POSITION_UNITS, TIME_UNITS, LogColumns, LogFormat
 from study.people_logs.trials import LoggedPerson, LoggedTrial
 
@@ -38,7 +39,6 @@ def log_files(source: Path) -> list[Path]:
         return [source]
     if not source.is_dir():
         raise LogError(f"{source}: no such log file or folder")
-    from study.files import MANIFEST_FILE
 
     # a run folder's own tables (plan, trials) are no logs: only its session recordings are
     kinds = (".mcap",) if (source / MANIFEST_FILE).is_file() else (".mcap", ".csv")

@@ -13,6 +13,10 @@ from pathlib import Path
 from typing import Any
 
 from study.errors import LogError
+from study.files import file_sha256
+from study.people_logs.read import log_files, read_logs
+from study.people_logs.replay import lay_onto
+from study.protocol.plan import condition_label, make_plan
 
 __all__ = ["LoggedCast", "load_cast"]
 
@@ -58,9 +62,7 @@ def load_cast(protocol: Any, base: str | Path | None = None) -> LoggedCast:
     LogError
         A log that cannot be read or replayed, naming the file and the problem.
     """
-    from study.files import file_sha256
     from study.participants.registry import logged_spec
-    from study.people_logs.read import log_files, read_logs
 
     spec, source, task = protocol.spec, protocol.source, protocol.task
     config = spec.participants.logged
@@ -111,7 +113,6 @@ def load_cast(protocol: Any, base: str | Path | None = None) -> LoggedCast:
 
 def _replay_problem(model: Any, trial: Any, config: Any, params: list[Any]) -> str | None:
     """Why ``trial`` cannot be replayed with some of ``params`` (None if it can)."""
-    from study.people_logs.replay import lay_onto
 
     where = f"{trial.source}: trial {trial.trial}"
     for p in params:
@@ -135,7 +136,6 @@ def _answers_from_log(protocol: Any, ratings: str, index: int, person: Any) -> b
     """Whether person ``index``'s answers are the logged ones (``ratings``: auto, log, model)."""
     if ratings == "model":
         return False
-    from study.protocol.plan import condition_label, make_plan
 
     questions = [q.name for q in protocol.questions]
     source = protocol.source

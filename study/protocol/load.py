@@ -21,11 +21,13 @@ from pydantic import BaseModel, TypeAdapter
 
 from study.devices.models import device_model_dirs, find_device_model
 from study.errors import ProtocolError
+from study.files import file_sha256
+from study.param_paths import as_tree, get_path, parse_path, with_values
 from study.participants.contract import Question
 from study.participants.population import TraitDistribution, range_problem
 from study.participants.registry import participant_spec, participant_specs
+from study.protocol.cast import load_cast
 from study.protocol.model import NAME_PATTERN, RESERVED_COLUMNS, ExplicitCondition, ProtocolSpec
-from study.param_paths import as_tree, get_path, parse_path, with_values
 from study.protocol.schedule import Condition
 from study.protocol.validated import Protocol
 from study.protocol.yaml_source import SourceMap, dotted, load_yaml, plain_number, safe_load
@@ -123,8 +125,6 @@ def load_protocol(path: str | Path, *, participants: int | None = None, seed: in
     _check_analysis(spec, conditions, source, task)
     _check_report(spec, source)
     if spec.participants.logged is not None and read_logs:
-        from study.protocol.cast import load_cast
-
         cast = load_cast(protocol, base)
         logs = spec.participants.logged.source
         inputs += tuple((f"{logs}/{name}" if name else logs, digest)
@@ -141,8 +141,6 @@ def population_with_file(spec: ProtocolSpec, source: SourceMap, base: Path
     if name is None:
         return spec, ()
     import yaml
-
-    from study.files import file_sha256
 
     where = "participants.population_file"
     path = base / name

@@ -27,6 +27,7 @@ from matplotlib.figure import Figure
 from scipy import stats
 
 from study.errors import DataError, StudyError
+from study.protocol.load import load_spec
 from study.reports.canvas import new_figure, save_figure
 from study.run.analysis import cell_means
 from study.run.folder import PROTOCOL_FILE, load_trials
@@ -101,12 +102,10 @@ def within_subject_ci(
     Rows are first averaged per subject and cell, giving ``y[i, j]`` for subject
     ``i = 1..n`` and cell ``j = 1..k`` (cells not in ``factors`` are averaged over, as
     are replicates). Cousineau (2005) removes each subject's overall level::
-
         w[i, j] = y[i, j] - mean_j' y[i, j'] + mean_i',j' y[i', j']
 
     and Morey (2008) corrects the variance of the normalised scores, which is biased
     low by the factor ``(k - 1) / k``. The interval of cell ``j`` is::
-
         mean_i y[i, j]  +/-  t_{(1 + ci) / 2, n - 1} * sd_i(w[i, j]) / sqrt(n) * sqrt(k / (k - 1))
 
     with ``sd`` the sample standard deviation (``ddof=1``) and ``t`` the Student t
@@ -428,7 +427,6 @@ def _protocol_levels(folder: Path) -> dict[str, list[str]]:
     Empty when the folder has no readable ``protocol.yaml``: the figures then keep the
     level order of the results.
     """
-    from study.protocol.load import load_spec
 
     path = folder / PROTOCOL_FILE
     if not path.is_file():

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from study.errors import StudyError
+from study.errors import ProtocolError, StudyError
+from study.plugins import resolve
 
 __all__ = ["FitResult", "fit_participants"]
 
@@ -89,7 +90,6 @@ def _trial_params(source: Path, protocol_file: str | Path | None) -> Any:
     be loaded whole: a recording's protocol whose device model is not found here, say)."""
     import yaml
 
-    from study.errors import ProtocolError
     from study.people_logs.read import log_files
     from study.protocol.load import load_protocol
     from study.recording.reader import read_attachment
@@ -137,7 +137,6 @@ def fit_participants(source: str | Path, task: str, model: str = "synthetic", *,
     from study.participants.fitting import FitContext, fitted_population
     from study.participants.registry import participant_spec
     from study.people_logs.read import read_logs
-    from study.plugins import resolve
     from study.tasks.registry import task_spec
 
     source = Path(source)

@@ -1,7 +1,6 @@
 """The layout of a run folder: its files, the columns of ``trials.csv``, where recordings go.
 
 ::
-
     DIR/protocol.yaml              exact copy of the input (PROTOCOL_FILE)
     DIR/plan.csv                   the whole schedule, written before the first trial (PLAN_FILE)
     DIR/manifest.json              versions, protocol sha256, seed, wall-clock times, status
@@ -24,7 +23,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING
 
-from study.errors import ENVIRONMENT_ERRNOS, DataError, MachineError, RunFolderError
+from study.errors import DataError, ENVIRONMENT_ERRNOS, MachineError, RunFolderError, StudyError
 from study.files import (LOCK_FILE, MANIFEST_FILE, PLAN_FILE, PROTOCOL_FILE, REPLACED_FOLDER,
                          TRIALS_FILE, atomic_write)
 from study.tasks.contract import (OUTCOME_COLUMNS, PARTICIPANT_KIND_COLUMN, PLAN_COLUMNS_OF_TRIAL,
@@ -141,7 +140,6 @@ def load_trials(folder: Path, *, kinds: tuple[str, ...] | None = ("virtual",)) -
 
 def _factors(folder: Path) -> tuple[str, ...]:
     """The factors of the run's protocol (none if it has no readable ``protocol.yaml``)."""
-    from study.errors import StudyError
     from study.protocol.load import load_spec
 
     path = Path(folder) / PROTOCOL_FILE

@@ -15,6 +15,7 @@ from typing import Callable
 import numpy as np
 
 from study.errors import StudyError
+from study.run.fit import fit_participants
 
 __all__ = ["TraitRecovery", "Recovery", "recover"]
 
@@ -116,7 +117,6 @@ def recover(protocol_file: str | Path, participants: int = 20, *, out: str | Pat
     """
     from study.protocol import load_protocol
     from study.protocol.plan import make_plan
-    from study.run.fit import fit_participants
     from study.run.runner import run_study
     from study.run.session import draw_participant
 

@@ -5,7 +5,6 @@
 record and exercise it: the shape of what it declares, and a short run (a trial, a few controller
 ticks, a questionnaire) done twice with one seed, which must give the same numbers. The tests
 run them over every registered plug-in; a lab runs them on its own before it pilots a study::
-
     from study.tasks.check import check_task
     check_task(MY_TASK, params=my_params)
 
@@ -23,13 +22,14 @@ from pydantic import BaseModel
 
 from study.contract_check import ContractError, fail, same
 from study.errors import StudyError
-from study.tasks.contract import task_declaration_problems
+from study.participants.contract import Question
+from study.tasks.contract import TaskSpec, environment_of, task_declaration_problems
+from study.tasks.result import answer_trial
 
 __all__ = ["ContractError", "check_task"]
 
 def _environment_fields(spec: Any, params: BaseModel) -> tuple[tuple[str, str], ...]:
     """The state fields the trial's registered environment records after the task's."""
-    from study.tasks.contract import environment_of
 
     environment = getattr(params, "environment", None)
     dumped = environment.model_dump() if isinstance(environment, BaseModel) else None
@@ -58,11 +58,7 @@ def check_task(spec: Any, *, params: BaseModel | None = None, participant: str =
     ContractError
         Listing every problem.
     """
-    from study.participants.contract import Question
     from study.participants.registry import participant_spec
-    from study.tasks.result import answer_trial
-
-    from study.tasks.contract import TaskSpec
 
     passed: list[str] = []
     what = f"task {getattr(spec, 'name', spec)!r}"

@@ -22,6 +22,7 @@ from typing import Any, Callable, Mapping, Protocol
 import numpy as np
 from pydantic import BaseModel
 
+from study.plugins import resolve
 from study.tasks.result import TrialRecord
 
 __all__ = ["PARAMETER_SECTIONS", "TaskSpec", "Simulate", "SimulateBatch", "HandLog",
@@ -154,14 +155,12 @@ class TaskSpec:
 
     def simulator(self) -> Callable[..., TrialRecord]:
         """The task's :class:`Simulate` (imported now)."""
-        from study.plugins import resolve
 
         return resolve(self.simulate)
 
     def stability_margins(self, params: BaseModel,
                           hand_damping: float = 0.0) -> dict[str, float] | None:
         """The passivity margins of a trial's rendering (see :attr:`stability`), or None."""
-        from study.plugins import resolve
 
         if self.stability is None:
             return None
@@ -169,7 +168,6 @@ class TaskSpec:
 
     def batch_simulator(self) -> Callable[..., list[TrialRecord]] | None:
         """The task's :class:`SimulateBatch` (imported now), or None."""
-        from study.plugins import resolve
 
         return None if self.simulate_batch is None else resolve(self.simulate_batch)
 

@@ -22,6 +22,8 @@ from rich.table import Table
 from study.errors import DataError
 from study.files import atomic_write
 from study.protocol.load import load_spec
+from study.reports.canvas import new_figure, save_figure
+from study.reports.zwidth_figure import region_zwidth
 from study.run.folder import PROTOCOL_FILE, load_trials
 from study.stability.verdict import MARGINAL, STABLE, UNSTABLE, zwidth_limit
 
@@ -129,9 +131,6 @@ def write(folder: Path) -> PostureReport:
 
 
 def _figure(rows, path: Path) -> None:
-    from study.reports.canvas import new_figure, save_figure
-    from study.reports.zwidth_figure import region_zwidth
-
     regions = sorted({r["region"] for r in rows})
     figure = new_figure(4.0 * len(regions), 3.6)
     for i, region in enumerate(regions):

@@ -3,7 +3,6 @@
 
 Each trial of the run is one chirp (task ``transparency_chirp``). Per condition the report gives
 the mean and SD over participants of two bandwidths:
-
 - *closed loop*: ``G_T = F_M / F_D`` as the trial ran, with the condition's controller acting
   (the ``bandwidth_hz`` measure);
 - *001's offline evaluation*: ``(F_M + f_P_hat) / F_D`` of the same recording, the manipulator
@@ -27,11 +26,14 @@ from typing import Any
 import numpy as np
 from rich.table import Table
 
+from study.control.offline_cancellation import offline_cancellation
 from study.errors import DataError
 from study.files import atomic_write
 from study.protocol.load import load_spec
-from study.run.folder import PROTOCOL_FILE, load_trials
-from study.stability.transparency import PUBLISHED_BANDWIDTH_HZ
+from study.reports.transparency_figure import bode_figure
+from study.run.folder import PROTOCOL_FILE, load_run_protocol, load_trials
+from study.run.recorded import RecordedTrial, condition_means, recorded_transparency
+from study.stability.transparency import PUBLISHED_BANDWIDTH_HZ, estimate_transparency
 
 __all__ = ["TransparencyReport", "bandwidth_rows", "write"]
 
@@ -148,8 +150,6 @@ def write(folder: Path) -> TransparencyReport:
 def _figure(folder: Path, reference: str, path: Path) -> None:
     """Each condition's mean ``G_T`` from the recordings, and 001's offline evaluation of the
     reference condition's recordings."""
-    from study.reports.transparency_figure import bode_figure
-    from study.run.recorded import condition_means, recorded_transparency
 
     trials = recorded_transparency(folder)
     curves = condition_means(trials)
@@ -164,10 +164,6 @@ def _offline_curves(folder: Path, trials) -> list:
     with the trial's device and chirp direction)."""
     from study.devices.arm import ArmDevice
     from study.recording import read_topics
-    from study.run.folder import load_run_protocol
-    from study.control.offline_cancellation import offline_cancellation
-    from study.run.recorded import RecordedTrial
-    from study.stability.transparency import estimate_transparency
 
     if not trials:
         return []

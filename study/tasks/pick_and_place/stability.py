@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from study.devices.axes import WORLD_DIRECTIONS, arm_handle_axis
 from study.stability import passivity_margin, wall_impedance
 from study.tasks.pick_and_place.params import FrictionTrialParams
 
@@ -19,7 +20,6 @@ def margins(params: FrictionTrialParams, hand_damping: float = 0.0) -> dict[str,
     axis, linearised at home (:func:`study.devices.axes.arm_handle_axis`: the damping its joints
     give there). An estimate: the arm's axes are coupled and its posture moves.
     """
-    from study.devices.axes import WORLD_DIRECTIONS, arm_handle_axis
 
     T = params.controller.period_s
     K = B = 0.0

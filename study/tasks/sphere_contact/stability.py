@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from study.devices.redundancy import posture_axis
+from study.stability import passivity_margin, wall_impedance
 from study.tasks.sphere_contact.params import SphereContactParams
 
 __all__ = ["margins"]
@@ -14,8 +16,6 @@ def margins(params: SphereContactParams, hand_damping: float = 0.0) -> dict[str,
     the damping its joints give there at high frequency), ``hand_damping`` added."""
     from study.control.chain import ControllerChain
     from study.devices.arm import ArmDevice
-    from study.devices.redundancy import posture_axis
-    from study.stability import passivity_margin, wall_impedance
     from study.tasks.sphere_contact.loop import contact_posture
 
     device = ArmDevice(params.device, params.controller.velocity_filter_hz)

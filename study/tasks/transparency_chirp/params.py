@@ -8,6 +8,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from study.control.chain_config import ControllerChainConfig
+from study.control.offline_cancellation import MIN_DURATION_S
 from study.control.sampling import check_sampling
 from study.devices.arm_config import ArmDeviceConfig
 from study.environments.virtual_springs_config import VirtualSpringsConfig
@@ -58,7 +59,6 @@ class TransparencyChirpTask(BaseModel):
             raise KeyProblem("duration_s", f"{self.duration_s:g} s holds fewer than two "
                                            f"segments of 1/resolution_hz = "
                                            f"{1.0 / self.resolution_hz:g} s")
-        from study.control.offline_cancellation import MIN_DURATION_S
 
         if self.duration_s < MIN_DURATION_S:
             raise KeyProblem("duration_s", f"{self.duration_s:g} s is shorter than the "

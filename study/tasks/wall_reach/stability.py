@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from study.plugins import resolve
 from study.stability import passivity_margin
 from study.tasks.wall_reach.params import TrialParams
 
@@ -16,7 +17,6 @@ def margins(params: TrialParams, hand_damping: float = 0.0) -> dict[str, float]:
     (:mod:`study.environments.impedances`); an environment that declares none predicts none.
     """
     from study.environments.registry import environment_spec
-    from study.plugins import resolve
 
     spec = environment_spec(params.environment.type)
     if spec.impedances is None:
