@@ -36,10 +36,10 @@ from typing import Any
 
 import numpy as np
 
-from study.control.batching import _as_batch, _Batched
+from study.control.batching import BatchedStage, as_batch
 from study.control.contract import StageContext
 from study.control.regressor import BaseRegressor
-from study.control.tick import _Tick
+from study.control.tick import Tick
 
 __all__ = ["AdaptiveCancellation", "RecursiveLeastSquares"]
 
@@ -127,7 +127,7 @@ class _StateVariableFilter:
         self.state = self._a @ self.state + np.outer(self._b, value)
 
 
-class AdaptiveCancellation(_Batched):
+class AdaptiveCancellation(BatchedStage):
     """``tau += gain (Y_b(q, qd, qdd_hat) - Y_b(q, 0, 0)) beta_hat + static_gain Y_b(q, 0, 0)
     beta_hat`` with ``beta_hat`` estimated online (:mod:`study.control.adaptive`).
 
@@ -151,7 +151,7 @@ class AdaptiveCancellation(_Batched):
         return cls(configs, context)
 
     def __init__(self, configs: Any, context: StageContext) -> None:
-        configs, self._single = _as_batch(configs)
+        configs, self._single = as_batch(configs)
         self.configs = configs
         self.config = configs[0]
         device = context.model.device
@@ -196,7 +196,7 @@ class AdaptiveCancellation(_Batched):
         values = np.array([rls.estimate / self._scale for rls in self._rls])
         return self._view(values)
 
-    def apply(self, w: _Tick) -> None:
+    def apply(self, w: Tick) -> None:
         """Update the estimate from the last period and add this tick's feed-forward."""
         reg = self.regressor
         first = self._ticks == 0

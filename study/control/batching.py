@@ -1,4 +1,6 @@
-"""Shape handling shared by the stages: one configuration or a batch of them, one row per trial."""
+"""Shape handling shared by the stages: one configuration or a batch of them, one row per trial
+(part of the stage contract, :mod:`study.control.contract`: a lab's stage uses them as the
+built-in ones do)."""
 
 from __future__ import annotations
 
@@ -7,9 +9,9 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel
 
-__all__ = ["_as_batch", "_Batched", "_column", "_rows", "_same", "_trial_rows"]
+__all__ = ["BatchedStage", "as_batch", "same_structure", "trial_column", "trial_rows", "trial_vectors"]
 
-def _as_batch(configs: Any) -> tuple[list[Any], bool]:
+def as_batch(configs: Any) -> tuple[list[Any], bool]:
     """``(configs as a list, single?)``: one configuration is a batch of one whose arrays the
     caller sees without the batch axis."""
     if isinstance(configs, BaseModel):
@@ -20,7 +22,7 @@ def _as_batch(configs: Any) -> tuple[list[Any], bool]:
     return configs, False
 
 
-def _same(configs: list[Any]) -> None:
+def same_structure(configs: list[Any]) -> None:
     """Require the fields that shape a stage's computation (its registry record's
     ``shaping_fields``) to agree across a batch."""
     from study.control.registry import stage_spec
@@ -32,23 +34,23 @@ def _same(configs: list[Any]) -> None:
                              f"every trial, found {sorted(values)}")
 
 
-def _column(values: Any) -> np.ndarray:
+def trial_column(values: Any) -> np.ndarray:
     """Per-trial parameters as an (N, 1) column that broadcasts over a trial's axes."""
     return np.asarray(values, dtype=float).reshape(-1, 1)
 
 
-def _rows(values: Any, n: int) -> np.ndarray:
+def trial_vectors(values: Any, n: int) -> np.ndarray:
     """An (N, n) float array from one vector (N = 1) or a batch of them."""
     return np.asarray(values, dtype=float).reshape(-1, n)
 
 
-def _trial_rows(values: Any, trials: int) -> np.ndarray:
+def trial_rows(values: Any, trials: int) -> np.ndarray:
     """Vectors (one for every trial, or one per trial) as a (trials, 3) array (a read-only
     broadcast view); other shapes are refused."""
-    return np.broadcast_to(_rows(values, 3), (trials, 3))
+    return np.broadcast_to(trial_vectors(values, 3), (trials, 3))
 
 
-class _Batched:
+class BatchedStage:
     """Common shape handling: arrays are (N, ...) inside; a stage built from one configuration
     (``single``) takes and returns them without the batch axis."""
 

@@ -62,12 +62,12 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from study.control.batching import _as_batch
+from study.control.batching import as_batch
 from study.control.chain_config import chain_structure, structure_difference
 from study.control.contract import StageContext
 from study.control.registry import stage_spec
 from study.plugins import resolve
-from study.control.tick import ChainOutput, _Model, _Tick
+from study.control.tick import ChainOutput, Tick, _Model
 from study.kernels import kernel
 
 __all__ = ["ControllerChain"]
@@ -126,7 +126,7 @@ class ControllerChain:
 
     def __init__(self, config: Any, device: Any, object_mass_kg: Any = None,
                  guide: Any = None) -> None:
-        configs, single = _as_batch(config)
+        configs, single = as_batch(config)
         self._has_guide = guide is not None
         self._guide_terms = guide.terms if guide is not None else np.zeros(10)
         structure = chain_structure(configs[0])
@@ -145,7 +145,7 @@ class ControllerChain:
         model = _Model(device, trials)
         self._m = model
         n = model.n
-        self._w = _Tick(trials, n, model.nv, model.identity)
+        self._w = Tick(trials, n, model.nv, model.identity)
         self.output = ChainOutput(self._w, single)
         self.force_parts = self._w.force_parts
         """The handle forces of gravity, damping and inertia compensation and of the saturated

@@ -39,9 +39,9 @@ from typing import Any
 
 import numpy as np
 
-from study.control.batching import _as_batch, _Batched, _column, _same
+from study.control.batching import BatchedStage, as_batch, same_structure, trial_column
 from study.control.contract import StageContext
-from study.control.tick import _Model, _Tick
+from study.control.tick import Tick, _Model
 from study.kernels import kernel
 
 __all__ = ["GravityCompensation", "ModelBasedCompensation", "handle_damping"]
@@ -144,7 +144,7 @@ def handle_damping(jacobian: np.ndarray, mu: Any, space: str) -> np.ndarray:
     return inverse.T @ joint @ inverse
 
 
-class GravityCompensation(_Batched):
+class GravityCompensation(BatchedStage):
     """``tau = gain g(q)`` from the device model, at the measured angles.
 
     Parameters
@@ -161,7 +161,7 @@ class GravityCompensation(_Batched):
         return cls(configs, context.model)
 
     def __init__(self, configs: Any, model: _Model) -> None:
-        configs, self._single = _as_batch(configs)
+        configs, self._single = as_batch(configs)
         self.config = configs[0]
         self._m = model
         self._gain = np.array([c.gain for c in configs], dtype=float)
@@ -169,7 +169,7 @@ class GravityCompensation(_Batched):
     def reset(self) -> None:
         """No state."""
 
-    def apply(self, w: _Tick) -> None:
+    def apply(self, w: Tick) -> None:
         """Add the gravity torques of this tick to the command (``rnea(q, 0, 0) = g(q)``)."""
         m = self._m
         g = m.rnea(m.pool, w.theta, m.zero, m.zero)
@@ -178,7 +178,7 @@ class GravityCompensation(_Batched):
         _add_torque(g, self._gain, w.tau, w.tau_gravity)
 
 
-class ModelBasedCompensation(_Batched):
+class ModelBasedCompensation(BatchedStage):
     """Compensation of the arm's inertia and viscous friction, 004 Eq. 4.
 
     ``tau = inertia_gain M(q) qdd_hat + C(q, qd) qd + friction term``, the friction term
@@ -206,8 +206,8 @@ class ModelBasedCompensation(_Batched):
         return cls(configs, context.model, context.period_s)
 
     def __init__(self, configs: Any, model: _Model, period_s: float) -> None:
-        configs, self._single = _as_batch(configs)
-        _same(configs)
+        configs, self._single = as_batch(configs)
+        same_structure(configs)
         config = self.config = configs[0]
         n = model.n
         size = 3 if config.space == "cartesian" else n
@@ -219,12 +219,12 @@ class ModelBasedCompensation(_Batched):
         self._m = model
         self._mu = np.array([c.mu for c in configs], dtype=float)
         self._damping = bool(self._mu.any())
-        self._gain = _column([c.inertia_gain for c in configs])
+        self._gain = trial_column([c.inertia_gain for c in configs])
         self._unit_gain = bool(np.all(self._gain == 1.0))
-        self._coriolis = _column([c.coriolis for c in configs])
+        self._coriolis = trial_column([c.coriolis for c in configs])
         self._all_coriolis = bool(np.all(self._coriolis == 1.0))
         self._inertial = bool(np.any(self._gain > 0.0) or np.any(self._coriolis > 0.0))
-        alpha = -np.expm1(-2.0 * math.pi * _column([c.acceleration_filter_hz for c in configs])
+        alpha = -np.expm1(-2.0 * math.pi * trial_column([c.acceleration_filter_hz for c in configs])
                           * period_s)
         self._keep = (1.0 - alpha)[:, 0]
         self._scale = (alpha / period_s)[:, 0]
@@ -245,7 +245,7 @@ class ModelBasedCompensation(_Batched):
         self._acc.fill(0.0)
         self._primed = False
 
-    def apply(self, w: _Tick) -> None:
+    def apply(self, w: Tick) -> None:
         """Add this tick's compensation torques to the command."""
         qd, acc = w.qd, self._acc
         _estimate_acceleration(qd, self._previous, acc, self._keep, self._scale, self._primed)

@@ -8,7 +8,7 @@ an import string and imported only when a chain is built, so that validating a p
 loads the physics stack.
 
 Each tick the chain evaluates the handle's kinematics once and runs its stages in order on the
-tick's workspace (:class:`~study.control.tick._Tick`): ``tick.tau`` (joint torques of model
+tick's workspace (:class:`~study.control.tick.Tick`): ``tick.tau`` (joint torques of model
 terms, N m, one row per trial) and ``tick.f`` (the force on the handle at the port between the
 virtual environment and the device, N, world axes) are the accumulators a stage adds to or
 changes; ``tick.q``, ``tick.qd`` (measured joint state), ``tick.x_h``, ``tick.v_h`` (handle
@@ -79,7 +79,7 @@ class StageContext:
         The chain's device-model workspace (:class:`~study.control.tick._Model`): the Pinocchio
         model and batched inverse dynamics, ``n`` device joints.
     tick : object
-        The chain's tick workspace (:class:`~study.control.tick._Tick`).
+        The chain's tick workspace (:class:`~study.control.tick.Tick`).
     period_s : float
         Controller period T, s.
     trials : int

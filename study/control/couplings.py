@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from study.control.batching import _as_batch, _Batched, _trial_rows
+from study.control.batching import BatchedStage, as_batch, trial_rows
 from study.control.contract import StageContext
-from study.control.tick import _Tick
+from study.control.tick import Tick
 from study.kernels import kernel
 
 __all__ = ["DamperCoupling", "PDCoupling", "SpringDamperCoupling"]
@@ -36,7 +36,7 @@ def _add_coupling(x_h, v_h, x_o, v_o, k, b, f, part):
             part[i, r] += fc
 
 
-class _Coupling(_Batched):
+class _Coupling(BatchedStage):
     """Spring and damper between the handle and the object: ``f_h = K dx + B dv``."""
 
     @classmethod
@@ -74,11 +74,11 @@ class _Coupling(_Batched):
         opposite."""
         trials = self._k.shape[0]
         force = np.zeros((trials, 3))
-        _add_coupling(*(_trial_rows(a, trials) for a in (x_h, v_h, x_o, v_o)), self._k,
+        _add_coupling(*(trial_rows(a, trials) for a in (x_h, v_h, x_o, v_o)), self._k,
                       self._b, force, np.zeros((trials, 3)))
         return self._view(force)
 
-    def apply(self, w: _Tick) -> None:
+    def apply(self, w: Tick) -> None:
         """Add the coupling force to the port."""
         if not w.has_object:
             raise ValueError(f"{type(self).__name__} needs the virtual object's position and "
@@ -105,7 +105,7 @@ class PDCoupling(_Coupling):
         return cls(configs, context.object_mass_kg)
 
     def __init__(self, configs: Any, object_mass_kg: Any = None) -> None:
-        configs, single = _as_batch(configs)
+        configs, single = as_batch(configs)
         masses = np.broadcast_to(np.asarray(
             np.nan if object_mass_kg is None else object_mass_kg, dtype=float), len(configs))
         mass = np.array([c.mass_kg if c.mass_kg is not None else m
@@ -134,7 +134,7 @@ class DamperCoupling(_Coupling):
     """
 
     def __init__(self, configs: Any) -> None:
-        configs, single = _as_batch(configs)
+        configs, single = as_batch(configs)
         super().__init__(configs, single, [0.0] * len(configs), [c.damping for c in configs])
 
 
@@ -148,7 +148,7 @@ class SpringDamperCoupling(_Coupling):
     """
 
     def __init__(self, configs: Any) -> None:
-        configs, single = _as_batch(configs)
+        configs, single = as_batch(configs)
         super().__init__(configs, single, [c.stiffness for c in configs],
                          [c.damping for c in configs])
 

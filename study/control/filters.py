@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from study.control.batching import _as_batch, _Batched, _rows
+from study.control.batching import BatchedStage, as_batch, trial_vectors
 from study.control.contract import StageContext
-from study.control.tick import _Tick
+from study.control.tick import Tick
 from study.kernels import kernel
 
 __all__ = ["LowPass"]
@@ -25,7 +25,7 @@ def _low_pass(u, y, a):
             u[i, c] = value
 
 
-class LowPass(_Batched):
+class LowPass(BatchedStage):
     """First-order low-pass with exact discretisation, ``a = exp(-2 pi f_c T)``.
 
     ``y(n) = a y(n-1) + (1 - a) u(n)``: the continuous filter ``1 / (1 + s / (2 pi f_c))``
@@ -51,7 +51,7 @@ class LowPass(_Batched):
         return cls(configs, context.period_s, context.channels)
 
     def __init__(self, configs: Any, period_s: float, size: int) -> None:
-        configs, self._single = _as_batch(configs)
+        configs, self._single = as_batch(configs)
         self.config = configs[0]
         self._a = np.exp(-2.0 * math.pi * np.array([c.cutoff_hz for c in configs], dtype=float)
                          * period_s)
@@ -73,11 +73,11 @@ class LowPass(_Batched):
 
     def filter(self, u: Any) -> np.ndarray:
         """Advance one tick with input ``u`` (all channels) and return the output."""
-        values = _rows(u, self._y.shape[1]).copy()
+        values = trial_vectors(u, self._y.shape[1]).copy()
         _low_pass(values, self._y, self._a)
         return self._view(values)
 
-    def apply(self, w: _Tick) -> None:
+    def apply(self, w: Tick) -> None:
         """Filter the joint torques and the port force accumulated so far, in place (the
         channels are the joints, then the port force's three axes)."""
         _low_pass(w.command, self._y, self._a)

@@ -18,14 +18,14 @@ from typing import Any
 
 import numpy as np
 
-from study.control.batching import _as_batch, _Batched, _same, _trial_rows
+from study.control.batching import BatchedStage, as_batch, same_structure, trial_rows
 from study.control.contract import StageContext
-from study.control.tick import _Tick
+from study.control.tick import Tick
 from study.kernels import kernel
 
 __all__ = ["PassivityController"]
 
-class PassivityController(_Batched):
+class PassivityController(BatchedStage):
     """Time-domain passivity observer and controller (Hannaford and Ryu 2002).
 
     Sign convention. ``f`` is the force the port applies to the handle and ``v`` the port
@@ -118,8 +118,8 @@ class PassivityController(_Batched):
         return stage
 
     def __init__(self, configs: Any, period_s: float, coupling_stiffness: Any = 0.0) -> None:
-        configs, self._single = _as_batch(configs)
-        _same(configs)
+        configs, self._single = as_batch(configs)
+        same_structure(configs)
         config = self.config = configs[0]
         trials = len(configs)
         self._stiffness = np.broadcast_to(np.asarray(coupling_stiffness, float), trials).copy()
@@ -200,10 +200,10 @@ class PassivityController(_Batched):
             ``force - alpha v``, N.
         """
         trials = self._e.shape[0]
-        f = _trial_rows(force, trials)
+        f = trial_rows(force, trials)
         out = f.copy()
         if self._any_enabled:
-            self._correct(f, _trial_rows(velocity, trials), self._no_velocity, out,
+            self._correct(f, trial_rows(velocity, trials), self._no_velocity, out,
                           np.zeros((trials, 3)))
         return self._view(out)
 
@@ -218,7 +218,7 @@ class PassivityController(_Batched):
             Handle velocity of the tick, m/s.
         """
         trials = self._e.shape[0]
-        self._commit(_trial_rows(force, trials), _trial_rows(velocity, trials))
+        self._commit(trial_rows(force, trials), trial_rows(velocity, trials))
 
     def _commit(self, f: np.ndarray, v: np.ndarray) -> None:
         self._head = _passivity_commit(f, v, self._period, self._per_axis, self._e, self._ring,
@@ -238,7 +238,7 @@ class PassivityController(_Batched):
             Measured positions of the handle and of the object's grasp point, m.
         """
         trials = self._e.shape[0]
-        _passivity_hold(self._held, *(_trial_rows(a, trials) for a in (
+        _passivity_hold(self._held, *(trial_rows(a, trials) for a in (
             force_handle, force_object, handle_position, object_position)))
         self._holding = True
 
@@ -247,7 +247,7 @@ class PassivityController(_Batched):
         (coupling port): ``-(f_h . (x_h - x_h0) + f_o . (x_o - x_o0))``, J. The first call
         after a reset books the energy the couplings' springs hold."""
         trials = self._e.shape[0]
-        self._observe(_trial_rows(handle_position, trials), _trial_rows(object_position, trials))
+        self._observe(trial_rows(handle_position, trials), trial_rows(object_position, trials))
 
     def _observe(self, x_h: np.ndarray, x_o: np.ndarray) -> None:
         self._head = _passivity_observe(x_h, x_o, self._held, self._stiffness, not self._started,
@@ -256,7 +256,7 @@ class PassivityController(_Batched):
         self._started = True
         self._holding = False
 
-    def apply(self, w: _Tick) -> None:
+    def apply(self, w: Tick) -> None:
         """Book the last tick's work (coupling port) and add the controller's damping force to
         the port force."""
         if self.observes_coupling:
@@ -279,7 +279,7 @@ class PassivityController(_Batched):
         if self._any_enabled:
             self._correct(w.f, w.v_h, v_o, w.f, w.force_passivity)
 
-    def deliver(self, w: _Tick) -> None:
+    def deliver(self, w: Tick) -> None:
         """Book (device port) or hold (coupling port) the forces delivered this tick."""
         if self.observes_coupling:
             self.hold(w.f, w.force_object, w.x_h, w.x_o)

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from study.control.batching import _as_batch, _Batched, _same
+from study.control.batching import BatchedStage, as_batch, same_structure
 from study.control.contract import StageContext
 from study.devices.redundancy import Sphere, posture_map, smooth_map
 
@@ -54,7 +54,7 @@ def _smoothed_map(device: Any, centre: tuple, radius: float, redundant: str,
     return _MAPS[key]
 
 
-class OptimalPosture(_Batched):
+class OptimalPosture(BatchedStage):
     """The stage of :class:`~study.control.stage_configs.OptimalPostureConfig`.
 
     Parameters
@@ -71,8 +71,8 @@ class OptimalPosture(_Batched):
         return cls(configs, context.model)
 
     def __init__(self, configs: Any, model: Any) -> None:
-        configs, self._single = _as_batch(configs)
-        _same(configs)
+        configs, self._single = as_batch(configs)
+        same_structure(configs)
         self.config = config = configs[0]
         self._m = model
         device = model.device

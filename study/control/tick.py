@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["ChainOutput"]
+__all__ = ["ChainOutput", "Tick"]
 
 class ChainOutput:
     """Command and decomposition of one tick; its arrays are overwritten by the next tick.
@@ -56,7 +56,7 @@ class ChainOutput:
         Force of the chain's guide on the handle (zero without one).
     """
 
-    def __init__(self, w: _Tick, single: bool) -> None:
+    def __init__(self, w: Tick, single: bool) -> None:
         def view(values: np.ndarray) -> np.ndarray:
             return values[0] if single else values
 
@@ -97,7 +97,7 @@ class ChainOutput:
         return float(a[0]) if self._single else a
 
 
-class _Tick:
+class Tick:
     """What the stages of one tick share: (N, ...) arrays allocated once per chain.
 
     The stages add into two accumulators, the joint torques ``tau`` of the model terms and the
