@@ -222,3 +222,9 @@ def test_check_runs_the_contracts_of_a_protocol(tiny_protocol, capsys):
     assert "task wall_reach: ok (declarations, imports, short trial, determinism, answers, stability)" in out
     assert "participant model synthetic (wall_reach): ok" in out
 
+
+
+def test_check_runs_the_environments_contract_too(tiny_protocol, capsys):
+    assert main(["check", str(tiny_protocol)]) == 0
+    assert "environment virtual_wall: ok (declarations, imports, approach, determinism)" in \
+        capsys.readouterr().out

@@ -477,6 +477,7 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
 def _cmd_check(args: argparse.Namespace) -> int:
     from study.control.check import check_stage
     from study.control.registry import stage_spec
+    from study.environments.check import check_environment
     from study.participants.check import check_participant
     from study.tasks.check import check_task
 
@@ -489,6 +490,10 @@ def _cmd_check(args: argparse.Namespace) -> int:
     for stage in getattr(params.controller, "chain", ()):
         checks.append((f"stage {stage.stage}",
                        lambda stage=stage: check_stage(stage_spec(stage.stage), config=stage)))
+    environment = protocol.environment
+    if environment is not None:
+        checks.append((f"environment {environment.name}",
+                       lambda: check_environment(environment, config=params.environment)))
     for what, check in checks:
         _out.print(f"{what}: ok ({', '.join(check())})", markup=False)
     return 0
