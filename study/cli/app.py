@@ -144,8 +144,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
     p = sub.add_parser("check", help="check the contracts of a protocol's task, participant "
-                                     "model and controller stages with a short run of its first "
-                                     "condition, twice with one seed")
+                                     "model, controller stages and environment with a short run "
+                                     "of its first condition (the task's short_trial overrides, "
+                                     "then any --set), twice with one seed")
     _protocol_options(p)
     return parser
 
@@ -482,6 +483,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from study.tasks.check import check_task
 
     protocol, _ = _load(args)
+    if protocol.task.short_trial:  # a short trial of the same protocol; the user's --set last
+        args.overrides = [*protocol.task.short_trial, *(args.overrides or [])]
+        protocol, _ = _load(args)
     params = protocol.trial_params(protocol.conditions[0])
     task, model = protocol.task, protocol.participant_model
     checks = [(f"task {task.name}", lambda: check_task(task, params=params,

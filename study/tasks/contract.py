@@ -127,6 +127,10 @@ class TaskSpec:
     (``ControllerChain.compute(sensed_force=..., applied_torque=...)``): a stage that
     :attr:`~study.control.contract.StageConfig.needs_force_sensor` runs only in such a task."""
 
+    short_trial: tuple[str, ...] = ()
+    """``--set`` overrides (``"task.hold_s=0.1"``) that cut a trial short for a contract check
+    (``study check``, :func:`study.tasks.check.check_task`) without leaving out what it
+    exercises: a short hold, a short chirp; empty: the protocol's trial as it is."""
     environment_kind: str | None = None
     """The kind of registered environment its ``environment`` section names
     (:data:`study.environments.contract.CONTACT_1DOF`); None: the task renders a scene of its
@@ -254,6 +258,10 @@ def task_declaration_problems(spec: Any) -> list[str]:
                                      or not set(spec.verdict) <= set(spec.measures)):
         problems.append(f"verdict names (unstable, marginal) measures of the task, found "
                         f"{spec.verdict!r}")
+    bad = [o for o in spec.short_trial if not (isinstance(o, str) and o.split("=", 1)[0]
+                                                and "=" in o)]
+    if bad:
+        problems.append(f"short_trial holds --set overrides 'PATH=VALUE', found {bad}")
     for name in ("simulate", "simulate_batch"):
         value = getattr(spec, name)
         if value is not None and (not isinstance(value, str) or ":" not in value):

@@ -24,19 +24,24 @@ from study.participants.synthetic import SyntheticParticipant
 from study.tasks.result import TrialRecord
 
 PROTOCOLS = Path(__file__).resolve().parents[2] / "protocols"
-SHORT = {"wall_reach": ("virtual_wall.yaml", ["task.hold_s=0.1"]),
-         "pick_and_place": ("friction_compensation.yaml",
-                            ["task.hold_s=0.1", "task.movement_time_range_s=[0.8, 0.8]"]),
-         "sphere_contact": ("optimal_posture.yaml", ["task.time_limit_s=0.2"]),
-         "transparency_chirp": ("transparency.yaml", ["task.duration_s=2.5", "task.end_hz=20.0"])}
+SHORT = {"wall_reach": "virtual_wall.yaml", "pick_and_place": "friction_compensation.yaml",
+         "sphere_contact": "optimal_posture.yaml", "transparency_chirp": "transparency.yaml"}
+"""A shipped protocol of each built-in task (every one is here: see the test below)."""
 PARTICIPANTS = {"sphere_contact": "device_alone", "transparency_chirp": "passive_grip"}
 """Tasks whose trials another participant model performs."""
 
 
 def _short_params(task: str):
-    name, overrides = SHORT[task]
-    protocol = load_protocol(PROTOCOLS / name, overrides=overrides)
+    """The last condition of the task's shipped protocol, cut short by its ``short_trial``."""
+    protocol = load_protocol(PROTOCOLS / SHORT[task],
+                             overrides=list(task_specs()[task].short_trial))
     return protocol.trial_params(protocol.conditions[-1])
+
+
+def test_every_builtin_task_has_a_protocol_here_and_a_short_trial() -> None:
+    builtin = {name for name, spec in task_specs().items() if spec.simulate.startswith("study.")}
+    assert set(SHORT) == builtin
+    assert all(task_specs()[name].short_trial for name in builtin)
 
 
 @pytest.mark.parametrize("task", sorted(SHORT))
@@ -162,6 +167,5 @@ def test_the_new_shipped_protocols_pass_study_check(name, capsys) -> None:
     from study.cli import main
     from tests.helpers import REPO
 
-    short = {"transparency": ["--set", "task.duration_s=2.5", "--set", "task.end_hz=20.0"]}
-    assert main(["check", str(REPO / "protocols" / f"{name}.yaml"), *short.get(name, [])]) == 0, \
-        capsys.readouterr().err
+    assert main(["check", str(REPO / "protocols" / f"{name}.yaml")]) == 0, \
+        capsys.readouterr().err  # (the task's short_trial cuts the chirp to 2.5 s)

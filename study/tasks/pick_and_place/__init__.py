@@ -15,6 +15,7 @@ __all__ = ["TASK"]
 
 TASK = TaskSpec(
     name="pick_and_place",
+    short_trial=("task.hold_s=0.1", "task.movement_time_range_s=[0.8, 0.8]"),
     params=FrictionTrialParams,
     device_types=("arm",),
     state_topic="/arm/state",

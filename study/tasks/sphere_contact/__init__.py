@@ -13,6 +13,7 @@ __all__ = ["TASK"]
 
 TASK = TaskSpec(
     name="sphere_contact",
+    short_trial=("task.time_limit_s=0.2",),
     params=SphereContactParams,
     device_types=("arm",),
     state_topic="/arm/contact",

@@ -13,6 +13,7 @@ __all__ = ["TASK"]
 
 TASK = TaskSpec(
     name="transparency_chirp",
+    short_trial=("task.duration_s=2.5", "task.end_hz=20.0"),
     params=TransparencyChirpParams,
     device_types=("arm",),
     state_topic="/arm/transparency",

@@ -14,6 +14,7 @@ __all__ = ["TASK"]
 
 TASK = TaskSpec(
     name="wall_reach",
+    short_trial=("task.hold_s=0.1",),
     environment_kind=CONTACT_1DOF,
     params=TrialParams,
     device_types=("impedance_1dof",),
