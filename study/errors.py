@@ -18,6 +18,7 @@ __all__ = [
     "RecordingError",
     "LogError",
     "PluginError",
+    "UnknownRecord",
     "MachineError",
     "ENVIRONMENT_ERRNOS",
 ]
@@ -78,6 +79,15 @@ class LogError(StudyError, ValueError):
 class PluginError(StudyError, ImportError):
     """A plug-in (an entry point of another distribution) cannot be loaded or breaks its
     contract."""
+
+
+class UnknownRecord(StudyError, KeyError):
+    """A name that no registry record has (a task, stage, participant model, environment,
+    report): what every registry's accessor raises, naming the registered ones. A
+    :class:`StudyError` for the command line, a ``KeyError`` for code that looks names up."""
+
+    def __str__(self) -> str:  # the message, not KeyError's repr of it
+        return str(self.args[0]) if self.args else ""
 
 
 class MachineError(Exception):

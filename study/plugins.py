@@ -21,7 +21,7 @@ from functools import cached_property
 from importlib import metadata
 from typing import Any, Callable, Generic, TypeVar
 
-from study.errors import PluginError
+from study.errors import PluginError, UnknownRecord
 
 __all__ = ["Registry", "groups", "load_group", "registries", "resolve"]
 
@@ -128,14 +128,14 @@ class Registry(Generic[_T]):
     check : callable, optional
         The problems of a plug-in's record as declared (see :func:`load_group`).
     error : type
-        What :meth:`get` raises for an unknown name (``KeyError`` unless the name comes from
-        the user, as a protocol's ``report``).
+        What :meth:`get` raises for an unknown name: :class:`~study.errors.UnknownRecord` (a
+        ``StudyError`` and a ``KeyError``) for every registry of the package.
     """
 
     def __init__(self, group: str, kind: type[_T], builtins: Callable[[], Iterable[_T]],
                  what: str, key: Callable[[_T], str] = lambda spec: spec.name,
                  check: Callable[[_T], list[str]] | None = None,
-                 error: type[Exception] = KeyError) -> None:
+                 error: type[Exception] = UnknownRecord) -> None:
         self.group, self.kind, self.what = group, kind, what
         self._builtins, self._key, self._check, self._error = builtins, key, check, error
 
@@ -161,7 +161,7 @@ class Registry(Generic[_T]):
 
         Raises
         ------
-        KeyError
+        UnknownRecord
             (or the registry's ``error``) with the registered names, if there is none.
         """
         try:

@@ -168,3 +168,18 @@ def test_the_readme_names_every_entry_point_group_the_registries_read() -> None:
     section = text[text.index("### Plug-ins"):]
     sentence = section[:section.index("each naming a registry record")]
     assert set(re.findall(r"`(study\.[a-z_]+)`", sentence)) == set(groups())
+
+
+def test_every_registry_refuses_an_unknown_name_with_one_error() -> None:
+    """One accessor shape: ``get`` of every registry raises UnknownRecord (a StudyError for the
+    command line, a KeyError for code) naming the registered records."""
+    from study.errors import StudyError, UnknownRecord
+    from study.plugins import registries
+
+    for registry in registries():
+        with pytest.raises(UnknownRecord) as caught:
+            registry.get("no_such_record")
+        assert isinstance(caught.value, StudyError) and isinstance(caught.value, KeyError)
+        message = str(caught.value)
+        assert message.startswith(f"unknown {registry.what} 'no_such_record' (")
+        assert all(name in message for name in registry.all())

@@ -55,4 +55,5 @@ REGISTRY: Registry[StageSpec] = Registry("study.stages", StageSpec, lambda: BUIL
 stage_specs = REGISTRY.all
 """Every registered stage by name: the built-ins, then the plug-ins'."""
 stage_spec = REGISTRY.get
-"""The stage called ``name`` (``KeyError`` naming the registered ones if there is none)."""
+"""The stage called ``name`` (:class:`~study.errors.UnknownRecord`, a ``KeyError``, naming the registered ones if
+there is none)."""

@@ -52,7 +52,8 @@ REGISTRY: Registry[EnvironmentSpec] = Registry("study.environments", Environment
 environment_specs = REGISTRY.all
 """Every registered environment by name: the built-ins, then the plug-ins'."""
 environment_spec = REGISTRY.get
-"""The environment called ``name`` (``KeyError`` naming the registered ones if there is none)."""
+"""The environment called ``name`` (:class:`~study.errors.UnknownRecord`, a ``KeyError``, naming the registered ones if
+there is none)."""
 
 
 def environments_of(kind: str) -> list[EnvironmentSpec]:

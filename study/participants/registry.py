@@ -8,6 +8,7 @@ The built-in models are registered here; a lab's package adds its own through th
 
 from __future__ import annotations
 
+from study.errors import UnknownRecord
 from study.participants.carrier import CarrierParticipant
 from study.participants.contract import LoggedSpec, ParticipantSpec
 from study.participants.device_alone import DeviceAlone
@@ -55,14 +56,14 @@ def participant_spec(name: str, task: str) -> ParticipantSpec:
 
     Raises
     ------
-    KeyError
+    UnknownRecord
         With the names registered for that task, if there is none of that name.
     """
     try:
         return REGISTRY.get(f"{name}@{task}")
     except KeyError:
         names = sorted(s.name for s in participant_specs() if s.task == task)
-        raise KeyError(f"no participant model {name!r} for task {task} (models: "
+        raise UnknownRecord(f"no participant model {name!r} for task {task} (models: "
                        f"{', '.join(names) or 'none'})") from None
 
 
@@ -101,12 +102,12 @@ def logged_spec(task: str) -> LoggedSpec:
 
     Raises
     ------
-    KeyError
+    UnknownRecord
         Naming the tasks that have one, if ``task`` has none.
     """
     try:
         return LOGGED_REGISTRY.get(task)
     except KeyError:
         tasks = sorted(LOGGED_REGISTRY.all())
-        raise KeyError(f"task {task} has no logged participant model (tasks with one: "
+        raise UnknownRecord(f"task {task} has no logged participant model (tasks with one: "
                        f"{', '.join(tasks) or 'none'})") from None

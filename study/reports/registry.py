@@ -8,7 +8,6 @@ group (:mod:`study.plugins`), each entry point naming a
 
 from __future__ import annotations
 
-from study.errors import StudyError
 from study.plugins import Registry
 from study.reports.contract import ReportSpec
 
@@ -35,14 +34,14 @@ def _declaration_problems(spec: ReportSpec) -> list[str]:
 
 
 REGISTRY: Registry[ReportSpec] = Registry("study.reports", ReportSpec, _builtins, "report",
-                                          check=_declaration_problems, error=StudyError)
+                                          check=_declaration_problems)
 """The report registry."""
 
 
 report_specs = REGISTRY.all
 """Every registered report by name: the built-ins, then the plug-ins'."""
 report_spec = REGISTRY.get
-"""The report called ``name`` (a :class:`~study.errors.StudyError` naming the registered ones
+"""The report called ``name`` (:class:`~study.errors.UnknownRecord` naming the registered ones
 if there is none)."""
 
 

@@ -33,4 +33,5 @@ REGISTRY: Registry[TaskSpec] = Registry("study.tasks", TaskSpec, _builtins, "tas
 task_specs = REGISTRY.all
 """Every registered task by name: the built-ins, then the plug-ins'."""
 task_spec = REGISTRY.get
-"""The task called ``name`` (``KeyError`` naming the registered ones if there is none)."""
+"""The task called ``name`` (:class:`~study.errors.UnknownRecord`, a ``KeyError``, naming the registered ones if
+there is none)."""
