@@ -284,48 +284,47 @@ def _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, arm
                 F[a, r] += F[b, r]
                 N[a, r] += N[b, r] + t1[r]
 
-    # The frame.
+    _frame(R, p, z, support, frame_body, frame_translation, jacobian, frame_position,
+           frame_jacobian)
+
+
+@kernel
+def _frame(R, p, z, support, frame_body, frame_translation, jacobian, position, frame_jacobian):
+    """The frame's world position into ``position`` (3; m) and, if ``jacobian``, its linear
+    Jacobian into ``frame_jacobian`` (3, nb; m/rad; zero for the joints that do not carry it),
+    from the bodies' kinematics ``R``, ``p``, ``z`` (:func:`_kinematics`)."""
     f = frame_body
+    arm = np.empty(3)
+    column = np.empty(3)
     for r in range(3):
-        frame_position[r] = p[f, r] + (R[f, r, 0] * frame_translation[0]
-                                       + R[f, r, 1] * frame_translation[1]
-                                       + R[f, r, 2] * frame_translation[2])
+        position[r] = p[f, r] + (R[f, r, 0] * frame_translation[0]
+                                 + R[f, r, 1] * frame_translation[1]
+                                 + R[f, r, 2] * frame_translation[2])
     if jacobian:
-        for j in range(nb):
+        for j in range(p.shape[0]):
             if support[f, j]:
                 for r in range(3):
-                    arm[r] = frame_position[r] - p[j, r]
-                _cross(z[j], arm, t1)
+                    arm[r] = position[r] - p[j, r]
+                _cross(z[j], arm, column)
                 for r in range(3):
-                    frame_jacobian[r, j] = t1[r]
+                    frame_jacobian[r, j] = column[r]
             else:
                 for r in range(3):
                     frame_jacobian[r, j] = 0.0
 
 
 @kernel
-def _frame_motion(parent, rotation0, translation0, axis, support, frame_body, frame_translation,
-                  theta, theta_d, position, velocity):
-    """The frame's world position (m) and velocity (m/s) at ``(theta, theta_d)``."""
-    nb = parent.shape[0]
-    R = np.empty((nb, 3, 3))
-    p = np.empty((nb, 3))
-    z = np.empty((nb, 3))
-    _kinematics(parent, rotation0, translation0, axis, theta, R, p, z)
-    f = frame_body
-    arm = np.empty(3)
-    col = np.empty(3)
-    for r in range(3):
-        position[r] = p[f, r] + (R[f, r, 0] * frame_translation[0] + R[f, r, 1] * frame_translation[1]
-                                 + R[f, r, 2] * frame_translation[2])
-        velocity[r] = 0.0
-    for j in range(nb):
-        if support[f, j]:
-            for r in range(3):
-                arm[r] = position[r] - p[j, r]
-            _cross(z[j], arm, col)
-            for r in range(3):
-                velocity[r] += col[r] * theta_d[j]
+def _device_to_tree(s, q, qd, i, theta, theta_d):
+    """Arm ``i``'s tree coordinates ``theta = S q`` and ``theta_d = S qd`` (rad, rad/s)."""
+    nb, dof = s.shape
+    for r in range(nb):
+        t = 0.0
+        v = 0.0
+        for k in range(dof):
+            t += s[r, k] * q[i, k]
+            v += s[r, k] * qd[i, k]
+        theta[r] = t
+        theta_d[r] = v
 
 
 @kernel
@@ -353,14 +352,7 @@ def mapped_dynamics(parent, rotation0, translation0, axis, mass, lever, inertia,
     A = np.empty((dof, dof))
     rhs = np.empty(dof)
     for i in arms:
-        for r in range(nb):
-            t = 0.0
-            v = 0.0
-            for k in range(dof):
-                t += s[r, k] * q[i, k]
-                v += s[r, k] * qd[i, k]
-            theta[r] = t
-            theta_d[r] = v
+        _device_to_tree(s, q, qd, i, theta, theta_d)
         _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
                     gravity, support, frame_body, frame_translation, theta, theta_d, push, M,
                     bias, position, J)
@@ -415,20 +407,22 @@ def mapped_handle_motion(parent, rotation0, translation0, axis, support, frame_b
                          frame_translation, q, qd, s, position, velocity):
     """The frame's world position (m) and velocity (m/s) of every arm, ``(n, 3)`` each, at the
     device coordinates ``q``, ``qd`` (``theta = S q``)."""
-    nb, dof = s.shape
+    nb = s.shape[0]
     theta = np.empty(nb)
     theta_d = np.empty(nb)
+    R = np.empty((nb, 3, 3))
+    p = np.empty((nb, 3))
+    z = np.empty((nb, 3))
+    J = np.empty((3, nb))
     for i in range(q.shape[0]):
-        for r in range(nb):
-            t = 0.0
+        _device_to_tree(s, q, qd, i, theta, theta_d)
+        _kinematics(parent, rotation0, translation0, axis, theta, R, p, z)
+        _frame(R, p, z, support, frame_body, frame_translation, True, position[i], J)
+        for r in range(3):
             v = 0.0
-            for k in range(dof):
-                t += s[r, k] * q[i, k]
-                v += s[r, k] * qd[i, k]
-            theta[r] = t
-            theta_d[r] = v
-        _frame_motion(parent, rotation0, translation0, axis, support, frame_body,
-                      frame_translation, theta, theta_d, position[i], velocity[i])
+            for j in range(nb):
+                v += J[r, j] * theta_d[j]
+            velocity[i, r] = v
 
 
 def tree_terms(tree: RigidTree, theta: np.ndarray, theta_d: np.ndarray
