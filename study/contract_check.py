@@ -9,8 +9,9 @@ from typing import Any
 import numpy as np
 
 from study.errors import StudyError
+from study.plugins import resolve
 
-__all__ = ["ContractError", "fail", "same"]
+__all__ = ["ContractError", "fail", "resolved", "same"]
 
 
 class ContractError(StudyError, TypeError):
@@ -21,6 +22,16 @@ def fail(what: str, problems: list[str]) -> None:
     """Raise :class:`ContractError` for ``what`` listing ``problems``, if there are any."""
     if problems:
         raise ContractError(f"{what}:\n" + "\n".join(f"- {p}" for p in problems))
+
+
+def resolved(reference: Any, problems: list[str]) -> Any:
+    """The object of import string ``reference`` (:func:`study.plugins.resolve`), or None with
+    the reason appended to ``problems``."""
+    try:
+        return resolve(reference)
+    except StudyError as exc:
+        problems.append(str(exc))
+        return None
 
 
 def same(a: Any, b: Any) -> bool:

@@ -17,10 +17,8 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel
 
-from study.contract_check import ContractError, fail, same
-from study.environments.contract import EnvironmentSpec
-from study.errors import StudyError
-from study.plugins import resolve
+from study.contract_check import ContractError, fail, resolved, same
+from study.environments.contract import EnvironmentSpec, environment_declaration_problems
 
 __all__ = ["ContractError", "check_environment"]
 
@@ -69,14 +67,9 @@ def check_environment(spec: Any, *, config: BaseModel | None = None) -> list[str
         Listing every problem found.
     """
     what = f"environment {getattr(spec, 'name', spec)!r}"
-    if not isinstance(spec, EnvironmentSpec):
-        fail(what, [f"an environment's record is an EnvironmentSpec, found "
-                    f"{type(spec).__name__}"])
-    problems: list[str] = []
-    try:
-        resolve(spec.implementation)
-    except StudyError as exc:
-        problems.append(str(exc))
+    problems = environment_declaration_problems(spec)
+    fail(what, problems)
+    resolved(spec.implementation, problems)
     if config is None:
         try:
             config = spec.config.model_validate({"type": spec.name})

@@ -14,12 +14,13 @@ and ``trials.csv`` then carry them after the task's (:attr:`EnvironmentSpec.stat
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 from pydantic import BaseModel
 from study.plugins import resolve
 
-__all__ = ["EnvironmentSpec", "ContactEnvironment", "CONTACT_1DOF"]
+__all__ = ["EnvironmentSpec", "ContactEnvironment", "CONTACT_1DOF",
+           "environment_declaration_problems"]
 
 CONTACT_1DOF = "contact_1dof"
 """The environments of a 1-DOF task: a :class:`ContactEnvironment`, asked each controller sample
@@ -75,3 +76,20 @@ class EnvironmentSpec:
         """The environment of one trial (its class imported now)."""
 
         return resolve(self.implementation)(config, period_s)
+
+
+def environment_declaration_problems(spec: Any) -> list[str]:
+    """What is wrong with an environment's record as declared (no import, no run): the registry
+    refuses a plug-in with any of these problems, and
+    :func:`study.environments.check.check_environment` starts from them."""
+    if not isinstance(spec, EnvironmentSpec):
+        return [f"an environment's record is an EnvironmentSpec, found {type(spec).__name__}"]
+    problems = []
+    if not isinstance(spec.implementation, str) or ":" not in spec.implementation:
+        problems.append(f"implementation is not an import string 'module:Class', found "
+                        f"{spec.implementation!r}")
+    field = getattr(spec.config, "model_fields", {}).get("type")
+    if field is None or getattr(field.annotation, "__args__", None) != (spec.name,):
+        problems.append(f"config {getattr(spec.config, '__name__', spec.config)!r} needs a field "
+                        f"type: Literal[{spec.name!r}]")
+    return problems

@@ -8,7 +8,8 @@ their own parameters name.)
 
 from __future__ import annotations
 
-from study.environments.contract import CONTACT_1DOF, EnvironmentSpec
+from study.environments.contract import (CONTACT_1DOF, EnvironmentSpec,
+                                         environment_declaration_problems)
 from study.plugins import Registry
 
 __all__ = ["REGISTRY", "environment_specs", "environment_spec", "environments_of"]
@@ -33,20 +34,8 @@ def _builtins() -> tuple[EnvironmentSpec, ...]:
     )
 
 
-def _problems(spec: EnvironmentSpec) -> list[str]:
-    problems = []
-    if not isinstance(spec.implementation, str) or ":" not in spec.implementation:
-        problems.append(f"implementation is not an import string 'module:Class', found "
-                        f"{spec.implementation!r}")
-    field = getattr(spec.config, "model_fields", {}).get("type")
-    if field is None or getattr(field.annotation, "__args__", None) != (spec.name,):
-        problems.append(f"config {getattr(spec.config, '__name__', spec.config)!r} needs a field "
-                        f"type: Literal[{spec.name!r}]")
-    return problems
-
-
 REGISTRY: Registry[EnvironmentSpec] = Registry("study.environments", EnvironmentSpec, _builtins,
-                                               "environment", check=_problems)
+                                               "environment", check=environment_declaration_problems)
 """The environment registry."""
 
 environment_specs = REGISTRY.all

@@ -18,10 +18,9 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from study.contract_check import ContractError, fail
+from study.contract_check import ContractError, fail, resolved
 from study.errors import StudyError
-from study.plugins import resolve
-from study.reports.contract import Report, ReportSpec
+from study.reports.contract import Report, report_declaration_problems
 
 __all__ = ["ContractError", "check_report"]
 
@@ -57,14 +56,11 @@ def check_report(spec: Any, folder: str | Path) -> list[str]:
         Listing every problem found.
     """
     what = f"report {getattr(spec, 'name', spec)!r}"
-    if not isinstance(spec, ReportSpec):
-        fail(what, [f"a report's record is a ReportSpec, found {type(spec).__name__}"])
-    try:
-        write = resolve(spec.write)
-    except StudyError as exc:
-        fail(what, [str(exc)])
+    problems = report_declaration_problems(spec)
+    fail(what, problems)
+    write = resolved(spec.write, problems)
+    fail(what, problems)
     run = Path(folder)
-    problems: list[str] = []
     with tempfile.TemporaryDirectory() as first, tempfile.TemporaryDirectory() as second:
         try:
             one, before, after = _write(write, run, Path(first), problems)

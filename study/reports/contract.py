@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol, Sequence, runtime_checkable
 
-__all__ = ["Report", "ReportSpec"]
+__all__ = ["Report", "ReportSpec", "report_declaration_problems"]
 
 
 @runtime_checkable
@@ -56,3 +56,14 @@ class ReportSpec:
     studies: tuple[str, ...] = ()
     tasks: tuple[str, ...] = ()
     description: str = ""
+
+
+def report_declaration_problems(spec: Any) -> list[str]:
+    """What is wrong with a report's record as declared (no import, no run): the registry refuses
+    a plug-in with any of these problems, and :func:`study.reports.check.check_report` starts
+    from them."""
+    if not isinstance(spec, ReportSpec):
+        return [f"a report's record is a ReportSpec, found {type(spec).__name__}"]
+    if not isinstance(spec.write, str) or ":" not in spec.write:
+        return [f"write is not an import string 'module:function', found {spec.write!r}"]
+    return []

@@ -9,7 +9,7 @@ group (:mod:`study.plugins`), each entry point naming a
 from __future__ import annotations
 
 from study.plugins import Registry
-from study.reports.contract import ReportSpec
+from study.reports.contract import ReportSpec, report_declaration_problems
 
 __all__ = ["GENERIC", "REGISTRY", "report_specs", "report_spec", "report_for"]
 
@@ -27,14 +27,8 @@ def _builtins() -> tuple[ReportSpec, ...]:
     return GENERIC, FRICTION, POSTURE, TRANSPARENCY
 
 
-def _declaration_problems(spec: ReportSpec) -> list[str]:
-    if not isinstance(spec.write, str) or ":" not in spec.write:
-        return [f"write is not an import string 'module:function', found {spec.write!r}"]
-    return []
-
-
 REGISTRY: Registry[ReportSpec] = Registry("study.reports", ReportSpec, _builtins, "report",
-                                          check=_declaration_problems)
+                                          check=report_declaration_problems)
 """The report registry."""
 
 
