@@ -47,35 +47,16 @@ class TrialResult(NamedTuple):
         """``record`` with the participant's ``ratings``."""
         return cls(record, dict(ratings))
 
-    @property
-    def status(self) -> str:
-        """The record's status: ``ok``, ``unstable`` or ``time_limit``."""
-        return self.record.status
-
-    @property
-    def period_ns(self) -> int:
-        """Controller period, ns."""
-        return self.record.period_ns
-
-    @property
-    def samples(self) -> dict[str, np.ndarray]:
-        """One array per state field of the task, one value per controller sample."""
-        return self.record.samples
-
-    @property
-    def measures(self) -> dict[str, float]:
-        """Summary measures of the trial, in the task's order."""
-        return self.record.measures
-
-    @property
-    def n_samples(self) -> int:
-        """Number of controller samples."""
-        return self.record.n_samples
-
-    @property
-    def duration_s(self) -> float:
-        """Simulated duration, s."""
-        return self.record.duration_s
+    # the record's fields and properties, read through (documented on TrialRecord)
+    status = property(lambda self: self.record.status, doc="The record's status.")
+    period_ns = property(lambda self: self.record.period_ns,
+                         doc="The record's controller period, ns.")
+    samples = property(lambda self: self.record.samples, doc="The record's samples.")
+    measures = property(lambda self: self.record.measures, doc="The record's measures.")
+    n_samples = property(lambda self: self.record.n_samples,
+                         doc="The record's number of controller samples.")
+    duration_s = property(lambda self: self.record.duration_s,
+                          doc="The record's simulated duration, s.")
 
 
 def answer_trial(participant: Any, questions: Sequence[Any], kind: str, record: TrialRecord,
