@@ -33,6 +33,15 @@ def _protocol_options(p: argparse.ArgumentParser) -> None:
                    help="set a trial parameter, e.g. --set environment.damping=2 (repeatable)")
 
 
+def _long_table_options(p: argparse.ArgumentParser) -> None:
+    """The table and its columns, as ``anova`` and ``posthoc`` read a long-format table."""
+    p.add_argument("table", help="CSV file, one row per observation")
+    p.add_argument("--dv", required=True, help="dependent variable column")
+    p.add_argument("--within", required=True, nargs="+", metavar="FACTOR",
+                   help="within-subject factor columns")
+    p.add_argument("--subject", required=True, help="subject column")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``study``."""
     parser = argparse.ArgumentParser(prog="study", description="Pilot haptics user studies in "
@@ -69,11 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
     p = sub.add_parser("anova", help="repeated-measures ANOVA of a long-format table")
-    p.add_argument("table", help="CSV file, one row per observation")
-    p.add_argument("--dv", required=True, help="dependent variable column")
-    p.add_argument("--within", required=True, nargs="+", metavar="FACTOR",
-                   help="within-subject factor columns")
-    p.add_argument("--subject", required=True, help="subject column")
+    _long_table_options(p)
     p.add_argument("--aggregate", choices=["mean"], help="combine replicates per cell")
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
@@ -81,11 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="leave out subjects lacking a cell (with a warning) instead of failing")
 
     p = sub.add_parser("posthoc", help="pairwise paired comparisons / simple effects of a long table")
-    p.add_argument("table", help="CSV file, one row per observation")
-    p.add_argument("--dv", required=True, help="dependent variable column")
-    p.add_argument("--within", required=True, nargs="+", metavar="FACTOR",
-                   help="within-subject factor columns")
-    p.add_argument("--subject", required=True, help="subject column")
+    _long_table_options(p)
     p.add_argument("--factor", required=True, help="factor whose levels are compared")
     p.add_argument("--by", nargs="+", metavar="FACTOR", help="compare within each level of these")
     p.add_argument("--adjust", choices=["holm", "bonferroni", "none"], default="holm",
@@ -279,7 +280,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def _print_anova(results, as_json: bool, single: bool) -> None:
-    from study.stats import anova_table
+    from study.stats.tables import anova_table
 
     if as_json:
         payload = results[0].to_dict() if single else [r.to_dict() for r in results]
@@ -320,7 +321,7 @@ def _read_csv(path: str):
 
 
 def _cmd_anova(args: argparse.Namespace) -> int:
-    from study.stats import rm_anova
+    from study.stats.anova_frame import rm_anova
 
     data = _read_csv(args.table)
     try:

@@ -48,6 +48,8 @@ from study.errors import LogError
 from study.participants.carrier import SET_DOWN_WARP, crossing_time, held_fraction
 from study.participants.fitting import Estimate, FitContext, PersonFit, geometric_mean
 from study.participants.minimum_jerk import minimum_jerk_profile
+from study.stats.ordinal_fit import fit_cumulative_probit
+from study.stats.regression import clustered_se
 
 __all__ = ["fit_person"]
 
@@ -175,8 +177,6 @@ def _fit_real(trial: Any, geometry: dict) -> tuple[float, float]:
 
 
 def _motor(trials: Sequence, geometry: dict) -> tuple[dict[str, Estimate], list[str]]:
-    from study.stats.regression import clustered_se
-
     notes: list[str] = []
     ok = [t for t in trials if t.status == "ok" and t.velocity_m_s is not None
           and t.force_n is not None and t.time_s.size > 20]
@@ -229,8 +229,6 @@ def _motor(trials: Sequence, geometry: dict) -> tuple[dict[str, Estimate], list[
 
 def _answers(trials: Sequence, context: FitContext
              ) -> tuple[dict[str, Estimate], dict[str, Estimate], dict[str, float], list[str]]:
-    from study.stats.ordinal_fit import fit_cumulative_probit
-
     traits: dict[str, Estimate] = {}
     biases: dict[str, Estimate] = {}
     held: dict[str, float] = {}

@@ -10,16 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from study.stats.ordinal_fit import even_cutpoints  # the scale the fits assume
+
 __all__ = ["even_cutpoints", "category_probabilities", "draw_rating", "draw_ratings"]
-
-
-def even_cutpoints(n_points: int) -> np.ndarray:
-    """Cut-points one latent unit apart, centred on 0, for an ``n_points`` scale.
-
-    For 7 points: ``[-2.5, -1.5, -0.5, 0.5, 1.5, 2.5]``; a neutral judgement (``eta = 0``)
-    then lands on the middle category with probability 0.38.
-    """
-    return np.arange(1, n_points) - n_points / 2.0
 
 
 def category_probabilities(eta: float, cutpoints: np.ndarray) -> np.ndarray:

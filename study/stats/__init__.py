@@ -1,48 +1,13 @@
 """Statistics of within-subject studies: repeated-measures ANOVA with sphericity corrections
 and effect sizes, post-hoc comparisons, publication tables and power analysis.
 
+Importing the package loads none of its modules: each name is imported when first used (a
+participant model uses :mod:`study.stats.ordinal_fit` without pandas or statsmodels).
 Nothing here writes files or prints: the tables and figures of a run folder are written by
 :mod:`study.reports`.
 """
 
-from study.stats.anova import (
-    AnovaArrays,
-    AnovaResult,
-    Effect,
-    contrast_scores,
-    effect_contrast,
-    effect_terms,
-    helmert_contrast,
-    rm_anova_cells,
-)
-from study.stats.anova_frame import AGGREGATES, rm_anova
-from study.stats.posthoc import (
-    ADJUSTMENTS,
-    COMPARISON_COLUMNS,
-    SIMPLE_EFFECT_COLUMNS,
-    PosthocResult,
-    pairwise,
-    posthoc_table,
-    simple_effects_table,
-)
-from study.stats.power import (
-    CORRECTIONS,
-    TARGET_POWER,
-    PowerRecord,
-    PowerResult,
-    analytic_power,
-    design_power,
-    format_design,
-    parse_design,
-    power_table,
-)
-from study.stats.publish import (
-    publication_table,
-    to_csv,
-    to_latex,
-    to_markdown,
-)
-from study.stats.tables import ALPHA, ANOVA_COLUMNS, SPHERICITY_COLUMNS, anova_table, format_p
+from study.lazy import lazy_exports
 
 __all__ = [
     "AGGREGATES",
@@ -81,3 +46,41 @@ __all__ = [
     "to_latex",
     "to_markdown",
 ]
+
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "AGGREGATES": "study.stats.anova_frame",
+    "ALPHA": "study.stats.tables",
+    "ANOVA_COLUMNS": "study.stats.tables",
+    "AnovaArrays": "study.stats.anova",
+    "AnovaResult": "study.stats.anova",
+    "Effect": "study.stats.anova",
+    "SPHERICITY_COLUMNS": "study.stats.tables",
+    "anova_table": "study.stats.tables",
+    "contrast_scores": "study.stats.anova",
+    "effect_contrast": "study.stats.anova",
+    "effect_terms": "study.stats.anova",
+    "format_p": "study.stats.tables",
+    "helmert_contrast": "study.stats.anova",
+    "rm_anova": "study.stats.anova_frame",
+    "rm_anova_cells": "study.stats.anova",
+    "ADJUSTMENTS": "study.stats.posthoc",
+    "COMPARISON_COLUMNS": "study.stats.posthoc",
+    "SIMPLE_EFFECT_COLUMNS": "study.stats.posthoc",
+    "PosthocResult": "study.stats.posthoc",
+    "pairwise": "study.stats.posthoc",
+    "posthoc_table": "study.stats.posthoc",
+    "simple_effects_table": "study.stats.posthoc",
+    "CORRECTIONS": "study.stats.power",
+    "TARGET_POWER": "study.stats.power",
+    "PowerRecord": "study.stats.power",
+    "PowerResult": "study.stats.power",
+    "analytic_power": "study.stats.power",
+    "design_power": "study.stats.power",
+    "format_design": "study.stats.power",
+    "parse_design": "study.stats.power",
+    "power_table": "study.stats.power",
+    "publication_table": "study.stats.publish",
+    "to_csv": "study.stats.publish",
+    "to_latex": "study.stats.publish",
+    "to_markdown": "study.stats.publish",
+})

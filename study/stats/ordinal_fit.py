@@ -2,7 +2,7 @@
 
 The simulated participants answer through ``y* = a + b x + s e`` (``e ~ N(0, 1)``), the answer
 the category of ``y*`` between cut-points one latent unit apart
-(:func:`study.participants.ordinal.even_cutpoints`). With the cut-points known, the latent scale
+(:func:`even_cutpoints`, through which the participant models answer). With the cut-points known, the latent scale
 is fixed, so offset ``a``, slope ``b`` and noise ``s`` are all identified (a free-threshold model
 such as statsmodels' ``OrderedModel`` identifies only ``b / s`` and ``(c_j - a) / s``, and cannot
 place a threshold between categories nobody chose, as happens with a few trials per
@@ -22,7 +22,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ProbitFit", "fit_cumulative_probit"]
+__all__ = ["ProbitFit", "even_cutpoints", "fit_cumulative_probit"]
+
+
+def even_cutpoints(n_points: int) -> np.ndarray:
+    """Cut-points one latent unit apart, centred on 0, for an ``n_points`` scale.
+
+    For 7 points: ``[-2.5, -1.5, -0.5, 0.5, 1.5, 2.5]``; a neutral judgement (``eta = 0``)
+    then lands on the middle category with probability 0.38.
+    """
+    return np.arange(1, n_points) - n_points / 2.0
 
 
 @dataclass(frozen=True)
@@ -121,11 +130,7 @@ def fit_cumulative_probit(answers: np.ndarray, x: np.ndarray, scale: tuple[int, 
         raise ValueError(f"{y.size} answers are too few to fit")
     if ((y < lo) | (y > hi) | (y != np.round(y))).any():
         raise ValueError(f"answers must be whole numbers in [{lo}, {hi}]")
-    # the cut-points the rating models answer through, one latent unit apart and centred
-    # (study.participants.ordinal.even_cutpoints; written out here so that the statistics do not
-    # depend on the participant models; tests/logs/test_fitting.py draws answers through it)
-    n_points = hi - lo + 1
-    cut = np.concatenate(([-np.inf], np.arange(1, n_points) - n_points / 2.0, [np.inf]))
+    cut = np.concatenate(([-np.inf], even_cutpoints(hi - lo + 1), [np.inf]))
     k = (y - lo).astype(int)
     lower, upper = cut[k], cut[k + 1]
     spread = float(np.std(x))
