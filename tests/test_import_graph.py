@@ -219,13 +219,19 @@ def test_imports_inside_functions_keep_the_importer_light():
     memo: dict[str, frozenset[str]] = {}
 
     def heavy(name: str) -> frozenset[str]:
+        # Importing a module runs its packages' __init__ too, and a package may import its own
+        # modules: a cycle once packages count. So walk everything the import reaches, the same
+        # set whatever order the walk takes (a guarded recursion's answer hung on set order).
         if name not in memo:
-            memo[name] = frozenset()  # (no cycle at the top level: a guard, not a result)
-            found = {library for library in theirs[name] if _library(library)}
-            for target in ours[name] | set(packages(name)):
-                if target != name:
-                    found |= heavy(target)
-            memo[name] = frozenset(found)
+            reached, todo = set(), [name]
+            while todo:
+                module = todo.pop()
+                if module not in reached:
+                    reached.add(module)
+                    todo.extend(ours[module] | set(packages(module)))
+            memo[name] = frozenset(
+                library for module in reached for library in theirs[module] if _library(library)
+            )
         return memo[name]
 
     needless = []
