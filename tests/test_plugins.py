@@ -1,5 +1,5 @@
 """A lab's plug-in package (``tests/plugins/toy_lab``: a task with its participant model, a
-controller stage and a report) installed into a folder of its own and used through the
+controller stage, an environment, a report and an analysis method) installed into a folder of its own and used through the
 entry points alone: ``study validate``, ``run``, ``analyze`` and ``report`` in a fresh process,
 and the contract checkers over every registered plug-in."""
 
@@ -68,6 +68,8 @@ def test_toy_study_runs_through_the_command_line(plugin_env, tmp_path) -> None:
     assert origins[("participant", "synthetic@toy_reach")] == "toy-lab"
     assert origins[("task", "wall_reach")] == "study"
     assert origins[("environment", "toy_cushion")] == "toy-lab"
+    assert origins[("analysis method", "friedman")] == "toy-lab"
+    assert origins[("analysis method", "rm_anova")] == "study"
     done = checked
     assert done.returncode == 0, done.stderr
     assert "task toy_reach: ok (declarations, imports, short trial, determinism, answers)" in \
@@ -83,6 +85,25 @@ def test_toy_study_runs_through_the_command_line(plugin_env, tmp_path) -> None:
     assert [a["dv"] for a in analyses] == ["precision", "final_error_m"]
     effect = analyses[1]["effects"][0]
     assert (effect["effect"], effect["df1"], effect["df2"]) == ("spring", 1, 3)
+    # the lab's method, listed after rm_anova in analysis.methods, is nested under its name;
+    # its statistic against scipy's Friedman test of the same cell means
+    from scipy import stats
+
+    trials = list(csv.DictReader((out / "trials.csv").open()))
+    for item in analyses:
+        dv = item["dv"]
+        means = {}
+        for row in trials:
+            means.setdefault(row["participant"], {}).setdefault(row["spring"], []).append(
+                float(row[dv]))
+        soft, stiff = ([sum(cells[lv]) / len(cells[lv]) for cells in means.values()]
+                       for lv in ("soft", "stiff"))
+        (friedman,) = item["friedman"]
+        assert (friedman["n"], friedman["k"]) == (4, 2)
+        # (two levels: scipy's friedmanchisquare needs three, so the sign test it reduces to)
+        signs = [a > b for a, b in zip(soft, stiff) if a != b]
+        expected = (2 * sum(signs) - len(signs)) ** 2 / len(signs) if signs else 0.0
+        assert friedman["chi2"] == pytest.approx(expected, rel=1e-12, abs=1e-12)
     done = reported
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["report"] == "toy"
@@ -121,10 +142,13 @@ from study.control.check import check_stage
 from study.participants.check import check_participant
 from study.tasks.check import check_task
 from study.tasks.registry import task_specs
+from study.stats.check import check_analysis
+from study.stats.registry import analysis_spec
 toy = task_specs()["toy_reach"]
 protocol = load_protocol("{toy}/toy_reach.yaml")
 print("task", check_task(toy, params=protocol.trial_params(protocol.conditions[1])))
 print("stage", check_stage(stage_specs()["toy_constant_force"]))
+print("analysis", check_analysis(analysis_spec("friedman")))
 for spec in participant_specs():
     if spec.task == "toy_reach":
         print("participant", check_participant(spec))
@@ -134,6 +158,8 @@ for spec in participant_specs():
     assert done.returncode == 0, done.stderr
     assert "task ['declarations', 'imports', 'short trial', 'determinism', 'answers']" in done.stdout
     assert "stage ['declarations', 'imports', 'ticks', 'determinism']" in done.stdout
+    assert ("analysis ['declarations', 'imports', 'options', 'runs', 'warnings', 'determinism', "
+            "'json', 'terminal', 'markdown']") in done.stdout
     assert "participant ['declarations', 'draw', 'determinism']" in done.stdout
 
 

@@ -101,12 +101,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--allow-incomplete", action="store_true",
                    help="analyse an unfinished run (the output says so)")
     p.add_argument("--posthoc", action="store_true",
-                   help="follow up significant effects (pairwise comparisons, simple effects)")
+                   help="follow up significant effects (pairwise comparisons, simple effects) "
+                        "if the protocol's analysis.methods does not")
     p.add_argument("--plots", action="store_true",
-                   help="write DIR/anova_table.{md,tex,csv} and figures in DIR/figures/")
+                   help="write each method's tables and figures into DIR (the ANOVA's "
+                        "DIR/anova_table.{md,tex,csv} and DIR/figures/)")
     p.add_argument("--svg", action="store_true", help="with --plots, also write SVG figures")
-    p.add_argument("--correction", choices=["none", "gg", "hf"], default="none",
-                   help="sphericity correction of the p-values in tables and figures")
+    p.add_argument("--correction", choices=["none", "gg", "hf"], default=None,
+                   help="sphericity correction of the ANOVA's p-values in tables and figures "
+                        "(default: the protocol's rm_anova option, else none)")
 
     p = sub.add_parser("power", help="power per effect and sample size, from a design or a "
                                      "protocol's digital twin")
@@ -351,32 +354,24 @@ def _cmd_posthoc(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    from study.run.analysis import analyze_run, posthoc_run
+    from study.run.analysis import run_analysis, terminal_view, write_analysis_files
 
     folder = Path(args.folder)
-    results = analyze_run(folder, drop_incomplete=args.drop_incomplete,
-                          allow_incomplete=args.allow_incomplete)
-    _warn(results)
-    followups = posthoc_run(folder, results) if args.posthoc else []
+    analysis = run_analysis(
+        folder, extra=("posthoc",) if args.posthoc else (),
+        options={"rm_anova": {"correction": args.correction}} if args.correction else None,
+        drop_incomplete=args.drop_incomplete, allow_incomplete=args.allow_incomplete)
+    _warn(analysis.every_result())
     if args.json:
-        payload = [r.to_dict() for r in results]
-        if args.posthoc:
-            for item, r in zip(payload, results):
-                item["posthoc"] = [f.to_dict() for f in followups if f.dv == r.dv]
-        print(json.dumps(payload, indent=2))
+        print(json.dumps(analysis.to_json(), indent=2))
     else:
-        _print_anova(results, False, single=False)
-        _print_posthoc(followups)
+        for renderable in terminal_view(analysis):
+            _out.print(renderable)
     if args.plots:
-        from study.reports.figures import plot_run
-        from study.reports.tables import write_tables
-
-        formats = ("png", "svg") if args.svg else ("png",)
-        written = write_tables(results, folder, correction=args.correction)
-        written += plot_run(folder, results, folder / "figures", formats,
-                            correction=args.correction)
-        _err.print(f"wrote {len(written)} files: {folder / 'anova_table.md'}, "
-                   f"{folder / 'figures'}/ ...", markup=False)
+        written = write_analysis_files(analysis, folder, ("png", "svg") if args.svg else ("png",))
+        places = [str(p) for p in written if p.parent == folder][:1]
+        places += [f"{d}/" for d in dict.fromkeys(p.parent for p in written) if d != folder]
+        _err.print(f"wrote {len(written)} files: {', '.join(places)} ...", markup=False)
     return 0
 
 
@@ -455,12 +450,13 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
     from study.participants.registry import LOGGED_REGISTRY as LOGGED
     from study.participants.registry import REGISTRY as PARTICIPANTS
     from study.reports.registry import REGISTRY as REPORTS
+    from study.stats.registry import REGISTRY as ANALYSES
     from study.tasks.registry import REGISTRY as TASKS
 
     rows = []
     for kind, registry in (("task", TASKS), ("stage", STAGES), ("participant", PARTICIPANTS),
                            ("logged participant", LOGGED), ("environment", ENVIRONMENTS),
-                           ("report", REPORTS)):
+                           ("report", REPORTS), ("analysis method", ANALYSES)):
         for name, spec in registry.all().items():
             rows.append({"kind": kind, "name": name, "package": registry.origin(name),
                          "description": spec.description})
@@ -481,6 +477,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from study.control.registry import stage_spec
     from study.environments.check import check_environment
     from study.participants.check import check_participant
+    from study.stats.check import check_analysis
+    from study.stats.registry import analysis_spec
     from study.tasks.check import check_task
 
     protocol, _ = _load(args)
@@ -499,6 +497,10 @@ def _cmd_check(args: argparse.Namespace) -> int:
     if environment is not None:
         checks.append((f"environment {environment.name}",
                        lambda: check_environment(environment, config=params.environment)))
+    if protocol.spec.analysis is not None:
+        for name, _ in protocol.spec.analysis.selected():
+            checks.append((f"analysis method {name}",
+                           lambda name=name: check_analysis(analysis_spec(name))))
     for what, check in checks:
         _out.print(f"{what}: ok ({', '.join(check())})", markup=False)
     return 0

@@ -20,18 +20,21 @@ import pydantic
 from pydantic import BaseModel, TypeAdapter
 
 from study.devices.models import device_model_dirs, find_device_model
-from study.errors import ProtocolError
+from study.errors import ProtocolError, UnknownRecord
 from study.files import file_sha256
 from study.param_paths import as_tree, get_path, parse_path, with_values
 from study.participants.contract import Question
 from study.participants.population import TraitDistribution, range_problem
 from study.participants.registry import participant_spec, participant_specs
 from study.protocol.cast import load_cast
-from study.protocol.model import NAME_PATTERN, RESERVED_COLUMNS, ExplicitCondition, ProtocolSpec
+from study.plugins import resolve
+from study.protocol.model import (NAME_PATTERN, RESERVED_COLUMNS, AnalysisSection,
+                                  ExplicitCondition, ProtocolSpec)
 from study.protocol.schedule import Condition
 from study.protocol.validated import Protocol
 from study.protocol.yaml_source import SourceMap, dotted, load_yaml, plain_number, safe_load
 from study.quantities import KeyProblem
+from study.stats.registry import analysis_spec
 from study.tasks.contract import PARAMETER_SECTIONS, TaskSpec, measures_of
 from study.tasks.registry import task_specs
 
@@ -620,6 +623,7 @@ def _check_analysis(spec: ProtocolSpec, conditions: list[Condition], source: Sou
                                                         f"(factors: {', '.join(spec.factors)})")
     if len(set(analysis.within)) != len(analysis.within):
         raise source.error("analysis.within", "a factor is listed twice")
+    _check_methods(analysis, source)
     present = {tuple(c.level(f) for f in analysis.within) for c in conditions}
     needed = itertools.product(*(list(spec.factors[f].levels) for f in analysis.within))
     for cell in needed:
@@ -628,3 +632,35 @@ def _check_analysis(spec: ProtocolSpec, conditions: list[Condition], source: Sou
             raise source.error("analysis.within", f"the conditions never run the cell {shown}; a "
                                                   "repeated-measures ANOVA needs every cell of "
                                                   "its within factors")
+
+
+def _check_methods(analysis: AnalysisSection, source: SourceMap) -> None:
+    """Each listed method is registered, listed once, after the methods it reads, with options
+    its options model accepts."""
+    for i, item in enumerate(analysis.methods):
+        if isinstance(item, dict) and len(item) != 1:
+            raise source.error(f"analysis.methods[{i}]", "a method with options is one key, its "
+                               f"name ({{posthoc: {{adjust: holm}}}}), found {list(item)}")
+    listed: list[str] = []
+    for i, (name, options) in enumerate(analysis.selected()):
+        where = f"analysis.methods[{i}]"
+        try:
+            method = analysis_spec(name)
+        except UnknownRecord as exc:
+            raise source.error(where, str(exc)) from None
+        if name in listed:
+            raise source.error(where, f"{name} is listed twice")
+        missing = [m for m in method.after if m not in listed]
+        if missing:
+            raise source.error(where, f"{name} reads the results of {', '.join(missing)}: "
+                                      "list it before")
+        listed.append(name)
+        model = resolve(method.options) if method.options is not None else None
+        if model is None:
+            if options:
+                raise source.error(f"{where}.{name}", f"{name} takes no options")
+            continue
+        try:
+            model.model_validate(options)
+        except pydantic.ValidationError as exc:
+            raise _pydantic_error(exc, source, ("analysis", "methods", i, name), model) from None

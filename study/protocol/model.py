@@ -14,6 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictInt, field_validator
 
 from study.participants.population import TraitDistribution
 from study.people_logs.config import LoggedParticipants
+from study.stats.registry import DEFAULT_METHODS
 from study.tasks.contract import RESERVED_COLUMNS
 
 __all__ = [
@@ -156,13 +157,31 @@ class TrialSection(_Strict):
 
 
 class AnalysisSection(_Strict):
-    """The repeated-measures ANOVA ``study analyze`` runs on ``trials.csv``."""
+    """The analysis ``study analyze`` and the reports run on ``trials.csv``: its variables,
+    its factors and its methods (:mod:`study.stats.registry`)."""
 
     dvs: list[str] = Field(min_length=1, description="Dependent variables: questions or "
                                                      "summary measures.")
     within: list[str] = Field(min_length=1, description="Within-participant factors.")
     aggregate: Literal["mean"] | None = Field("mean", description="How replicates per cell are "
                                                                   "combined.")
+    methods: list[str | dict[str, dict[str, Any]]] = Field(
+        default_factory=lambda: list(DEFAULT_METHODS), min_length=1,
+        description="Analysis methods in order, each a registered method's name or {name: "
+                    "{option: value}}: rm_anova (default), posthoc (after rm_anova), or a "
+                    "plug-in's.")
+
+    def selected(self) -> list[tuple[str, dict[str, Any]]]:
+        """Each listed method's name and options (empty when given by name alone; the loader
+        refuses an item of other than one key)."""
+        out = []
+        for item in self.methods:
+            if isinstance(item, str):
+                out.append((item, {}))
+            else:
+                for name, options in item.items():
+                    out.append((name, dict(options)))
+        return out
 
 
 class ProtocolSpec(_Strict):

@@ -1,8 +1,9 @@
-"""The report of any run: its design, what ran, which trials diverged, the protocol's ANOVA
-tables and their figures.
+"""The report of any run: its design, what ran, which trials diverged, and the protocol's
+analysis (each method's tables and figures: the ANOVA's by default).
 
-Written into the run folder as ``report.md`` (with ``anova_table.{md,tex,csv}`` and
-``figures/`` when the protocol has an analysis section); printed as rich tables.
+Written into the run folder as ``report.md`` (with each method's files, the ANOVA's
+``anova_table.{md,tex,csv}`` and ``figures/``, when the protocol has an analysis section);
+printed as rich tables.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from study.errors import RunFolderError
 from study.protocol.load import load_spec
 from study.protocol.model import ProtocolSpec
 from study.run.folder import PROTOCOL_FILE, load_trials
+from study.stats.contract import Analysis
 
 __all__ = ["GenericReport", "build_generic_report", "write_generic_report", "REPORT_FILE"]
 
@@ -40,8 +42,8 @@ class GenericReport:
         Its protocol (``protocol.yaml``).
     trials : pandas.DataFrame
         Every row of ``trials.csv`` (reference trials included).
-    results : tuple of AnovaResult
-        The protocol's analysis (none without an analysis section).
+    analysis : Analysis
+        The protocol's analysis, method by method (none without an analysis section).
     files : tuple of pathlib.Path
         The files written (none before :func:`write_generic_report`).
     """
@@ -49,8 +51,13 @@ class GenericReport:
     folder: Path
     spec: ProtocolSpec
     trials: pd.DataFrame
-    results: tuple[Any, ...]
+    analysis: Analysis = field(default_factory=lambda: Analysis(()))
     files: tuple[Path, ...] = field(default=())
+
+    @property
+    def results(self) -> tuple[Any, ...]:
+        """Every result of the analysis, method after method (their warnings are the run's)."""
+        return self.analysis.every_result()
 
     def status_counts(self) -> dict[str, int]:
         """Trials per status (``ok``, ``unstable``, ``time_limit``, ...), in order of first
@@ -106,16 +113,17 @@ class GenericReport:
             parts.append(Text("unstable: " + ", ".join(
                 f"{r.participant} trial {r.trial} ({r.condition})"
                 for r in unstable.itertuples())))
-        if self.results:
-            from study.stats.tables import anova_table
+        if self.analysis.methods:
+            from study.run.analysis import terminal_view
 
-            parts += [anova_table(r) for r in self.results]
+            parts += terminal_view(self.analysis)
         else:
             parts.append(Text("no analysis section: no ANOVA"))
         return Group(*parts)
 
-    def to_markdown(self, tables: str | None, figures: Sequence[str]) -> str:
-        """``report.md``: design, counts, unstable trials, the ANOVA table and figure links."""
+    def to_markdown(self, sections: Sequence[tuple[str, str]], figures: Sequence[str]) -> str:
+        """``report.md``: design, counts, unstable trials, the analysis methods' sections
+        (title, Markdown body) and figure links."""
         design = self.design()
         lines = [f"# {design['study']}", "",
                  f"Task `{design['task']}`, {design['participants']} participants, "
@@ -131,8 +139,8 @@ class GenericReport:
         lines += ["", f"Diverged (unstable) trials: {len(unstable)}."]
         lines += [f"- {r.participant}, trial {r.trial} ({r.condition})"
                   for r in unstable.itertuples()]
-        if tables is not None:
-            lines += ["", "## Repeated-measures ANOVA", "", tables.rstrip()]
+        for title, body in sections:
+            lines += ["", f"## {title}", "", body.rstrip()]
         if figures:
             lines += ["", "## Figures", ""] + [f"![{Path(f).stem}]({f})" for f in figures]
         return "\n".join(lines) + "\n"
@@ -142,7 +150,7 @@ class GenericReport:
         return {"report": "generic", "design": self.design(), "status": self.status_counts(),
                 "unstable": self.unstable().to_dict(orient="records"),
                 "verdicts": self.verdicts(),
-                "anova": [r.to_dict() for r in self.results],
+                "anova": self.analysis.to_json(),
                 "files": [str(f) for f in self.files]}
 
 
@@ -156,7 +164,7 @@ def build_generic_report(folder: Path) -> GenericReport:
     DataError
         As for :func:`study.run.analysis.analyze_run`.
     """
-    from study.run.analysis import analyze_run
+    from study.run.analysis import run_analysis
 
     folder = Path(folder)
     protocol_file = folder / PROTOCOL_FILE
@@ -164,30 +172,24 @@ def build_generic_report(folder: Path) -> GenericReport:
         raise RunFolderError(f"{folder}: no {PROTOCOL_FILE} (is it a run folder?)")
     spec, _ = load_spec(protocol_file)
     trials = load_trials(folder, kinds=None)
-    # the generic report describes any run, an unfinished one too (its ANOVA warns of it)
-    results = (tuple(analyze_run(folder, allow_incomplete=True)) if spec.analysis is not None
-               else ())
-    return GenericReport(folder, spec, trials, results)
+    # the generic report describes any run, an unfinished one too (its analysis warns of it)
+    analysis = (run_analysis(folder, allow_incomplete=True) if spec.analysis is not None
+                else Analysis(()))
+    return GenericReport(folder, spec, trials, analysis)
 
 
 def write_generic_report(folder: Path) -> GenericReport:
-    """Build the report and write ``report.md`` (and the ANOVA tables and figures) into the run
-    folder; existing files of the same names are overwritten."""
-    from study.reports.figures import plot_run
-    from study.reports.tables import write_tables
-    from study.stats.publish import publication_table, to_markdown
+    """Build the report and write ``report.md`` (and the analysis methods' tables and figures)
+    into the run folder; existing files of the same names are overwritten."""
+    from study.run.analysis import markdown_sections, write_analysis_files
 
     report = build_generic_report(folder)
     folder = report.folder
-    written: list[Path] = []
-    tables = None
-    figures: list[Path] = []
-    if report.results:
-        tables = to_markdown(publication_table(report.results))
-        written += write_tables(report.results, folder)
-        figures = plot_run(folder, report.results, folder / "figures")
+    written = write_analysis_files(report.analysis, folder)
+    figures = [p for p in written if p.suffix in (".png", ".svg")]
     markdown = folder / REPORT_FILE
-    markdown.write_text(report.to_markdown(tables, [str(p.relative_to(folder)) for p in figures]),
+    markdown.write_text(report.to_markdown(markdown_sections(report.analysis),
+                                           [str(p.relative_to(folder)) for p in figures]),
                         encoding="utf-8", newline="\n")
-    return GenericReport(folder, report.spec, report.trials, report.results,
-                         (markdown, *written, *figures))
+    return GenericReport(folder, report.spec, report.trials, report.analysis,
+                         (markdown, *written))

@@ -1,4 +1,5 @@
-"""The analysis a protocol asks for, run on a run folder's ``trials.csv``."""
+"""The analysis a protocol asks for, run on a run folder's ``trials.csv``: the methods of its
+``analysis`` section (:mod:`study.stats.registry`) in order."""
 
 from __future__ import annotations
 
@@ -10,16 +11,21 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import pydantic
 
-from study.errors import DataError, RunFolderError
+from study.errors import DataError, RunFolderError, StudyError
+from study.plugins import resolve
 from study.protocol.load import load_spec
 from study.run.folder import MANIFEST_FILE, PROTOCOL_FILE, TRIALS_FILE, load_trials
 from study.stats.anova import AnovaResult
-from study.stats.anova_frame import rm_anova
-from study.stats.posthoc import PosthocResult, pairwise
+from study.stats.contract import Analysis, AnalysisInput, AnalysisSpec
+from study.stats.methods import run_posthoc
+from study.stats.options import PosthocOptions
+from study.stats.posthoc import PosthocResult
+from study.stats.registry import analysis_spec
 
-__all__ = ["analyze_run", "posthoc_run", "analysed_values", "cell_means", "check_trials",
-           "unfinished"]
+__all__ = ["run_analysis", "analyze_run", "posthoc_run", "terminal_view", "write_analysis_files",
+           "markdown_sections", "analysed_values", "cell_means", "check_trials", "unfinished"]
 
 
 def analysed_values(trials: pd.DataFrame, dv: str) -> pd.Series:
@@ -91,7 +97,7 @@ def _analysis(folder: Path, allow_incomplete: bool = False):
     trials = load_trials(folder)
     for factor in spec.analysis.within:
         trials[factor] = trials[factor].astype(str)
-    return spec.analysis, trials, incomplete
+    return spec, trials, incomplete
 
 
 def unfinished(folder: Path, rows: int) -> str | None:
@@ -151,17 +157,21 @@ def check_trials(folder: Path, spec: Any, trials: pd.DataFrame) -> None:
                                 f"{where}")
 
 
-def _dv_table(folder: Path, trials: pd.DataFrame, dv: str, within: list[str]) -> pd.DataFrame:
-    if dv not in trials.columns:
-        raise DataError(f"{folder / TRIALS_FILE}: no column {dv!r}")
+def _dv_table(folder: Path, trials: pd.DataFrame, dvs: Sequence[str],
+              within: list[str]) -> pd.DataFrame:
     data = trials[["participant", *within]].copy()
-    data[dv] = analysed_values(trials, dv)
+    for dv in dvs:
+        if dv not in trials.columns:
+            raise DataError(f"{folder / TRIALS_FILE}: no column {dv!r}")
+        data[dv] = analysed_values(trials, dv)
     return data
 
 
-def analyze_run(folder: Path, *, drop_incomplete: bool = False,
-                allow_incomplete: bool = False) -> list[AnovaResult]:
-    """Repeated-measures ANOVA of every dependent variable of the protocol's ``analysis``.
+def run_analysis(folder: Path, *, methods: Sequence[str] | None = None,
+                 extra: Sequence[str] = (), options: Mapping[str, Mapping[str, Any]] | None = None,
+                 drop_incomplete: bool = False, allow_incomplete: bool = False) -> Analysis:
+    """The protocol's analysis of a run: its methods (``analysis.methods``) in order, each on
+    the run's analysed trials and the results of the methods before it.
 
     Only trials with status ``ok`` enter the analysis (:func:`analysed_values`).
 
@@ -169,12 +179,20 @@ def analyze_run(folder: Path, *, drop_incomplete: bool = False,
     ----------
     folder : pathlib.Path
         The run folder.
+    methods : sequence of str, optional
+        Run these methods (with the protocol's options for those it lists) instead of the
+        protocol's.
+    extra : sequence of str
+        Methods to run after the protocol's when it does not list them (``study analyze
+        --posthoc``).
+    options : mapping of str to mapping, optional
+        Options per method that replace the protocol's (``--correction`` of the ANOVA's tables).
     drop_incomplete : bool
-        Leave out participants who lack a cell (the result's ``warnings`` name them) instead
+        Leave out participants who lack a cell (the results' ``warnings`` name them) instead
         of failing.
     allow_incomplete : bool
         Analyse an unfinished run (its manifest not ``complete``, or fewer rows than planned);
-        each result's ``warnings`` then says so.
+        the results' ``warnings`` then say so.
 
     Raises
     ------
@@ -183,53 +201,98 @@ def analyze_run(folder: Path, *, drop_incomplete: bool = False,
         ``analysis`` section.
     DataError
         If ``trials.csv`` cannot be trusted (:func:`check_trials`), the run is unfinished and
-        ``allow_incomplete`` is false, or a participant lacks a cell.
+        ``allow_incomplete`` is false, or a method cannot analyse the data (a participant
+        lacking a cell, ...).
+    StudyError
+        An unknown method, options its model refuses, or a method listed before one whose
+        results it reads.
     """
     folder = Path(folder)
-    analysis, trials, incomplete = _analysis(folder, allow_incomplete)
-    results = []
-    for dv in analysis.dvs:
-        data = _dv_table(folder, trials, dv, analysis.within)
+    spec, trials, incomplete = _analysis(folder, allow_incomplete)
+    analysis = spec.analysis
+    given = dict(analysis.selected())
+    names = list(methods) if methods is not None else list(given)
+    names += [name for name in extra if name not in names]
+    data = AnalysisInput(
+        table=_dv_table(folder, trials, analysis.dvs, analysis.within),
+        dvs=tuple(analysis.dvs), within=tuple(analysis.within), subject="participant",
+        aggregate=analysis.aggregate,
+        order={name: tuple(map(str, f.levels)) for name, f in spec.factors.items()},
+        source=str(folder / TRIALS_FILE), drop_incomplete=drop_incomplete,
+        warnings=(f"analysed {incomplete}",) if incomplete else ())
+    done: list[tuple[AnalysisSpec, Any, tuple[Any, ...]]] = []
+    for name in names:
+        method = analysis_spec(name)
+        missing = [m for m in method.after if m not in {s.name for s, _, _ in done}]
+        if missing:
+            raise StudyError(f"analysis method {name} reads the results of "
+                             f"{', '.join(missing)}: list it before")
+        chosen = {**given.get(name, {}), **(options or {}).get(name, {})}
+        model = resolve(method.options) if method.options is not None else None
         try:
-            result = rm_anova(data, dv=dv, within=analysis.within, subject="participant",
-                              aggregate=analysis.aggregate, drop_incomplete=drop_incomplete)
-        except DataError as exc:
-            raise DataError(f"{folder / TRIALS_FILE}: {dv}: {exc}") from None
-        if incomplete:
-            result = dataclasses.replace(result, warnings=(*result.warnings,
-                                                           f"analysed {incomplete}"))
-        results.append(result)
-    return results
+            settings = model.model_validate(chosen) if model is not None else None
+        except pydantic.ValidationError as exc:
+            first = exc.errors(include_url=False)[0]
+            raise StudyError(f"analysis method {name}: {'.'.join(map(str, first['loc']))}: "
+                             f"{first['msg']}") from None
+        earlier = {s.name: results for s, _, results in done}
+        results = tuple(resolve(method.run)(dataclasses.replace(data, earlier=earlier),
+                                            settings))
+        done.append((method, settings, results))
+    return Analysis(tuple(done))
+
+
+def analyze_run(folder: Path, *, drop_incomplete: bool = False,
+                allow_incomplete: bool = False) -> list[AnovaResult]:
+    """Repeated-measures ANOVA of every dependent variable of the protocol's ``analysis``
+    (the ``rm_anova`` method of :func:`run_analysis`, whatever methods the protocol lists).
+
+    Parameters and errors as for :func:`run_analysis`.
+    """
+    analysis = run_analysis(folder, methods=["rm_anova"], drop_incomplete=drop_incomplete,
+                            allow_incomplete=allow_incomplete)
+    return list(analysis.results_of("rm_anova"))
 
 
 def posthoc_run(folder: Path, results: list[AnovaResult], *, alpha: float = 0.05,
                 adjust: str = "holm") -> list[PosthocResult]:
-    """Follow-up tests of the significant effects of a run's analysis.
-
-    A significant main effect gets the pairwise comparisons of its levels (if it has more
-    than two); a significant two-way interaction gets the simple effects of its first factor
-    at each level of the second. Effects of three or more factors are not followed up here.
-    p of effects with more than one numerator df is the Greenhouse-Geisser corrected one.
-    """
+    """Follow-up tests of the significant effects of a run's ANOVA ``results`` (the
+    ``posthoc`` method, :func:`study.stats.methods.run_posthoc`)."""
     folder = Path(folder)
-    analysis, trials, _ = _analysis(folder, allow_incomplete=True)
-    out = []
-    for result in results:
-        data = _dv_table(folder, trials, result.dv, analysis.within)
-        data = data[data["participant"].isin(set(map(str, _subjects(result, data))))]
-        for effect in result.effects:
-            p = effect.p if effect.df1 == 1 else getattr(effect, "p_gg", effect.p)
-            names = effect.effect.split(":")
-            if not p < alpha or len(names) > 2:
-                continue
-            if len(names) == 1 and len(result.levels[names[0]]) < 3:
-                continue
-            out.append(pairwise(data, result.dv, analysis.within, "participant", names[0],
-                                by=names[1] if len(names) == 2 else None, adjust=adjust,
-                                aggregate=analysis.aggregate))
-    return out
+    spec, trials, _ = _analysis(folder, allow_incomplete=True)
+    analysis = spec.analysis
+    data = AnalysisInput(
+        table=_dv_table(folder, trials, analysis.dvs, analysis.within),
+        dvs=tuple(analysis.dvs), within=tuple(analysis.within), aggregate=analysis.aggregate,
+        source=str(folder / TRIALS_FILE), earlier={"rm_anova": tuple(results)})
+    return list(run_posthoc(data, PosthocOptions(alpha=alpha, adjust=adjust)))
 
 
-def _subjects(result: AnovaResult, data: pd.DataFrame) -> list:
-    dropped = set(getattr(result, "dropped", ()))
-    return [s for s in data["participant"].unique() if s not in dropped]
+def terminal_view(analysis: Analysis) -> list[Any]:
+    """What the terminal shows of an analysis: each method's renderables (its ``terminal``
+    renderer, else each result's JSON), method after method."""
+    shown: list[Any] = []
+    for method, _, results in analysis.methods:
+        if method.terminal is not None:
+            shown += resolve(method.terminal)(results)
+        else:
+            shown += [json.dumps(r.to_dict(), indent=2) for r in results]
+    return shown
+
+
+def write_analysis_files(analysis: Analysis, folder: Path,
+                         formats: Sequence[str] = ("png",)) -> list[Path]:
+    """Write each method's tables and figures (its ``files`` renderer) into the run folder;
+    files of the same names are overwritten. Returns the files written, in order."""
+    written: list[Path] = []
+    for method, settings, results in analysis.methods:
+        if method.files is not None:
+            written += resolve(method.files)(results, Path(folder), settings, tuple(formats))
+    return written
+
+
+def markdown_sections(analysis: Analysis) -> list[tuple[str, str]]:
+    """Each method's section of a report: its title and its Markdown body (methods without a
+    ``markdown`` renderer have none)."""
+    return [(method.title, resolve(method.markdown)(results, settings))
+            for method, settings, results in analysis.methods if method.markdown is not None]

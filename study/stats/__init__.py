@@ -1,5 +1,6 @@
 """Statistics of within-subject studies: repeated-measures ANOVA with sphericity corrections
-and effect sizes, post-hoc comparisons, publication tables and power analysis.
+and effect sizes, post-hoc comparisons, publication tables and power analysis; the analysis
+methods a protocol selects (:mod:`~study.stats.contract`, :mod:`~study.stats.registry`).
 
 Importing the package loads none of its modules: each name is imported when first used (a
 participant model uses :mod:`study.stats.ordinal_fit` without pandas or statsmodels).
@@ -10,6 +11,13 @@ Nothing here writes files or prints: the tables and figures of a run folder are 
 from study.lazy import lazy_exports
 
 __all__ = [
+    "Analysis",
+    "AnalysisInput",
+    "AnalysisSpec",
+    "MethodResult",
+    "analysis_spec",
+    "analysis_specs",
+    "check_analysis",
     "AGGREGATES",
     "ALPHA",
     "ANOVA_COLUMNS",
@@ -48,6 +56,13 @@ __all__ = [
 ]
 
 __getattr__, __dir__ = lazy_exports(__name__, {
+    "Analysis": "study.stats.contract",
+    "AnalysisInput": "study.stats.contract",
+    "AnalysisSpec": "study.stats.contract",
+    "MethodResult": "study.stats.contract",
+    "analysis_spec": "study.stats.registry",
+    "analysis_specs": "study.stats.registry",
+    "check_analysis": "study.stats.check",
     "AGGREGATES": "study.stats.anova_frame",
     "ALPHA": "study.stats.tables",
     "ANOVA_COLUMNS": "study.stats.tables",
@@ -63,7 +78,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "helmert_contrast": "study.stats.anova",
     "rm_anova": "study.stats.anova_frame",
     "rm_anova_cells": "study.stats.anova",
-    "ADJUSTMENTS": "study.stats.posthoc",
+    "ADJUSTMENTS": "study.stats.checks",
     "COMPARISON_COLUMNS": "study.stats.posthoc",
     "SIMPLE_EFFECT_COLUMNS": "study.stats.posthoc",
     "PosthocResult": "study.stats.posthoc",

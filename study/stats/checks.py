@@ -8,10 +8,13 @@ from typing import Any
 
 from study.errors import DataError
 
-__all__ = ["CORRECTIONS", "CORRECTION_NAMES", "check_alpha", "check_correction"]
+__all__ = ["ADJUSTMENTS", "CORRECTIONS", "CORRECTION_NAMES", "check_alpha", "check_correction"]
 
 CORRECTIONS: tuple[str, ...] = ("none", "gg", "hf")
 """Sphericity corrections of p-values: none, Greenhouse-Geisser, Huynh-Feldt."""
+
+ADJUSTMENTS: tuple[str, ...] = ("holm", "bonferroni", "none")
+"""Multiple-comparison adjustments of post-hoc p-values: Holm, Bonferroni, none."""
 
 CORRECTION_NAMES: dict[str, str] = {"none": "uncorrected", "gg": "Greenhouse-Geisser",
                                     "hf": "Huynh-Feldt"}

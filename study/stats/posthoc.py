@@ -53,6 +53,7 @@ from study.stats.anova_frame import (
     cell_table,
     rm_anova,
 )
+from study.stats.checks import ADJUSTMENTS
 from study.stats.tables import ALPHA, format_p
 
 __all__ = [
@@ -61,12 +62,12 @@ __all__ = [
     "SIMPLE_EFFECT_COLUMNS",
     "PosthocResult",
     "pairwise",
+    "comparison_cells",
     "posthoc_table",
+    "simple_effect_cells",
     "simple_effects_table",
 ]
 
-ADJUSTMENTS: tuple[str, ...] = ("holm", "bonferroni", "none")
-"""Accepted values of the ``adjust`` argument of :func:`pairwise`."""
 
 COMPARISON_COLUMNS: tuple[str, ...] = (
     "a",
@@ -171,6 +172,9 @@ class PosthocResult:
     notes : tuple of str
         How the p-values were adjusted, and any comparison or simple effect whose test
         is undefined.
+    warnings : tuple of str
+        What a reader must know beyond the notes (none from :func:`pairwise`; the run's
+        analysis leaves follow-ups of an ANOVA without, as the ANOVA carries the run's).
     """
 
     dv: str
@@ -185,6 +189,7 @@ class PosthocResult:
     comparisons: pd.DataFrame
     simple_effects: pd.DataFrame | None
     notes: tuple[str, ...]
+    warnings: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """Return the result as plain, JSON-serialisable data.
@@ -606,30 +611,36 @@ def posthoc_table(result: PosthocResult) -> Table:
         [*result.notes, f"n = {result.n_subjects} subjects", f"* p adj < {ALPHA:g}"]
     )
     table = Table(title=escape(title), caption=escape(caption))
-    for name in result.by:
-        table.add_column(escape(name))
-    table.add_column("Comparison")
+    headers, rows = comparison_cells(result)
+    for i, header in enumerate(headers):
+        table.add_column(escape(header), justify="left" if i <= len(result.by) else "right")
+    for row in rows:
+        table.add_row(*map(escape, row))
+    return table
+
+
+def comparison_cells(result: PosthocResult) -> tuple[list[str], list[list[str]]]:
+    """The headers and rows of :func:`posthoc_table`, as text (for any table format)."""
     level = f"{result.ci:.0%}" if round(result.ci * 100, 6).is_integer() else f"{result.ci:g}"
-    # The terminal shows what a reader decides on; SE, unadjusted p, the Bonferroni interval
-    # and g_av are in ``comparisons`` and the JSON.
-    for header in ("n", "Diff", "t", "df", "p adj", f"{level} CI", "d_z"):
-        table.add_column(header, justify="right")
+    # What a reader decides on; SE, unadjusted p, the Bonferroni interval and g_av are in
+    # ``comparisons`` and the JSON.
+    headers = [*result.by, "Comparison", "n", "Diff", "t", "df", "p adj", f"{level} CI", "d_z"]
+    rows = []
     for row in result.comparisons.itertuples(index=False, name=None):
         values = dict(zip(result.comparisons.columns, row))
         p_adj = values["p_adj"]
-        p_adj_text = format_p(p_adj) + ("*" if p_adj < ALPHA else "")
-        table.add_row(
-            *(escape(str(values[name])) for name in result.by),
-            escape(f"{values['a']} - {values['b']}"),
+        rows.append([
+            *(str(values[name]) for name in result.by),
+            f"{values['a']} - {values['b']}",
             str(values["n"]),
             _number(values["diff"], ".4g"),
             _number(values["t"], ".3f"),
             str(values["df"]),
-            p_adj_text,
+            format_p(p_adj) + ("*" if p_adj < ALPHA else ""),
             _interval(values["ci_low"], values["ci_high"]),
             _number(values["d_z"], ".3f"),
-        )
-    return table
+        ])
+    return headers, rows
 
 
 def simple_effects_table(result: PosthocResult) -> Table | None:
@@ -656,21 +667,29 @@ def simple_effects_table(result: PosthocResult) -> Table | None:
         ),
         caption=f"one-way repeated-measures ANOVA per level; * p < {ALPHA:g}",
     )
-    for name in result.by:
-        table.add_column(escape(name))
-    for header in ("n", "df1", "df2", "F", "p", "SS", "SS error"):
-        table.add_column(header, justify="right")
-    for row in result.simple_effects.itertuples(index=False, name=None):
+    headers, rows = simple_effect_cells(result)
+    for i, header in enumerate(headers):
+        table.add_column(escape(header), justify="left" if i < len(result.by) else "right")
+    for row in rows:
+        table.add_row(*map(escape, row))
+    return table
+
+
+def simple_effect_cells(result: PosthocResult) -> tuple[list[str], list[list[str]]]:
+    """The headers and rows of :func:`simple_effects_table`, as text (none without ``by``)."""
+    headers = [*result.by, "n", "df1", "df2", "F", "p", "SS", "SS error"]
+    rows = []
+    for row in (() if result.simple_effects is None
+                else result.simple_effects.itertuples(index=False, name=None)):
         values = dict(zip(result.simple_effects.columns, row))
-        p_text = format_p(values["p"]) + ("*" if values["p"] < ALPHA else "")
-        table.add_row(
-            *(escape(str(values[name])) for name in result.by),
+        rows.append([
+            *(str(values[name]) for name in result.by),
             str(values["n"]),
             str(values["df1"]),
             str(values["df2"]),
             _number(values["F"], ".3f"),
-            p_text,
+            format_p(values["p"]) + ("*" if values["p"] < ALPHA else ""),
             _number(values["ss"], ".4g"),
             _number(values["ss_error"], ".4g"),
-        )
-    return table
+        ])
+    return headers, rows

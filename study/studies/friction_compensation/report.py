@@ -20,6 +20,7 @@ from rich.console import Group, RenderableType
 from rich.table import Table
 from rich.text import Text
 
+from study.reports.markdown import md_escape, pipe_table
 from study.run.analysis import analyze_run
 from study.run.folder import TRIALS_FILE, load_trials
 from study.stats.anova import AnovaResult
@@ -183,25 +184,6 @@ def _paper_text(dv: str, effect: str, t3: pd.DataFrame) -> tuple[str, str]:
             format_p_value(float(t3.loc[dv, (effect, "paper_p")])))
 
 
-def _pipe_table(header: list[str], rows: list[list[str]], left: int = 1) -> list[str]:
-    """A padded GitHub pipe table; the first ``left`` columns left-aligned, others right."""
-    widths = [max(4, *(len(r[i]) for r in [header, *rows])) for i in range(len(header))]
-
-    def line(cells: list[str]) -> str:
-        return "| " + " | ".join(c.ljust(w) if i < left else c.rjust(w)
-                                 for i, (c, w) in enumerate(zip(cells, widths))) + " |"
-
-    rule = "| " + " | ".join(":" + "-" * (w - 1) if i < left else "-" * (w - 1) + ":"
-                             for i, w in enumerate(widths)) + " |"
-    return [line(header), rule, *(line(r) for r in rows)]
-
-
-def _md(text: str) -> str:
-    for char in ("\\", "*", "|", "_"):
-        text = text.replace(char, "\\" + char)
-    return text
-
-
 def report_markdown(t2: pd.DataFrame | Sequence[pd.DataFrame], t3: pd.DataFrame, *,
                     figures: Sequence[str] = ()) -> str:
     """Both tables as a Markdown document, with the paper's values beside the simulated ones.
@@ -226,7 +208,7 @@ def report_markdown(t2: pd.DataFrame | Sequence[pd.DataFrame], t3: pd.DataFrame,
         figures. Ends with a newline.
     """
     lines = ["# Friction study: simulated results beside the published ones", "",
-             f"Published values: {_md(PAPER)}.", ""]
+             f"Published values: {md_escape(PAPER)}.", ""]
     for one in _tables2(t2):
         lines += [f"## {_table2_title(one)}", ""]
         header = ["Component"]
@@ -243,7 +225,8 @@ def report_markdown(t2: pd.DataFrame | Sequence[pd.DataFrame], t3: pd.DataFrame,
                         _n(float(one.loc[component, (axis, "sd")])),
                         f"**{paper}**" if paper_best[axis] == component else paper]
             rows.append(row)
-        lines += _pipe_table(header, rows) + ["", f"*Note.* {_md(_table2_caption(one))}", ""]
+        lines += pipe_table(header, rows) + ["", f"*Note.* {md_escape(_table2_caption(one))}",
+                                             ""]
 
     alpha = float(t3.attrs.get("alpha", ALPHA))
     lines += ["## Table 3. Repeated-measures ANOVA on Realism and Perceived Load", ""]
@@ -262,8 +245,8 @@ def report_markdown(t2: pd.DataFrame | Sequence[pd.DataFrame], t3: pd.DataFrame,
             marked = float(t3.loc[dv, (effect, "paper_p")]) < alpha
             paper += [f"**{paper_f}**\\*" if marked else paper_f, paper_p]
         rows += [simulated, paper]
-    lines += _pipe_table(header, rows, left=2) + ["", f"*Note.* {_md(_table3_note(t3))}", ""]
-    lines += [f"- {_md(line)}" for line in _summary_lines(t3)]
+    lines += pipe_table(header, rows, left=2) + ["", f"*Note.* {md_escape(_table3_note(t3))}", ""]
+    lines += [f"- {md_escape(line)}" for line in _summary_lines(t3)]
     if figures:
         lines += ["", "## Figures", ""]
         lines += [f"![{Path(name).stem}]({name})" for name in figures]

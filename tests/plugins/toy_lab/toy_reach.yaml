@@ -1,5 +1,5 @@
 study: toy-reach
-description: a lab's own task, participant and report, through entry points
+description: a lab's own task, participant, report and analysis method, through entry points
 seed: 11
 participants:
   count: 4
@@ -25,3 +25,4 @@ trial:
 analysis:
   dvs: [precision, final_error_m]
   within: [spring]
+  methods: [rm_anova, friedman]

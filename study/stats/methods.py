@@ -1,0 +1,90 @@
+"""The built-in analysis methods: the repeated-measures ANOVA of every dependent variable, and
+the post-hoc tests of its significant effects (records in :mod:`study.stats.registry`)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from study.errors import DataError
+from study.stats.anova import AnovaResult
+from study.stats.anova_frame import rm_anova
+from study.stats.contract import AnalysisInput
+from study.stats.options import PosthocOptions, RmAnovaOptions
+from study.stats.posthoc import PosthocResult, pairwise, posthoc_table, simple_effects_table
+from study.stats.tables import anova_table
+
+__all__ = ["run_rm_anova", "rm_anova_terminal", "run_posthoc", "posthoc_terminal"]
+
+
+def run_rm_anova(data: AnalysisInput, options: RmAnovaOptions) -> tuple[AnovaResult, ...]:
+    """The repeated-measures ANOVA of every dependent variable (:func:`rm_anova`), with the
+    input's warnings after each result's own.
+
+    Raises
+    ------
+    DataError
+        Naming the source and the variable, if a variable cannot be analysed (a subject lacking
+        a cell without ``drop_incomplete``, a constant variable, ...).
+    """
+    results = []
+    for dv in data.dvs:
+        try:
+            result = rm_anova(data.dv_table(dv), dv=dv, within=list(data.within),
+                              subject=data.subject, aggregate=data.aggregate,
+                              drop_incomplete=data.drop_incomplete)
+        except DataError as exc:
+            raise DataError(f"{data.source}: {dv}: {exc}") from None
+        if data.warnings:
+            result = dataclasses.replace(result, warnings=(*result.warnings, *data.warnings))
+        results.append(result)
+    return tuple(results)
+
+
+def rm_anova_terminal(results: tuple[AnovaResult, ...]) -> list[Any]:
+    """Each ANOVA's effects and sphericity tables, then its subjects and replicates per cell."""
+    shown: list[Any] = []
+    for r in results:
+        reps = (f"{r.replicates[0]}" if r.replicates[0] == r.replicates[1]
+                else f"{r.replicates[0]}-{r.replicates[1]}")
+        shown += [anova_table(r), f"  {r.n_subjects} subjects, {reps} replicate(s) per cell\n"]
+    return shown
+
+
+def run_posthoc(data: AnalysisInput, options: PosthocOptions) -> tuple[PosthocResult, ...]:
+    """Follow-up tests of the significant effects of the ANOVA listed before it.
+
+    A significant main effect gets the pairwise comparisons of its levels (if it has more than
+    two); a significant two-way interaction gets the simple effects of its first factor at each
+    level of the second. Effects of three or more factors are not followed up. p of an effect
+    with more than one numerator df is the Greenhouse-Geisser corrected one. Subjects the
+    ANOVA left out (incomplete) are left out here too.
+    """
+    out = []
+    for result in data.earlier.get("rm_anova", ()):
+        table = data.dv_table(result.dv)
+        dropped = set(result.dropped)
+        table = table[~table[data.subject].isin(dropped)]
+        for effect in result.effects:
+            p = effect.p if effect.df1 == 1 else getattr(effect, "p_gg", effect.p)
+            names = effect.effect.split(":")
+            if not p < options.alpha or len(names) > 2:
+                continue
+            if len(names) == 1 and len(result.levels[names[0]]) < 3:
+                continue
+            out.append(pairwise(table, result.dv, list(data.within), data.subject, names[0],
+                                by=names[1] if len(names) == 2 else None,
+                                adjust=options.adjust, aggregate=data.aggregate))
+    return tuple(out)
+
+
+def posthoc_terminal(results: tuple[PosthocResult, ...]) -> list[Any]:
+    """Each family's comparisons, and its simple effects when it has them."""
+    shown: list[Any] = []
+    for r in results:
+        shown.append(posthoc_table(r))
+        simple = simple_effects_table(r)
+        if simple is not None:
+            shown.append(simple)
+    return shown
+

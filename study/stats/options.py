@@ -1,0 +1,36 @@
+"""The options a protocol gives the built-in analysis methods (``analysis.methods``).
+
+Light on purpose: validating a protocol checks them without loading pandas or statsmodels.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from study.stats.checks import ADJUSTMENTS, CORRECTIONS
+
+__all__ = ["RmAnovaOptions", "PosthocOptions"]
+
+
+class _Options(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class RmAnovaOptions(_Options):
+    """Options of ``rm_anova``: how its tables and figures report the p-values."""
+
+    correction: Literal[CORRECTIONS] = Field(  # type: ignore[valid-type]
+        "none", description="Sphericity correction of the p-values in the publication table "
+                            "and the figures: none, Greenhouse-Geisser (gg) or Huynh-Feldt (hf).")
+
+
+class PosthocOptions(_Options):
+    """Options of ``posthoc``: which effects of the ANOVA are followed up, and how."""
+
+    alpha: float = Field(0.05, gt=0.0, lt=1.0, description="An effect is followed up when its "
+                                                           "p (Greenhouse-Geisser corrected for "
+                                                           "more than one numerator df) is below.")
+    adjust: Literal[ADJUSTMENTS] = Field(  # type: ignore[valid-type]
+        "holm", description="Multiple-comparison adjustment within each family of comparisons.")
