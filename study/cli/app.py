@@ -476,7 +476,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from study.control.check import check_stage
     from study.control.registry import stage_spec
     from study.environments.check import check_environment
-    from study.participants.check import check_participant
+    from study.participants.check import check_logged, check_participant
+    from study.participants.registry import logged_spec
     from study.stats.check import check_analysis
     from study.stats.registry import analysis_spec
     from study.tasks.check import check_task
@@ -497,6 +498,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
     if environment is not None:
         checks.append((f"environment {environment.name}",
                        lambda: check_environment(environment, config=params.environment)))
+    if protocol.logged is not None:
+        checks.append((f"logged participant model of {task.name}",
+                       lambda: check_logged(logged_spec(task.name), protocol)))
     if protocol.spec.analysis is not None:
         for name, _ in protocol.spec.analysis.selected():
             checks.append((f"analysis method {name}",

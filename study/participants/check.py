@@ -8,10 +8,15 @@ from typing import Any
 import numpy as np
 
 from study.contract_check import ContractError, fail, same
-from study.participants.contract import ParticipantSpec, Question
+from study.participants.contract import LoggedSpec, ParticipantSpec, Question
 from study.participants.population import TraitDistribution, TraitRange, range_problem
 
-__all__ = ["ContractError", "check_participant", "participant_declaration_problems"]
+__all__ = ["ContractError", "check_participant", "participant_declaration_problems",
+           "logged_declaration_problems", "motor_problems"]
+
+_REPLAY_MEMBERS = ("from_log", "for_trial", "frame_of", "trial_length_s", "handle_track",
+                   "replay", "rate")
+"""What every logged participant model has, whatever its task (:class:`LoggedSpec`)."""
 
 
 def participant_declaration_problems(spec: Any) -> list[str]:
@@ -54,6 +59,32 @@ def participant_declaration_problems(spec: Any) -> list[str]:
     return problems
 
 
+def logged_declaration_problems(spec: Any) -> list[str]:
+    """What is wrong with a logged participant model's record as declared (no run): the
+    registry refuses a plug-in with any of these problems."""
+    if not isinstance(spec, LoggedSpec):
+        return [f"a logged participant model's record is a LoggedSpec, found "
+                f"{type(spec).__name__}"]
+    problems = [f"{spec.model!r} has no {m}()" for m in _REPLAY_MEMBERS
+                if not callable(getattr(spec.model, m, None))]
+    modes = getattr(spec.model, "modes", ())
+    if not modes or not set(modes) <= {"position", "force"}:
+        problems.append(f"modes {modes!r} must name position and/or force")
+    return problems
+
+
+def motor_problems(model: Any, task: str) -> list[str]:
+    """The calls of ``task``'s motor interface that ``model`` lacks (none for a task whose
+    participant moves nothing, or a task not registered: the protocol names it)."""
+    from study.tasks.registry import task_specs  # (a registry lookup: the task's interface)
+
+    spec = task_specs().get(task)
+    if spec is None or spec.motor is None:
+        return []
+    return [f"{getattr(model, '__name__', model)!r} lacks {name}() of the motor interface of "
+            f"task {task}" for name in spec.motor.missing(model)]
+
+
 def check_participant(spec: Any, *, seed: int = 0) -> list[str]:
     """Check a participant model's record: its declarations, and drawing twice with one seed
     (the same traits and one response bias per question). Answers are checked by
@@ -70,7 +101,7 @@ def check_participant(spec: Any, *, seed: int = 0) -> list[str]:
     fail(what, participant_declaration_problems(spec))
     model = spec.model
     features = model.features
-    problems: list[str] = []
+    problems: list[str] = motor_problems(model, spec.task)
     questions = [Question(f"q_{f}", (1, 5), f) for f in features]
     a = model.draw({}, questions, np.random.default_rng(seed))
     b = model.draw({}, questions, np.random.default_rng(seed))
@@ -79,4 +110,52 @@ def check_participant(spec: Any, *, seed: int = 0) -> list[str]:
     if set(a.biases) != {q.name for q in questions}:
         problems.append("draw() does not give one bias per question")
     fail(what, problems)
-    return ["declarations", "draw", "determinism"]
+    return ["declarations", "motor", "draw", "determinism"]
+
+
+def check_logged(spec: Any, protocol: Any, *, seed: int = 0) -> list[str]:
+    """Check a logged participant model's record on a protocol's logged people: its
+    declarations and the task's motor interface, then the first person's first logged trial
+    replayed twice through the task (one seed, the same record), its handle's path read back
+    from the recording (:meth:`handle_track`) and its answers.
+
+    Parameters
+    ----------
+    spec : LoggedSpec
+        The record.
+    protocol : study.protocol.Protocol
+        A loaded protocol of ``spec``'s task with ``participants.logged`` (its logs read).
+
+    Raises
+    ------
+    ContractError
+        Listing every problem.
+    """
+    what = f"logged participant model of task {getattr(spec, 'task', '?')!r}"
+    fail(what, logged_declaration_problems(spec))
+    cast = getattr(protocol, "logged", None)
+    if cast is None or not len(cast):
+        fail(what, ["the protocol has no logged people to replay (participants.logged)"])
+    problems = motor_problems(spec.model, spec.task)
+    fail(what, problems)
+    rng = np.random.default_rng(seed)
+    rater = protocol.participant_model.model.draw(protocol.spec.participants.population,
+                                                  list(protocol.questions), rng)
+    person = spec.model.from_log(cast.people[0], protocol.spec.participants.logged, rater,
+                                 cast.ratings_from_log[0]).for_trial(1)
+    params = protocol.trial_params(protocol.conditions[0])
+    simulate = protocol.task.simulator()
+    one, two = (simulate(params, person, np.random.default_rng(seed)) for _ in range(2))
+    if not (same(one.samples, two.samples) and same(one.measures, two.measures)):
+        problems.append("two replays of one logged trial with one seed differ")
+    axes, track = person.handle_track(one.samples)
+    track = np.asarray(track, dtype=float)
+    length = len(next(iter(one.samples.values())))
+    if len(axes) < 1 or track.shape[0] != length or not np.all(np.isfinite(track)):
+        problems.append(f"handle_track gave {track.shape} for {length} samples (one finite "
+                        "row per sample)")
+    answers = person.rate(one.measures, list(protocol.questions), np.random.default_rng(seed))
+    if set(answers) != {q.name for q in protocol.questions}:
+        problems.append("rate() does not answer every question of the protocol")
+    fail(what, problems)
+    return ["declarations", "motor", "replay", "determinism", "handle track", "answers"]

@@ -114,11 +114,17 @@ class LoggedSpec:
     model : type
         The class: ``from_log(person, config, rater, ratings_from_log)`` makes a participant,
         ``for_trial(k)`` binds it to planned trial ``k``, ``frame_of(params)`` gives the
-        geometry a log is laid onto, ``modes`` the modes the task can drive.
+        geometry a log is laid onto, ``trial_length_s(params, replay)`` how long a trial of
+        it lasts, ``handle_track(samples)`` the handle's path in a recording of it,
+        ``modes`` the modes the task can drive; a bound participant has the task's motor
+        interface (:class:`~study.tasks.contract.MotorInterface`) and ``rate``.
     description : str
         One line for listings.
+    name : str
+        ``logged``: registered, as every task's model is, under ``name@task``.
     """
 
     task: str
     model: Any
     description: str = ""
+    name: str = "logged"

@@ -15,8 +15,8 @@ from study.participants.device_alone import DeviceAlone
 from study.participants.logged import LoggedCarrier, LoggedReacher
 from study.participants.passive_grip import PassiveGrip
 from study.participants.synthetic import SyntheticParticipant
+from study.participants.check import logged_declaration_problems, participant_declaration_problems
 from study.plugins import Registry
-from study.participants.check import participant_declaration_problems
 
 __all__ = ["BUILTIN_PARTICIPANTS", "REGISTRY", "participant_specs",
            "participant_spec", "BUILTIN_LOGGED", "LOGGED_REGISTRY", "logged_spec"]
@@ -36,7 +36,8 @@ BUILTIN_PARTICIPANTS: tuple[ParticipantSpec, ...] = (
 """The models this package ships."""
 
 
-def _key(spec: ParticipantSpec) -> str:
+def _key(spec: ParticipantSpec | LoggedSpec) -> str:
+    """The key of a record bound to a task: ``name@task``."""
     return f"{spec.name}@{spec.task}"
 
 
@@ -77,24 +78,10 @@ BUILTIN_LOGGED: tuple[LoggedSpec, ...] = (
 handle)."""
 
 
-def _logged_problems(spec: LoggedSpec) -> list[str]:
-    if not isinstance(spec, LoggedSpec):
-        return [f"a logged participant model's record is a LoggedSpec, found "
-                f"{type(spec).__name__}"]
-    members = ("from_log", "for_trial", "frame_of", "trial_length_s", "handle_track", "replay",
-               "rate", "reach")
-    problems = [f"{spec.model!r} has no {m}()" for m in members
-                if not callable(getattr(spec.model, m, None))]
-    modes = getattr(spec.model, "modes", ())
-    if not modes or not set(modes) <= {"position", "force"}:
-        problems.append(f"modes {modes!r} must name position and/or force")
-    return problems
-
-
 LOGGED_REGISTRY: Registry[LoggedSpec] = Registry(
     "study.logged_participants", LoggedSpec, lambda: BUILTIN_LOGGED,
-    "logged participant model", key=lambda s: s.task, check=_logged_problems)
-"""The logged-participant registry (key: the task)."""
+    "logged participant model", key=_key, check=logged_declaration_problems)
+"""The logged-participant registry (keys ``logged@task``)."""
 
 
 def logged_spec(task: str) -> LoggedSpec:
@@ -106,8 +93,8 @@ def logged_spec(task: str) -> LoggedSpec:
         Naming the tasks that have one, if ``task`` has none.
     """
     try:
-        return LOGGED_REGISTRY.get(task)
+        return LOGGED_REGISTRY.get(f"logged@{task}")
     except KeyError:
-        tasks = sorted(LOGGED_REGISTRY.all())
+        tasks = sorted(spec.task for spec in LOGGED_REGISTRY.all().values())
         raise UnknownRecord(f"task {task} has no logged participant model (tasks with one: "
                        f"{', '.join(tasks) or 'none'})") from None

@@ -300,7 +300,12 @@ def _participant_model(spec: ProtocolSpec, source: SourceMap, task: TaskSpec) ->
     if name not in known:
         raise source.error("participants.model", f"{name!r} is not a participant model of task "
                                                  f"{task.name} (models: {', '.join(known) or 'none'})")
-    return participant_spec(name, task.name).model
+    model = participant_spec(name, task.name).model
+    missing = task.motor.missing(model) if task.motor is not None else []
+    if missing:
+        raise source.error("participants.model", f"{name!r} lacks {', '.join(missing)}() of the "
+                                                 f"motor interface of task {task.name}")
+    return model
 
 
 def _check_names(spec: ProtocolSpec, source: SourceMap, task: TaskSpec) -> None:

@@ -23,7 +23,8 @@ from pydantic import BaseModel
 from study.contract_check import ContractError, fail, same
 from study.errors import StudyError
 from study.participants.contract import Question
-from study.tasks.contract import TaskSpec, environment_of, task_declaration_problems
+from study.tasks.contract import (MotorInterface, TaskSpec, environment_of,
+                                 task_declaration_problems)
 from study.tasks.result import answer_trial
 
 __all__ = ["ContractError", "check_task"]
@@ -76,6 +77,9 @@ def check_task(spec: Any, *, params: BaseModel | None = None, participant: str =
     except KeyError as exc:
         problems.append(str(exc.args[0]))
         model = None
+    if model is not None and isinstance(spec.motor, MotorInterface):
+        problems += [f"participant model {participant!r} lacks {name}() of the task's motor "
+                     "interface" for name in spec.motor.missing(model)]
     fail(what, problems)
     passed += ["declarations", "imports"]
     if params is None or simulate is None or model is None:

@@ -26,6 +26,7 @@ from study.plugins import resolve
 from study.tasks.result import TrialRecord
 
 __all__ = ["PARAMETER_SECTIONS", "TaskSpec", "Simulate", "SimulateBatch", "HandLog",
+           "MotorInterface",
            "environment_of", "measures_of", "task_declaration_problems", "UNIT_SUFFIXES",
            "PLAN_COLUMNS_OF_TRIAL", "OUTCOME_COLUMNS", "PARTICIPANT_KIND_COLUMN",
            "RESERVED_COLUMNS"]
@@ -86,6 +87,25 @@ class HandLog:
 
 
 @dataclass(frozen=True)
+class MotorInterface:
+    """How a task's simulation moves its participant's hand: the participant's members it calls,
+    and those it uses when the participant has them. A participant model (synthetic or logged)
+    of the task provides the calls; :func:`study.tasks.check.check_task`, the participant
+    checkers and the protocol loader hold a model to them."""
+
+    calls: tuple[str, ...]
+    """Members every participant of the task has (callable), e.g. ``("reach",)``."""
+    optional: tuple[str, ...] = ()
+    """Members the task uses when present (a logged hand's ``pushes``, ``carries_load``)."""
+    description: str = ""
+    """The calls' signatures and units, in words, for the implementer of a participant."""
+
+    def missing(self, model: Any) -> list[str]:
+        """The calls ``model`` (a participant class or instance) lacks."""
+        return [name for name in self.calls if not callable(getattr(model, name, None))]
+
+
+@dataclass(frozen=True)
 class TaskSpec:
     """What the platform knows about one task."""
 
@@ -138,6 +158,9 @@ class TaskSpec:
     hand_log: HandLog | None = None
     """The fields of its recordings that a logged participant replays (None: its
     participant moves no handle, or its recordings are not replayable)."""
+    motor: MotorInterface | None = None
+    """How its simulation moves the participant's hand (None: the participant moves nothing
+    of its own; it holds the handle, or is absent, and answers)."""
 
     verdict: tuple[str, str] | None = None
     """The measures (1 or 0) in which the task judges a trial's stability beyond divergence,
@@ -250,6 +273,11 @@ def task_declaration_problems(spec: Any) -> list[str]:
         unknown = [f for f in (*log.position, *log.velocity, *log.force) if f not in fields]
         if unknown:
             problems.append(f"hand_log names fields that are not state fields: {unknown}")
+    motor = spec.motor
+    if motor is not None and not (isinstance(motor, MotorInterface) and motor.calls and all(
+            isinstance(m, str) and m.isidentifier() for m in (*motor.calls, *motor.optional))):
+        problems.append(f"motor is a MotorInterface of member names (at least one call), found "
+                        f"{motor!r}")
     _names("measure", spec.measures, problems)
     clash = sorted(set(spec.measures) & set(RESERVED_COLUMNS))
     if clash:

@@ -7,7 +7,7 @@ Its parameters (:mod:`~study.tasks.pick_and_place.params`), recorded fields and 
 (:mod:`~study.tasks.pick_and_place.guide`) are imported when a trial runs.
 """
 
-from study.tasks.contract import HandLog, TaskSpec
+from study.tasks.contract import HandLog, MotorInterface, TaskSpec
 from study.tasks.pick_and_place.fields import FRICTION_MEASURES, FRICTION_STATE_FIELDS
 from study.tasks.pick_and_place.params import FrictionTrialParams
 
@@ -30,5 +30,13 @@ TASK = TaskSpec(
     hand_log=HandLog(position=tuple(f"handle_{a}_m" for a in "xyz"),
                      velocity=tuple(f"handle_v{a}_m_s" for a in "xyz"),
                      force=tuple(f"hand_force_{a}_n" for a in "xyz")),
+    motor=MotorInterface(
+        calls=("reach",), optional=("carries_load",),
+        description="reach(start, via, end, rng, movement_time_range_s, *, object_mass, "
+                    "gravity, substeps) -> the planned path of the object's centre (world, m): "
+                    "sample(times_s), at(t_s), duration, start, end, and optionally "
+                    "pushes(times_s) (a force on the hand, N) and held(times_s) (the held "
+                    "fraction of the weight); carries_load false: no feedforward of the "
+                    "object's weight"),
 )
 """The task's record in the registry."""

@@ -6,7 +6,7 @@ is imported when a trial runs.
 """
 
 from study.environments.contract import CONTACT_1DOF
-from study.tasks.contract import HandLog, TaskSpec
+from study.tasks.contract import HandLog, MotorInterface, TaskSpec
 from study.tasks.wall_reach.fields import MEASURES, STATE_FIELDS
 from study.tasks.wall_reach.params import TrialParams
 
@@ -27,5 +27,10 @@ TASK = TaskSpec(
     description="reach into a virtual wall on a 1-DOF impedance device and hold",
     hand_log=HandLog(position=("position_m",), velocity=("velocity_m_s",),
                      force=("hand_force_n",)),
+    motor=MotorInterface(
+        calls=("reach",), optional=("pushes",),
+        description="reach(t_s, start_m, target_m, rng) -> (equilibrium point, m, and its "
+                    "velocity, m/s, at the times t_s; movement time, s); pushes(t_s, start_m, "
+                    "target_m) -> a force on the hand beyond its impedance, N, or None"),
 )
 """The task's record in the registry."""
