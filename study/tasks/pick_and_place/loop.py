@@ -541,8 +541,9 @@ def _run_real(params: FrictionTrialParams, participant: CarrierParticipant, reac
     # the held fraction at every half tick, where the Runge-Kutta stages evaluate it
     held_grid = _held(reach, np.arange(2 * n + 1) * (0.5 * period), release)
 
-    def held_at(t: float) -> float:
-        return 1.0 if t <= touchdown else float(held_grid[round(t / (0.5 * period))])
+    def held_at(times: np.ndarray) -> np.ndarray:  # (np.rint rounds half to even, as round)
+        index = np.rint(times / (0.5 * period)).astype(np.intp)
+        return np.where(times <= touchdown, 1.0, held_grid[np.minimum(index, 2 * n)])
 
     ex, ey, en = SCENE_X_AXIS, SCENE_Y_AXIS, PLANE_NORMAL
     if task.plane_offset is None:
@@ -554,92 +555,130 @@ def _run_real(params: FrictionTrialParams, participant: CarrierParticipant, reac
     half = 0.5 * period
     # The hand's path and held fraction where the Runge-Kutta stages of tick kk evaluate them, at
     # t = kk T, t + T/2 and t + T (the times the loop's own sums give: ``reach.sample`` equals
-    # ``reach.at`` bit for bit), as lists of tuples: one look-up per stage.
+    # ``reach.at`` bit for bit), and a force-driven hand's push there (scene axes, N).
     ticks = np.arange(n) * period
     stage_times = (ticks, ticks + half, ticks + period)
-    paths = [list(map(tuple, reach.sample(times).tolist())) for times in stage_times]
-    held = [[load * g * held_at(t) for t in times.tolist()] for times in stage_times]
-
-    def acceleration(t: float, path: tuple, w_ff: float, x: float, y: float, vx: float,
-                     vy: float) -> tuple[float, float]:
-        # (m_h + m) a = k (x_eq - x) + b (v_eq - v) + feedforward - m g (gravity on the object);
-        # the feedforward w_ff holds the expected weight until the set-down releases it
-        px, py, pvx, pvy, pax, pay = path
-        return ((k * (px - x) + b * (pvx - vx) + m_ff * pax) / m_total,
-                (k * (py - y) + b * (pvy - vy) + m_ff * pay + w_ff - m * g) / m_total)
-
+    paths = np.stack([np.asarray(reach.sample(times), dtype=float) for times in stage_times])
+    held = np.stack([load * g * held_at(times) for times in stage_times])
     pushes = getattr(reach, "pushes", None)
-    if pushes is not None and pushes(np.zeros(1)) is not None:  # a force-driven logged hand
+    push = np.zeros((3, n, 2))
+    has_push = pushes is not None and pushes(np.zeros(1)) is not None  # a force-driven hand
+    if has_push:
         scene = np.array([SCENE_X_AXIS, SCENE_Y_AXIS], dtype=float)
-        impedance = acceleration
-
-        def acceleration(t: float, path: tuple, w_ff: float, x: float, y: float, vx: float,
-                         vy: float) -> tuple[float, float]:
-            fx, fy = scene @ pushes(np.array([t]))[0]
-            ax, ay = impedance(t, path, w_ff, x, y, vx, vy)
-            return ax + fx / m_total, ay + fy / m_total
-
+        for s, times in enumerate(stage_times):
+            for kk, t in enumerate(times.tolist()):
+                push[s, kk] = scene @ pushes(np.array([t]))[0]
     rows = np.full((n, len(FRICTION_STATE_FIELDS)), np.nan)
-    x, y = reach.start
-    vx = vy = 0.0
+    x, y, vx, vy = _real_trial(
+        paths, held, push, has_push, float(reach.start[0]), float(reach.start[1]),
+        np.array([k, b, m_ff, m_total, m, g, touchdown, rest, env.collision_slop,
+                  _RESTING_SPEED_M_S, period, plane, grasp]),
+        np.array([en, ex, ey], dtype=float), np.array([_HX, _HV, _TX, _FH, _OX]), rows)
+    table = np.ascontiguousarray(rows.T)
+    placed = (abs(x - env.end) <= env.target_tolerance
+              and abs(y - env.rest_height) <= env.lift_threshold
+              and math.hypot(vx, vy) <= env.placed_speed)
+    return table, placed
+
+
+@kernel
+def _real_trial(paths, held, push, has_push, x, y, constants, directions, columns, rows):
+    """The real trial's loop (:func:`_run_real`): RK4 of the hand and the real object on the
+    table, one row of ``rows`` per tick; returns the final ``x, y, vx, vy`` (scene, m, m/s).
+
+    ``paths[s, kk]`` is the hand's planned path (x, y, vx, vy, ax, ay) at stage ``s`` (t, t +
+    T/2, t + T) of tick ``kk``, ``held[s, kk]`` the feedforward of the held weight (N) and
+    ``push[s, kk]`` a force-driven hand's push (N, with ``has_push``); ``constants`` holds k, b,
+    m_ff, m_h + m, m, g, the touchdown time, the table's height, the collision slop, the resting
+    speed, T, the plane's offset and the grasp height; ``directions`` the plane's normal and the
+    scene's x and y axes (world); ``columns`` the first column of the handle's position, its
+    velocity, the hand's target, the hand's force and the object's position. The operations are
+    those of the Python loop it replaces, in its order."""
+    k, b, m_ff, m_total, m, g = (constants[0], constants[1], constants[2], constants[3],
+                                 constants[4], constants[5])
+    touchdown, rest, slop, resting_speed = constants[6], constants[7], constants[8], constants[9]
+    period, plane, grasp = constants[10], constants[11], constants[12]
+    hx, hv, tx, fh, ox = columns[0], columns[1], columns[2], columns[3], columns[4]
+    half = 0.5 * period
     s6 = period / 6.0
-    resting = False  # the object set down on the table, which carries what the hand does not
-    simpson = tuple(zip((1 / 6, 4 / 6, 1 / 6), (0.0, half, period), range(3)))
+    weights = (1 / 6, 4 / 6, 1 / 6)
+    vx = 0.0
+    vy = 0.0
+    resting = False
+    n = rows.shape[0]
     for kk in range(n):
         t = kk * period
-        target = path_t = paths[0][kk]
-        path_h, path_e = paths[1][kk], paths[2][kk]
-        w_t, w_h, w_e = held[0][kk], held[1][kk], held[2][kk]
-        if (not resting and t >= touchdown and abs(y - rest) <= env.collision_slop
-                and abs(vy) <= _RESTING_SPEED_M_S):
+        if (not resting and t >= touchdown and abs(y - rest) <= slop
+                and abs(vy) <= resting_speed):
             resting = True  # set down at the planned touchdown
+        lift = 0.0
         if resting:
-            # resting, the hand's upward force on the object is statics: its muscles at the
-            # table's height, averaged over the tick (Simpson); above the weight it lifts off
-            lift = m_total * sum(w * acceleration(t + dt, paths[s][kk], held[s][kk], x, rest, vx,
-                                                  0.0)[1]
-                                 for w, dt, s in simpson) + m * g
+            # the hand's upward force on the object is statics: its muscles at the table's
+            # height, averaged over the tick (Simpson); above the weight it lifts off
+            total = 0.0
+            for s in range(3):
+                p = paths[s, kk]
+                ay = (k * (p[1] - rest) + b * (p[3] - 0.0) + m_ff * p[5] + held[s, kk]
+                      - m * g) / m_total
+                if has_push:
+                    ay = ay + push[s, kk, 1] / m_total
+                total += weights[s] * ay
+            lift = m_total * total + m * g
             resting = lift <= m * g
             if resting:
                 y, vy = rest, 0.0
-        a1 = acceleration(t, path_t, w_t, x, y, vx, vy)
-        x2, y2, vx2, vy2 = x + half * vx, y + half * vy, vx + half * a1[0], vy + half * a1[1]
-        a2 = acceleration(t + half, path_h, w_h, x2, y2, vx2, vy2)
-        x3, y3, vx3, vy3 = x + half * vx2, y + half * vy2, vx + half * a2[0], vy + half * a2[1]
-        a3 = acceleration(t + half, path_h, w_h, x3, y3, vx3, vy3)
+        ax1, ay1 = _real_acceleration(paths[0, kk], held[0, kk], push[0, kk], has_push, k, b,
+                                      m_ff, m_total, m, g, x, y, vx, vy)
+        x2, y2, vx2, vy2 = x + half * vx, y + half * vy, vx + half * ax1, vy + half * ay1
+        ax2, ay2 = _real_acceleration(paths[1, kk], held[1, kk], push[1, kk], has_push, k, b,
+                                      m_ff, m_total, m, g, x2, y2, vx2, vy2)
+        x3, y3, vx3, vy3 = x + half * vx2, y + half * vy2, vx + half * ax2, vy + half * ay2
+        ax3, ay3 = _real_acceleration(paths[1, kk], held[1, kk], push[1, kk], has_push, k, b,
+                                      m_ff, m_total, m, g, x3, y3, vx3, vy3)
         x4, y4 = x + period * vx3, y + period * vy3
-        vx4, vy4 = vx + period * a3[0], vy + period * a3[1]
-        a4 = acceleration(t + period, path_e, w_e, x4, y4, vx4, vy4)
+        vx4, vy4 = vx + period * ax3, vy + period * ay3
+        ax4, ay4 = _real_acceleration(paths[2, kk], held[2, kk], push[2, kk], has_push, k, b,
+                                      m_ff, m_total, m, g, x4, y4, vx4, vy4)
         x_new = x + s6 * (vx + 2.0 * (vx2 + vx3) + vx4)
         y_new = y + s6 * (vy + 2.0 * (vy2 + vy3) + vy4)
-        vx_new = vx + s6 * (a1[0] + 2.0 * (a2[0] + a3[0]) + a4[0])
-        vy_new = vy + s6 * (a1[1] + 2.0 * (a2[1] + a3[1]) + a4[1])
+        vx_new = vx + s6 * (ax1 + 2.0 * (ax2 + ax3) + ax4)
+        vy_new = vy + s6 * (ay1 + 2.0 * (ay2 + ay3) + ay4)
         # Mean force of the hand on the object over the tick (impulse balance on the object).
         fx = m * (vx_new - vx) / period
         if resting:  # the table holds it: statics (the horizontal motion goes on)
             y_new, vy_new, fy = rest, 0.0, lift
-        elif y_new < rest - env.collision_slop:  # it lands (sinking further than the scene's
-            # contacts let shapes overlap): the table stops it and the hand, an inelastic impact
+        elif y_new < rest - slop:  # it lands (sinking further than the scene's contacts let
+            # shapes overlap): the table stops it and the hand, an inelastic impact
             table_impulse = m_total * max(-vy_new, 0.0)
             y_new, vy_new = rest, max(vy_new, 0.0)
             fy = m * (vy_new - vy) / period + m * g - table_impulse / period
             resting = True
         else:
             fy = m * (vy_new - vy) / period + m * g
-        row = rows[kk]
+        target = paths[0, kk]
         for i in range(3):
-            row[_HX + i] = en[i] * plane + ex[i] * x + ey[i] * (y + grasp)
-            row[_HV + i] = ex[i] * vx + ey[i] * vy
-            row[_TX + i] = en[i] * plane + ex[i] * target[0] + ey[i] * (target[1] + grasp)
-            row[_FH + i] = ex[i] * fx + ey[i] * fy
-        row[_OX] = x
-        row[_OX + 1] = y
+            en, ex, ey = directions[0, i], directions[1, i], directions[2, i]
+            rows[kk, hx + i] = en * plane + ex * x + ey * (y + grasp)
+            rows[kk, hv + i] = ex * vx + ey * vy
+            rows[kk, tx + i] = en * plane + ex * target[0] + ey * (target[1] + grasp)
+            rows[kk, fh + i] = ex * fx + ey * fy
+        rows[kk, ox] = x
+        rows[kk, ox + 1] = y
         x, y, vx, vy = x_new, y_new, vx_new, vy_new
-    table = np.ascontiguousarray(rows.T)
-    placed = (abs(x - env.end) <= env.target_tolerance
-              and abs(y - env.rest_height) <= env.lift_threshold
-              and math.hypot(vx, vy) <= env.placed_speed)
-    return table, placed
+    return x, y, vx, vy
+
+
+@kernel
+def _real_acceleration(p, w_ff, push, has_push, k, b, m_ff, m_total, m, g, x, y, vx, vy):
+    """(m_h + m) a = k (x_eq - x) + b (v_eq - v) + feedforward - m g (gravity on the object);
+    the feedforward ``w_ff`` holds the expected weight until the set-down releases it; a
+    force-driven hand adds its push."""
+    ax = (k * (p[0] - x) + b * (p[2] - vx) + m_ff * p[4]) / m_total
+    ay = (k * (p[1] - y) + b * (p[3] - vy) + m_ff * p[5] + w_ff - m * g) / m_total
+    if has_push:
+        ax = ax + push[0] / m_total
+        ay = ay + push[1] / m_total
+    return ax, ay
 
 
 def _measures(table: np.ndarray, period: float, movement_ticks: int, movement_time: float,
