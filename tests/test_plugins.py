@@ -160,7 +160,7 @@ for spec in participant_specs():
     assert "stage ['declarations', 'imports', 'ticks', 'determinism']" in done.stdout
     assert ("analysis ['declarations', 'imports', 'options', 'runs', 'warnings', 'determinism', "
             "'json', 'terminal', 'markdown']") in done.stdout
-    assert "participant ['declarations', 'motor', 'draw', 'determinism']" in done.stdout
+    assert "participant ['declarations', 'draw', 'determinism']" in done.stdout
 
 
 def test_plugin_stage_in_the_friction_chain(plugin_env, tmp_path) -> None:

@@ -490,7 +490,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
     task, model = protocol.task, protocol.participant_model
     checks = [(f"task {task.name}", lambda: check_task(task, params=params,
                                                         participant=model.name)),
-              (f"participant model {model.name} ({task.name})", lambda: check_participant(model))]
+              (f"participant model {model.name} ({task.name})",
+               lambda: check_participant(model, motor=task.motor))]
     for stage in getattr(params.controller, "chain", ()):
         checks.append((f"stage {stage.stage}",
                        lambda stage=stage: check_stage(stage_spec(stage.stage), config=stage)))

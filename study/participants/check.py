@@ -73,21 +73,20 @@ def logged_declaration_problems(spec: Any) -> list[str]:
     return problems
 
 
-def motor_problems(model: Any, task: str) -> list[str]:
-    """The calls of ``task``'s motor interface that ``model`` lacks (none for a task whose
-    participant moves nothing, or a task not registered: the protocol names it)."""
-    from study.tasks.registry import task_specs  # (a registry lookup: the task's interface)
-
-    spec = task_specs().get(task)
-    if spec is None or spec.motor is None:
+def motor_problems(model: Any, motor: Any, task: str) -> list[str]:
+    """The calls of ``task``'s motor interface ``motor`` (its
+    :attr:`~study.tasks.contract.TaskSpec.motor`; None: its participant moves nothing) that
+    ``model`` lacks."""
+    if motor is None:
         return []
     return [f"{getattr(model, '__name__', model)!r} lacks {name}() of the motor interface of "
-            f"task {task}" for name in spec.motor.missing(model)]
+            f"task {task}" for name in motor.missing(model)]
 
 
-def check_participant(spec: Any, *, seed: int = 0) -> list[str]:
-    """Check a participant model's record: its declarations, and drawing twice with one seed
-    (the same traits and one response bias per question). Answers are checked by
+def check_participant(spec: Any, *, seed: int = 0, motor: Any = None) -> list[str]:
+    """Check a participant model's record: its declarations, the motor interface ``motor`` of
+    its task if given (:attr:`~study.tasks.contract.TaskSpec.motor`), and drawing twice with one
+    seed (the same traits and one response bias per question). Answers are checked by
     :func:`study.tasks.check.check_task`, from a trial's measures.
 
     Raises
@@ -101,7 +100,7 @@ def check_participant(spec: Any, *, seed: int = 0) -> list[str]:
     fail(what, participant_declaration_problems(spec))
     model = spec.model
     features = model.features
-    problems: list[str] = motor_problems(model, spec.task)
+    problems: list[str] = motor_problems(model, motor, spec.task)
     questions = [Question(f"q_{f}", (1, 5), f) for f in features]
     a = model.draw({}, questions, np.random.default_rng(seed))
     b = model.draw({}, questions, np.random.default_rng(seed))
@@ -110,7 +109,7 @@ def check_participant(spec: Any, *, seed: int = 0) -> list[str]:
     if set(a.biases) != {q.name for q in questions}:
         problems.append("draw() does not give one bias per question")
     fail(what, problems)
-    return ["declarations", "motor", "draw", "determinism"]
+    return ["declarations", *(["motor"] if motor is not None else []), "draw", "determinism"]
 
 
 def check_logged(spec: Any, protocol: Any, *, seed: int = 0) -> list[str]:
@@ -136,7 +135,7 @@ def check_logged(spec: Any, protocol: Any, *, seed: int = 0) -> list[str]:
     cast = getattr(protocol, "logged", None)
     if cast is None or not len(cast):
         fail(what, ["the protocol has no logged people to replay (participants.logged)"])
-    problems = motor_problems(spec.model, spec.task)
+    problems = motor_problems(spec.model, protocol.task.motor, spec.task)
     fail(what, problems)
     rng = np.random.default_rng(seed)
     rater = protocol.participant_model.model.draw(protocol.spec.participants.population,

@@ -10,7 +10,8 @@ import dataclasses
 import pytest
 
 from study.contract_check import ContractError
-from study.participants.check import check_logged, logged_declaration_problems, motor_problems
+from study.participants.check import (check_logged, check_participant,
+                                      logged_declaration_problems, motor_problems)
 from study.participants.contract import LoggedSpec
 from study.participants.logged import LoggedReacher
 from study.participants.registry import LOGGED_REGISTRY, logged_spec, participant_specs
@@ -27,18 +28,23 @@ def test_the_tasks_that_move_a_hand_declare_their_motor_interface() -> None:
                           "transparency_chirp")}
     assert motors["wall_reach"].calls == motors["pick_and_place"].calls == ("reach",)
     assert motors["sphere_contact"] is None and motors["transparency_chirp"] is None
+    tasks = task_specs()
     for spec in participant_specs():  # every registered model keeps its task's interface
-        assert motor_problems(spec.model, spec.task) == [], spec
+        assert motor_problems(spec.model, tasks[spec.task].motor, spec.task) == [], spec
+        motor = tasks[spec.task].motor
+        assert ("motor" in check_participant(spec, motor=motor)) == (motor is not None)
     for spec in LOGGED_REGISTRY.all().values():
-        assert motor_problems(spec.model, spec.task) == [], spec
+        assert motor_problems(spec.model, tasks[spec.task].motor, spec.task) == [], spec
 
 
 def test_a_model_without_the_tasks_calls_is_named() -> None:
     class Mute(SyntheticParticipant):
         reach = None
 
-    assert motor_problems(Mute, "wall_reach") == [
+    motor = task_specs()["wall_reach"].motor
+    assert motor_problems(Mute, motor, "wall_reach") == [
         "'Mute' lacks reach() of the motor interface of task wall_reach"]
+    assert motor_problems(Mute, None, "sphere_contact") == []
     broken = dataclasses.replace(task_specs()["wall_reach"], motor=MotorInterface(()))
     assert any(p.startswith("motor is a MotorInterface of member names")
                for p in task_declaration_problems(broken))

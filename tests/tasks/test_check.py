@@ -135,7 +135,7 @@ def test_check_participant_finds_broken_records() -> None:
 
 @pytest.mark.parametrize("spec", participant_specs(), ids=lambda s: f"{s.name}@{s.task}")
 def test_builtin_participants_keep_the_contract(spec) -> None:
-    assert check_participant(spec) == ["declarations", "motor", "draw", "determinism"]
+    assert check_participant(spec) == ["declarations", "draw", "determinism"]
 
 
 def _noisy(params, participant, rng):  # draws from a generator of its own: not reproducible
