@@ -183,6 +183,7 @@ class ArmBatch:
         self._translation = self.data.oMf[self._frame].translation
         self._tree = (RigidTree.of(model, self._frame) if COMPILED and not self._identity
                       else None)
+        self._every = np.arange(self.n)
         if self._identity:
             self._acceleration = self._serial_acceleration()
         elif self._tree is not None:
@@ -369,12 +370,19 @@ class ArmBatch:
             at_state = at_state[:4] + ([at_state[4][i] for i in arms], arms)
             at_stage = at_stage[:4] + ([at_stage[4][i] for i in arms], arms)
         acceleration, new, stage = self._acceleration, self._new, self._stage_flat
-        # The first stage is at the state, where handle_motion may have taken the Jacobians.
-        acceleration(2, at_state, push and not self._jacobian_at_state)
-        for row, coefficients, known in self._tableau:
-            _rk4_combine(coefficients, known, stage)
-            acceleration(row, at_stage, push)
-        finite = _rk4_combine(self._final, self._known[6], self._new_flat)
+        if every and self._tree is not None:  # the whole step in one kernel, the same operations
+            (_, c1, _), (_, c2, _), (_, c3, _) = self._tableau
+            finite = _tree_rk4_step(*self._tree.arrays, self._rows, self._stage, self._new,
+                                    c1, c2, c3, self._final, self._force, self._torque_map,
+                                    self._tau_rows, push, self._joint_map, self._dev_idx,
+                                    self._every)
+        else:
+            # The first stage is at the state, where handle_motion may have taken the Jacobians.
+            acceleration(2, at_state, push and not self._jacobian_at_state)
+            for row, coefficients, known in self._tableau:
+                _rk4_combine(coefficients, known, stage)
+                acceleration(row, at_stage, push)
+            finite = _rk4_combine(self._final, self._known[6], self._new_flat)
         self._jacobian_at_state = False
         rows = self._rows
         if every and finite:
@@ -545,6 +553,32 @@ def _rk4_combine(coefficients, known, out):
             out[a, m] = value
             finite = finite and np.isfinite(value)
     return finite
+
+
+@kernel
+def _tree_rk4_step(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
+                   gravity, support, frame_body, frame_translation, rows, stage, new, c1, c2, c3,
+                   final, force, torque_map, tau, push, s, dev_idx, every):
+    """One RK4 sub-step of every arm of a tree batch, as :meth:`ArmBatch.step` does it stage by
+    stage (the same kernels, in the same order): the accelerations at the state into
+    ``rows[2]``, each later stage's state ``c_k @ rows[:k + 3]`` into ``stage`` and its
+    accelerations into ``rows[k + 3]``, and the update ``final @ rows`` into ``new``; whether
+    the update is all finite."""
+    n, dof = rows.shape[1], rows.shape[2]
+    known = rows.reshape(6, n * dof)
+    flat_stage = stage.reshape(2, n * dof)
+    _joint_torques(rows[0], rows[1], force, torque_map, tau)
+    mapped_dynamics(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
+                    gravity, support, frame_body, frame_translation, every, rows[0], rows[1],
+                    tau, force, push, s, dev_idx, rows[2])
+    for k in range(3):
+        coefficients = c1 if k == 0 else (c2 if k == 1 else c3)
+        _rk4_combine(coefficients, known[:k + 3], flat_stage)
+        _joint_torques(stage[0], stage[1], force, torque_map, tau)
+        mapped_dynamics(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
+                        gravity, support, frame_body, frame_translation, every, stage[0],
+                        stage[1], tau, force, push, s, dev_idx, rows[k + 3])
+    return _rk4_combine(final, known, new.reshape(2, n * dof))
 
 
 @kernel
