@@ -19,9 +19,8 @@ from rich.table import Table
 from study.cli.console import _err, _one_line, _out
 from study.cli.logs import LOG_COMMANDS, add_log_parsers
 from study.cli.stability import STABILITY_COMMANDS, add_stability_parsers
-from study.errors import MachineError, RunFolderError, StudyError
+from study.errors import MachineError, StudyError
 from study.parallel import check_workers
-from study.plugins import resolve
 
 __all__ = ["main", "build_parser"]
 
@@ -198,38 +197,28 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _print_stability(protocol: Any, as_json: bool) -> int:
-    task = protocol.task
-    if task.stability is None:
-        raise StudyError(f"task {task.name} predicts no passivity margins (its TaskSpec has no "
-                         "stability function)")
-    population = {**protocol.participant_model.model.population,
-                  **protocol.spec.participants.population}
-    hand = population["hand_damping"].mean if "hand_damping" in population else 0.0
-    rows = []
-    for condition in protocol.conditions:
-        params = protocol.trial_params(condition)
-        alone = task.stability_margins(params)
-        held = task.stability_margins(params, hand)
-        rows.append({"condition": condition.name, "levels": dict(condition.levels),
-                     "device_alone": alone, "hand_held": held})
+    from study.protocol.margins import predicted_margins
+
+    margins = predicted_margins(protocol)
     if as_json:
-        print(json.dumps({"hand_damping": hand, "conditions": rows}, indent=2))
+        print(json.dumps(margins.as_dict(), indent=2))
         return 0
-    labels = list(rows[0]["device_alone"]) if rows else []
+    conditions = margins.conditions
+    labels = list(conditions[0].device_alone) if conditions else []
     table = Table(title=f"Predicted passivity of {protocol.file} (Colgate's margin, N s/m; "
                         "negative: passivity not guaranteed)")
     table.add_column("condition")
     for label in labels:
         table.add_column(f"{label}, device alone", justify="right")
         table.add_column(f"{label}, hand held", justify="right")
-    for row in rows:
-        table.add_row(row["condition"], *(f"{row[k][label]:.3g}" for label in labels
-                                          for k in ("device_alone", "hand_held")))
+    for c in conditions:
+        table.add_row(c.condition, *(f"{margin[label]:.3g}" for label in labels
+                                     for margin in (c.device_alone, c.hand_held)))
     _out.print(table)
-    _out.print(f"hand held: the participant population's mean hand damping, {hand:g} N s/m, "
-               "added to the device's. A negative margin predicts that the rendering may be "
-               "active (Colgate and Schenkel's condition is sufficient, not necessary: the "
-               "simulation decides).")
+    _out.print(f"hand held: the participant population's mean hand damping, "
+               f"{margins.hand_damping:g} N s/m, added to the device's. A negative margin "
+               "predicts that the rendering may be active (Colgate and Schenkel's condition is "
+               "sufficient, not necessary: the simulation decides).")
     return 0
 
 
@@ -420,17 +409,9 @@ def _cmd_power(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from study.protocol.load import load_spec
-    from study.reports.registry import report_for
-    from study.run.folder import PROTOCOL_FILE
+    from study.reports.write import write_report
 
-    folder = Path(args.folder)
-    protocol_file = folder / PROTOCOL_FILE
-    if not protocol_file.is_file():
-        raise RunFolderError(f"{folder}: no {PROTOCOL_FILE} (is it a run folder?)")
-    spec, _ = load_spec(protocol_file)
-    chosen = report_for(spec.report, spec.study, str(spec.task.get("type")))
-    report = resolve(chosen.write)(folder)
+    chosen, report = write_report(Path(args.folder))
     _warn(report.results)
     if args.json:
         print(json.dumps(report.to_dict(), indent=2))
@@ -448,30 +429,17 @@ def _cmd_schema(args: argparse.Namespace) -> int:
 
 
 def _cmd_plugins(args: argparse.Namespace) -> int:
-    from rich.table import Table
+    from study.protocol.plugins import PLUGIN_COLUMNS, registered_plugins
 
-    from study.control.registry import REGISTRY as STAGES
-    from study.environments.registry import REGISTRY as ENVIRONMENTS
-    from study.participants.registry import LOGGED_REGISTRY as LOGGED
-    from study.participants.registry import REGISTRY as PARTICIPANTS
-    from study.reports.registry import REGISTRY as REPORTS
-    from study.tasks.registry import REGISTRY as TASKS
-
-    rows = []
-    for kind, registry in (("task", TASKS), ("stage", STAGES), ("participant", PARTICIPANTS),
-                           ("logged participant", LOGGED), ("environment", ENVIRONMENTS),
-                           ("report", REPORTS)):
-        for name, spec in registry.all().items():
-            rows.append({"kind": kind, "name": name, "package": registry.origin(name),
-                         "description": spec.description})
+    rows = [plugin.as_dict() for plugin in registered_plugins()]
     if args.json:
         print(json.dumps({"plugins": rows}, indent=2))
         return 0
     table = Table(title="registered plug-ins", title_justify="left")
-    for column in ("kind", "name", "package", "description"):
+    for column in PLUGIN_COLUMNS:
         table.add_column(column)
     for row in rows:
-        table.add_row(*(row[c] for c in ("kind", "name", "package", "description")))
+        table.add_row(*(row[c] for c in PLUGIN_COLUMNS))
     _out.print(table)
     return 0
 

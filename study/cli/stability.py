@@ -11,10 +11,8 @@ from typing import Any, Callable
 from rich.table import Table
 
 from study.cli.console import _err, _out
-from study.devices.models import device_model_dirs, find_device_model
-from study.errors import ProtocolError, StudyError
+from study.errors import StudyError
 from study.files import atomic_write
-from study.param_paths import get_path, parse_path, set_path
 
 __all__ = ["add_stability_parsers", "STABILITY_COMMANDS"]
 
@@ -102,7 +100,7 @@ def _coefficients(text: str, what: str) -> tuple[float, ...]:
 
 def _cmd_design_coupling(args: argparse.Namespace) -> int:
     from study.stability import (EXAMPLE_000, admittance_error, coupling_margin, design_coupling,
-                                 passivity_margin, wall_impedance)
+                                 evaluate_coupling, passivity_margin, wall_impedance)
     from study.stability.passivity import check_period
 
     check_period(args.T)
@@ -111,15 +109,9 @@ def _cmd_design_coupling(args: argparse.Namespace) -> int:
     weight = None if args.weight is None else (_coefficients(args.weight[0], "--weight NUM"),
                                                _coefficients(args.weight[1], "--weight DEN"))
     if args.check is not None:
-        from study.stability import CouplingDesign, max_passive_stiffness
-
         num = _coefficients(args.check[0], "--check NUM")
         den = _coefficients(args.check[1], "--check DEN")
-        margin = coupling_margin(num, den, args.T, args.b)
-        gamma = admittance_error(num, den, args.K, args.B, args.T, weight)
-        design = CouplingDesign(num, den, margin, gamma,
-                                0.5 * args.T * (max_passive_stiffness(args.b, args.T, args.B)
-                                                - args.K), 0, int(margin > 0))
+        design = evaluate_coupling(num, den, args.b, args.T, args.K, args.B, weight)
     else:
         _err.print("designing ...", markup=False)
         design = design_coupling(args.b, args.T, args.K, args.B, args.order, weight,
@@ -168,63 +160,15 @@ def _poly(c: tuple[float, ...]) -> str:
     return " ".join(terms).lstrip("+")
 
 
-def _device_and_rate(name: str, overrides: list[str]) -> tuple[Any, float, Any]:
-    """The device model ``name`` with ``--set`` applied, its controller rate, and its folder."""
-    import pydantic
-
-    from study.control.sampling import ControllerConfig
-    from study.devices.arm_config import ArmDeviceConfig
-    from study.devices.one_dof_config import OneDofDeviceConfig
-    from study.protocol.load import _parse_value, error_location
-    from study.protocol.yaml_source import dotted, load_yaml
-
-    here = Path.cwd() / "zwidth"
-    path = find_device_model(name, here)
-    if path is None:
-        names = sorted({p.stem for d in device_model_dirs(here) if d.is_dir() for p in d.glob("*.yaml")})
-        raise StudyError(f"--device: no device model {name!r} (available: {', '.join(names)})")
-    data, _ = load_yaml(path.read_text(encoding="utf-8"), str(path))
-    kinds = {"impedance_1dof": OneDofDeviceConfig, "arm": ArmDeviceConfig}
-    model = kinds.get(data.get("type") if isinstance(data, dict) else None)
-    if model is None:
-        raise StudyError(f"{path}: device type {data.get('type')!r} has no Z-width "
-                         f"(types: {', '.join(kinds)})")
-    tree = {"device": {"model": name, **data}, "controller": {"rate_hz": 1000.0}}
-    for item in overrides:
-        if "=" not in item:
-            raise ProtocolError("expected path=value, e.g. device.damping=0.0035", path=f"--set {item}")
-        key, text = item.split("=", 1)
-        try:
-            parts = parse_path(key.strip())
-            if parts[0] not in tree:
-                raise KeyError(f"{parts[0]!r} is neither device nor controller")
-            if parts[0] == "device":
-                allowed = set(model.model_fields) - {"model", "type"}
-                if len(parts) < 2 or parts[1] not in allowed:
-                    raise KeyError(f"{name} has no parameter {dotted(parts[1:])!r} (allowed: "
-                                   f"{', '.join(sorted(allowed))})")
-                get_path(tree, parts)
-            set_path(tree, parts, _parse_value(text))
-        except (ValueError, KeyError) as exc:
-            raise ProtocolError(str(exc.args[0]), path=f"--set {item}") from None
-    for section, cls in (("device", model), ("controller", ControllerConfig)):
-        try:
-            tree[section] = cls.model_validate(tree[section])
-        except pydantic.ValidationError as exc:
-            err = exc.errors(include_url=False)[0]
-            where = dotted((section, *error_location(err)))
-            raise ProtocolError(err["msg"].removeprefix("Value error, "), path=where) from None
-    return tree["device"], tree["controller"].period_s, path.parent
-
-
 def _cmd_zwidth(args: argparse.Namespace) -> int:
     from study.devices.axes import arm_handle_axis, arm_joint_axis, arm_joint_limits, one_dof_axis
     from study.participants.synthetic import population_hand
     from study.stability.verdict import SUSTAINED
+    from study.protocol.device_alone import load_device_alone
     from study.stability.zwidth import parse_range, simulate_zwidth
 
     K, B = parse_range(args.K, "K"), parse_range(args.B, "B")
-    device, period, folder = _device_and_rate(args.device, args.overrides)
+    device, period, folder = load_device_alone(args.device, args.overrides)
     hand = population_hand() if args.hand == "population" else None
     if device.type == "arm":
         if args.handle:
@@ -284,10 +228,11 @@ def _cmd_posture(args: argparse.Namespace) -> int:
 
     from study.devices.arm import ArmDevice
     from study.devices.redundancy import REGIONS, SPHERE, compare_postures, posture_map, smooth_map
+    from study.protocol.device_alone import load_device_alone
     from study.stability.zwidth import parse_range
 
     K, B = parse_range(args.K, "K"), parse_range(args.B, "B")
-    device, period, folder = _device_and_rate(args.device, [])
+    device, period, folder = load_device_alone(args.device, [])
     if device.type != "arm" or "joint3" not in device.joints or "joint4" not in device.joints:
         raise StudyError(f"--device {args.device}: the optimal posture needs a redundant arm with "
                          "joint3 (redundant) and joint4 (critical elbow), as redundant_7dof")

@@ -3,7 +3,7 @@ ANOVA tables and figures written into a run folder."""
 
 from study.lazy import lazy_exports
 
-__all__ = ["Report", "ReportSpec", "report_for", "report_spec", "report_specs"]
+__all__ = ["Report", "ReportSpec", "report_for", "report_spec", "report_specs", "write_report"]
 
 __getattr__, __dir__ = lazy_exports(__name__, {
     "Report": "study.reports.contract",
@@ -11,4 +11,5 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "report_for": "study.reports.registry",
     "report_spec": "study.reports.registry",
     "report_specs": "study.reports.registry",
+    "write_report": "study.reports.write",
 })

@@ -5,7 +5,8 @@ needs the controller's regressor, is :mod:`study.control.offline_cancellation`; 
 of a run's recordings is :mod:`study.run.recorded`."""
 
 from study.stability.coupling_design import (DEFAULT_WEIGHT, EXAMPLE_000, CouplingDesign,
-                                             PublishedCoupling, admittance_error, design_coupling)
+                                             PublishedCoupling, admittance_error, design_coupling,
+                                             evaluate_coupling)
 from study.stability.passivity import (coupling_margin, max_passive_stiffness, passivity_margin,
                                        wall_impedance)
 from study.stability.switching import SwitchedRun, simulate_switched_environments
@@ -19,6 +20,7 @@ __all__ = [
     "wall_impedance",
     "admittance_error",
     "design_coupling",
+    "evaluate_coupling",
     "CouplingDesign",
     "PublishedCoupling",
     "EXAMPLE_000",

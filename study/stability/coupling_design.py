@@ -39,7 +39,7 @@ from study.stability.passivity import (_check_damping, check_period, coupling_ma
                                        max_passive_stiffness, proper_coupling)
 
 __all__ = ["EXAMPLE_000", "PublishedCoupling", "CouplingDesign", "admittance_error",
-           "design_coupling", "DEFAULT_WEIGHT"]
+           "design_coupling", "evaluate_coupling", "DEFAULT_WEIGHT"]
 
 DEFAULT_WEIGHT: tuple[tuple[float, ...], tuple[float, ...]] = ((0.1, 0.03), (1.0, 0.0))
 """``W(z) = (0.1 z + 0.03) / z``: the numerator of 000's example weight over ``z`` (estimate:
@@ -265,6 +265,41 @@ def design_coupling(b: float, T: float, K: float, B: float, order: int = 3,
     wall = max_passive_stiffness(b, T, B)  # 2 (b - |B|) / T
     return CouplingDesign(tuple(map(float, num)), tuple(map(float, den)), float(m), float(gamma),
                           float(0.5 * T * (wall - K)), starts, feasible)
+
+
+def evaluate_coupling(num: Sequence[float], den: Sequence[float], b: float, T: float, K: float,
+                      B: float, weight: tuple[Sequence[float], Sequence[float]] | None = None
+                      ) -> CouplingDesign:
+    """A given coupling judged as :func:`design_coupling` judges its own: its margin of Eq. 12
+    and its weighted admittance error, for the same problem.
+
+    Parameters
+    ----------
+    num, den : sequence of float
+        The coupling ``C(z)`` (force -> stretch, m/N), descending powers of z.
+    b : float
+        Device damping, N s/m.
+    T : float
+        Sampling period, s.
+    K, B : float
+        The wall, N/m and N s/m.
+    weight : (numerator, denominator), optional
+        ``W(z)``; default :data:`DEFAULT_WEIGHT`.
+
+    Returns
+    -------
+    CouplingDesign
+        With no start tried (``starts`` 0) and ``feasible`` 1 if the coupling meets Eq. 12.
+
+    Raises
+    ------
+    StudyError
+        On bad input, or if the coupling cancels the wall at some frequency.
+    """
+    margin = coupling_margin(num, den, T, b)
+    gamma = admittance_error(num, den, K, B, T, weight)
+    return CouplingDesign(tuple(num), tuple(den), margin, gamma,
+                          0.5 * T * (max_passive_stiffness(b, T, B) - K), 0, int(margin > 0))
 
 
 def _remark_1(order: int, compliance: float) -> np.ndarray:
