@@ -69,3 +69,13 @@ def test_a_protocol_naming_no_report_is_refused(write_protocol) -> None:
 def test_report_of_a_folder_that_is_no_run(tmp_path, capsys) -> None:
     assert main(["report", str(tmp_path)]) == 2
     assert "no protocol.yaml (is it a run folder?)" in capsys.readouterr().err
+
+
+def test_write_report_chooses_by_the_run_folders_protocol(tiny_run, tmp_path) -> None:
+    from study.errors import RunFolderError
+    from study.reports.write import write_report
+
+    chosen, report = write_report(tiny_run)
+    assert chosen is GENERIC and all(p.is_file() for p in report.files)
+    with pytest.raises(RunFolderError, match="no protocol.yaml"):
+        write_report(tmp_path)

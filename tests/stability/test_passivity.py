@@ -122,3 +122,18 @@ def test_admittance_error_of_no_coupling_is_zero_and_grows_with_compliance():
     soft = admittance_error([0.01], [1.0], K, B, T)
     stiff = admittance_error([0.001], [1.0], K, B, T)
     assert 0 < stiff < soft
+
+
+def test_a_given_coupling_is_judged_as_a_designed_one():
+    """evaluate_coupling of 000's published coupling: the margin and error of the functions it
+    stands on, no start tried, and the bare wall's margin b - KT/2 - |B| (-20 N s/m)."""
+    from study.stability import evaluate_coupling
+
+    e = EXAMPLE_000
+    judged = evaluate_coupling(e.num, e.den, e.b, e.T, e.K, e.B)
+    assert judged.margin == coupling_margin(e.num, e.den, e.T, e.b) > 0
+    assert judged.gamma == admittance_error(e.num, e.den, e.K, e.B, e.T)
+    assert (judged.starts, judged.feasible) == (0, 1)
+    assert judged.wall_margin == pytest.approx(e.b - e.K * e.T / 2 - abs(e.B))
+    outside = evaluate_coupling((1.0,), (1.0, -1.5), e.b, e.T, e.K, e.B)
+    assert outside.margin == -math.inf and outside.feasible == 0
