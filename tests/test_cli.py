@@ -228,3 +228,95 @@ def test_check_runs_the_environments_contract_too(tiny_protocol, capsys):
     assert main(["check", str(tiny_protocol)]) == 0
     assert "environment virtual_wall: ok (declarations, imports, approach, determinism)" in \
         capsys.readouterr().out
+
+
+# -- the command tree: the workflow at the top, the rest in groups, the old names for a release --
+
+def _listed(help_text: str) -> list[str]:
+    """The command and group names a ``--help`` lists (its two-space-indented first words)."""
+    return [line.split()[0] for line in help_text.splitlines()
+            if line.startswith("  ") and not line.startswith("   ") and not line.strip().startswith("-")]
+
+
+def test_help_lists_the_workflow_then_the_groups():
+    from study.cli.app import GROUPS, OLD_NAMES
+
+    code, out, _ = _study("--help")
+    assert code == 0
+    assert _listed(out) == ["validate", "plan", "run", "analyze", "report", "power", "check",
+                            "lab", "logs", "table", "recording", "protocol"]
+    assert out.index("the study's workflow:") < out.index("groups") < out.index("options:")
+    listing = out[:out.index("options:")]
+    assert not set(OLD_NAMES) & set(_listed(listing))  # the old names only in the closing line
+    for group in GROUPS:
+        code, text, _ = _study(group.name, "--help")
+        assert code == 0 and _listed(text) == [c.name for c in group.commands]
+
+
+def _grouped():
+    from study.cli.app import GROUPS
+
+    return [(group.name, command.name) for group in GROUPS for command in group.commands]
+
+
+@pytest.mark.parametrize("group,command", _grouped())
+def test_each_grouped_command_answers_by_its_new_name(group, command):
+    code, out, err = _study(group, command, "--help")
+    assert code == 0 and err == ""
+    assert out.startswith(f"usage: study {group} {command} ")
+
+
+@pytest.mark.parametrize("old", ["design-coupling", "zwidth", "posture", "switching",
+                                 "transparency", "replay", "fit-participants", "recover",
+                                 "anova", "posthoc", "inspect", "schema", "plugins"])
+def test_each_old_name_still_works_with_a_one_line_note(old):
+    from study.cli.app import OLD_NAMES
+
+    group, command = OLD_NAMES[old]
+    code, out, err = _study(old, "--help")
+    assert code == 0
+    assert err == (f"note: 'study {old}' is now 'study {group} {command}'; the old name goes in "
+                   "the next release\n")
+    assert out == _study(group, command, "--help")[1]
+
+
+def test_old_and_new_names_print_the_same(tmp_path):
+    """The same stdout and exit code under both names, the old one with its note on stderr
+    (commands that run in a moment; the slow ones are run by their old names elsewhere)."""
+    data = _long_table(np.random.default_rng(4))
+    path = tmp_path / "long.csv"
+    data.to_csv(path, index=False)
+    table = [str(path), "--dv", "y", "--within", "A", "B", "--subject", "subj"]
+    coupling = ["--b", "10", "--T", "0.02", "--K", "1000", "--B", "20", "--check",
+                "0.1,-0.0752,0.0016,-0.0101", "1,-1.8407,0.8444,-0.0037"]
+    cases = [(["anova", *table, "--aggregate", "mean"], ["table", "anova"]),
+             (["anova", *table, "--aggregate", "mean", "--json"], ["table", "anova"]),
+             (["anova", *table], ["table", "anova"]),  # bad input: exit 2 under both names
+             (["posthoc", *table, "--factor", "A", "--json"], ["table", "posthoc"]),
+             (["schema"], ["protocol", "schema"]),
+             (["plugins", "--json"], ["protocol", "plugins"]),
+             (["plugins"], ["protocol", "plugins"]),
+             (["design-coupling", *coupling], ["lab", "design-coupling"]),
+             (["design-coupling", *coupling, "--json"], ["lab", "design-coupling"]),
+             (["switching", "--period", "state", "--duration", "0.5", "--json"],
+              ["lab", "switching"])]
+    for old, new in cases:
+        before, after = study_command(*old), study_command(*new, *old[1:])
+        assert (before.returncode, before.stdout) == (after.returncode, after.stdout), old
+        note, _, rest = before.stderr.partition("\n")
+        assert note.startswith(f"note: 'study {old[0]}' is now 'study {' '.join(new)}'")
+        assert rest == after.stderr, old
+
+
+def test_emit_prints_json_or_the_tables(capsys):
+    from rich.table import Table
+
+    from study.cli.console import emit
+
+    table = Table("a")
+    table.add_row("1")
+    assert emit(True, {"a": [1, None]}, table, "text") == 0
+    assert json.loads(capsys.readouterr().out) == {"a": [1, None]}
+    assert emit(False, {"a": [1]}, table, "text [b]x[/b]") == 0
+    out = capsys.readouterr().out
+    assert "{" not in out and out.rstrip().endswith("text x")

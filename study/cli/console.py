@@ -1,17 +1,19 @@
 """Where the ``study`` command prints: stdout and stderr consoles of a width that cuts no
-table cell when the output goes to a file or a pipe, and errors kept to one line. Shared by the
-command families (``study.cli``, ``study.cli.logs``, ``study.cli.stability``)."""
+table cell when the output goes to a file or a pipe, errors kept to one line, and the one way a
+command prints its result, as JSON with ``--json`` or else as tables (:func:`emit`). Shared by
+every command of :mod:`study.cli`."""
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 import unicodedata
-from typing import Any
+from typing import Any, Callable
 
-from rich.console import Console
+from rich.console import Console, RenderableType
 
-__all__ = ["PIPE_WIDTH"]
+__all__ = ["PIPE_WIDTH", "emit", "print_json"]
 
 PIPE_WIDTH = 1000
 """Width of the output when it goes to a file or a pipe (and ``COLUMNS`` is not set): wide
@@ -37,3 +39,28 @@ def _one_line(text: str) -> str:
     """``text`` with its control characters escaped (``\\n``, ``\\x1b``, ...): an error is one
     line, whatever a key or value it quotes from the input holds."""
     return "".join(repr(c)[1:-1] if unicodedata.category(c) == "Cc" else c for c in text)
+
+
+def print_json(data: Any, *, default: Callable[[Any], Any] | None = None) -> None:
+    """``data`` on stdout as JSON indented by two spaces (``default`` as :func:`json.dumps`
+    takes it, for values JSON has no type for)."""
+    print(json.dumps(data, indent=2, default=default))
+
+
+def emit(as_json: bool, data: Any, *renderables: RenderableType,
+         default: Callable[[Any], Any] | None = None) -> int:
+    """A command's result on stdout: ``data`` as JSON (:func:`print_json`) if ``as_json``,
+    else ``renderables`` one after the other (tables; a string is read as rich markup, a
+    :class:`rich.text.Text` as it is).
+
+    Returns
+    -------
+    int
+        0, the command's exit code.
+    """
+    if as_json:
+        print_json(data, default=default)
+    else:
+        for renderable in renderables:
+            _out.print(renderable)
+    return 0

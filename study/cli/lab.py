@@ -1,26 +1,26 @@
-"""The stability commands of ``study``: ``design-coupling``, ``zwidth``, ``posture``,
-``switching`` and ``transparency`` (thin: parse, call :mod:`study.stability`, print)."""
+"""``study lab``: the stability and transparency labs of the papers, on a device model or a
+run's recordings: ``design-coupling`` (000), ``zwidth`` (003's walls, any device),
+``posture`` (003's redundant arm), ``switching`` (002) and ``transparency`` (001) (thin: parse,
+call :mod:`study.stability`, print)."""
 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
-from typing import Any, Callable
 
 from rich.table import Table
+from rich.text import Text
 
-from study.cli.console import _err, _out
+from study.cli.command import Command, Group
+from study.cli.console import _err, emit
+from study.cli.options import json_flag, plot_option
 from study.errors import StudyError
 from study.files import atomic_write
 
-__all__ = ["add_stability_parsers", "STABILITY_COMMANDS"]
+__all__ = ["LAB"]
 
 
-def add_stability_parsers(sub: Any) -> None:
-    """Add the stability subcommands to the ``study`` parser's subparsers."""
-    p = sub.add_parser("design-coupling", help="design a virtual coupling meeting 000's Eq. 12 "
-                                               "with the least weighted admittance error")
+def _design_coupling_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--b", type=float, required=True, help="device damping, N s/m")
     p.add_argument("--T", type=float, required=True, help="sampling period, s")
     p.add_argument("--K", type=float, required=True, help="wall stiffness, N/m")
@@ -33,62 +33,7 @@ def add_stability_parsers(sub: Any) -> None:
                         "coefficients, descending powers of z")
     p.add_argument("--starts", type=int, default=4, help="seeded starting points (default 4)")
     p.add_argument("--seed", type=int, default=0, help="seed of the starting points")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-
-    p = sub.add_parser("zwidth", help="simulate wall collisions over a K-B grid: the walls a "
-                                      "device renders stably, beside the analytic bounds")
-    p.add_argument("--device", default="one_dof", help="device model NAME (device_models/NAME.yaml;"
-                                                       " default one_dof)")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--joint", help="an arm's joint (the others held); default: its first")
-    where.add_argument("--handle", choices=("x", "y", "z"),
-                       help="an arm's handle along a world axis (linearised at home)")
-    p.add_argument("--set", dest="overrides", nargs="+", action="extend", default=[],
-                   metavar="PATH=VALUE", help="device.* or controller.* parameters, e.g. --set "
-                                              "device.damping=0.0035 controller.rate_hz=1000")
-    p.add_argument("--K", required=True, metavar="a:b:n", help="wall stiffnesses, N/m (N m/rad)")
-    p.add_argument("--B", required=True, metavar="a:b:n", help="wall dampings, N s/m (N m s/rad)")
-    p.add_argument("--hand", choices=("none", "population"), default="none",
-                   help="the hand on the handle: none (device alone, as 003) or the synthetic "
-                        "population's mean")
-    p.add_argument("--duration", type=float, default=4.0, help="simulated time per wall, s")
-    p.add_argument("--json", action="store_true", help="print {B, K_max, bound, ...} as JSON")
-    p.add_argument("--plot", metavar="FILE.png", help="write the Z-width figure")
-
-    p = sub.add_parser("posture", help="003's optimal posture of the redundant arm: the posture "
-                                       "map over the sphere and the Z-width of optimal and fixed "
-                                       "posture in its three regions")
-    p.add_argument("--device", default="redundant_7dof", help="a redundant arm (default "
-                                                              "redundant_7dof)")
-    p.add_argument("--K", default="100:8000:80", metavar="a:b:n", help="wall stiffnesses, N/m")
-    p.add_argument("--B", default="0:2:5", metavar="a:b:n", help="wall dampings, N s/m")
-    p.add_argument("--csv", metavar="FILE", help="write zwidth.csv (region, posture, B, K_max)")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--plot", metavar="FILE.png", help="write the posture map and Z-widths")
-
-    p = sub.add_parser("switching", help="002's switched environments: naive and guarded "
-                                         "switching, by the state rule or user requests")
-    p.add_argument("--guard", nargs="+", default=["none", "passive_hybrid"],
-                   metavar="GUARD", help="none and/or passive_hybrid (default both)")
-    p.add_argument("--policy", default="skip", help="queue or skip (default skip)")
-    p.add_argument("--period", nargs="+", default=["state", "0.04", "0.1"], metavar="P",
-                   help="request periods, s, or 'state' for 002's state-dependent rule "
-                        "(default: state 0.04 0.1)")
-    p.add_argument("--duration", type=float, default=3.0, help="simulated time, s (default 3)")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--plot", metavar="FILE.png", help="write the trajectories (002, Figs. 4-5)")
-
-    p = sub.add_parser("transparency", help="001's transparency G_T = F_M / F_D of recorded "
-                                            "chirps: its +-3 dB bandwidth, per trial")
-    p.add_argument("path", metavar="RUN_OR_MCAP", help="a run folder or one session's .mcap")
-    p.add_argument("--trial", type=int, help="only this trial number of each recording")
-    p.add_argument("--band", nargs=2, type=float, metavar=("LOW", "HIGH"),
-                   help="the chirp's band, Hz (default: the run's protocol)")
-    p.add_argument("--resolution", type=float, default=1.0,
-                   help="frequency resolution of the estimate, Hz (default 1)")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--plot", metavar="FILE.png", help="write the Bode figure (001, Fig. 7): "
-                                                      "each condition's trials averaged")
+    json_flag(p)
 
 
 def _coefficients(text: str, what: str) -> tuple[float, ...]:
@@ -125,12 +70,8 @@ def _cmd_design_coupling(args: argparse.Namespace) -> int:
         "gamma_published": e.gamma, "source": e.source,
         "problem": {"b": e.b, "T": e.T, "K": e.K, "B": e.B}}
     wall = passivity_margin(args.b, args.T, wall_impedance(args.K, args.B, args.T))
-    if args.json:
-        print(json.dumps({"problem": {"b": args.b, "T": args.T, "K": args.K, "B": args.B,
-                                      "order": args.order},
-                          "wall_margin": wall, "design": design.as_dict(),
-                          "published_example": published}, indent=2))
-        return 0
+    data = {"problem": {"b": args.b, "T": args.T, "K": args.K, "B": args.B, "order": args.order},
+            "wall_margin": wall, "design": design.as_dict(), "published_example": published}
     table = Table(title="Virtual coupling C(z) = num / den (force -> stretch, m/N)")
     for col in ("", "numerator", "denominator", "margin Eq. 12", "gamma"):
         table.add_column(col, justify="left" if not col or col.endswith("ator") else "right")
@@ -140,14 +81,14 @@ def _cmd_design_coupling(args: argparse.Namespace) -> int:
     label = "000 Example 1" + ("" if same_problem else " (its own problem)")
     table.add_row(label, _poly(e.num), _poly(e.den), f"{published['margin']:.4g}",
                   f"{published['gamma']:.4g} (paper: {e.gamma})")
-    _out.print(table)
-    _out.print(f"bare wall K = {args.K}, B = {args.B}: passivity margin b - KT/2 - |B| = "
-               f"{wall:.4g} N s/m ({'passive' if wall >= 0 else 'not passive: needs the coupling'})")
+    passive = "passive" if wall >= 0 else "not passive: needs the coupling"
     met = ("meets Eq. 12" if design.margin > 0 else "does not meet Eq. 12")
     starts = "" if args.check is not None else f"{design.feasible} of {design.starts} starts met Eq. 12; "
-    _out.print(f"{starts}the coupling {met}; gamma = max |W (H/(1+HC) - H)| on the unit circle "
-               "(study.stability.coupling_design)")
-    return 0
+    return emit(args.json, data, table,
+                f"bare wall K = {args.K}, B = {args.B}: passivity margin b - KT/2 - |B| = "
+                f"{wall:.4g} N s/m ({passive})",
+                f"{starts}the coupling {met}; gamma = max |W (H/(1+HC) - H)| on the unit circle "
+                "(study.stability.coupling_design)")
 
 
 def _poly(c: tuple[float, ...]) -> str:
@@ -160,11 +101,38 @@ def _poly(c: tuple[float, ...]) -> str:
     return " ".join(terms).lstrip("+")
 
 
+DESIGN_COUPLING = Command(
+    "design-coupling", "design or check a virtual coupling (000's Eq. 12)",
+    _design_coupling_arguments, _cmd_design_coupling, old_name="design-coupling",
+    description="design a virtual coupling meeting 000's Eq. 12 with the least weighted "
+                "admittance error")
+
+
+def _zwidth_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--device", default="one_dof", help="device model NAME (device_models/NAME.yaml;"
+                                                       " default one_dof)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--joint", help="an arm's joint (the others held); default: its first")
+    where.add_argument("--handle", choices=("x", "y", "z"),
+                       help="an arm's handle along a world axis (linearised at home)")
+    p.add_argument("--set", dest="overrides", nargs="+", action="extend", default=[],
+                   metavar="PATH=VALUE", help="device.* or controller.* parameters, e.g. --set "
+                                              "device.damping=0.0035 controller.rate_hz=1000")
+    p.add_argument("--K", required=True, metavar="a:b:n", help="wall stiffnesses, N/m (N m/rad)")
+    p.add_argument("--B", required=True, metavar="a:b:n", help="wall dampings, N s/m (N m s/rad)")
+    p.add_argument("--hand", choices=("none", "population"), default="none",
+                   help="the hand on the handle: none (device alone, as 003) or the synthetic "
+                        "population's mean")
+    p.add_argument("--duration", type=float, default=4.0, help="simulated time per wall, s")
+    json_flag(p, "print {B, K_max, bound, ...} as JSON")
+    plot_option(p, "write the Z-width figure")
+
+
 def _cmd_zwidth(args: argparse.Namespace) -> int:
     from study.devices.axes import arm_handle_axis, arm_joint_axis, arm_joint_limits, one_dof_axis
     from study.participants.synthetic import population_hand
-    from study.stability.verdict import SUSTAINED
     from study.protocol.device_alone import load_device_alone
+    from study.stability.verdict import SUSTAINED
     from study.stability.zwidth import parse_range, simulate_zwidth
 
     K, B = parse_range(args.K, "K"), parse_range(args.B, "B")
@@ -186,10 +154,6 @@ def _cmd_zwidth(args: argparse.Namespace) -> int:
 
         zwidth_figure(result, args.plot)
         _err.print(f"wrote {args.plot}", markup=False)
-    if args.json:
-        print(json.dumps({**result.as_dict(), **({"joint_limits": limits} if limits else {})},
-                         indent=2))
-        return 0
     u, f = axis.unit, axis.force_unit
     table = Table(title=f"Z-width of {axis.name} at {1 / period:g} Hz, hand "
                         f"{args.hand} (inertia {axis.inertia:.4g}, damping {axis.damping:.4g} "
@@ -203,24 +167,42 @@ def _cmd_zwidth(args: argparse.Namespace) -> int:
         cells.append(", ".join(f"{v:.4g}" for v in marginal) or "-")
         cells += [f"{v:.4g}" if v == v else "none stable" for v in (exact, bound)]
         table.add_row(*cells)
-    _out.print(table)
-    _out.print(f"simulated: a wall collision per grid point (study.stability.verdict), on the "
-               f"scale of the encoder's quantisation noise sigma_q = {result.noise:.3g} {u} "
-               f"(one count / sqrt 12): stable when it settles below sigma_q or decays, unstable "
-               f"when it bounces off or keeps an oscillation above {SUSTAINED:g} sigma_q, "
-               f"marginal when it keeps one at the quantisation's scale; exact limit: the linear "
-               f"loop's spectral radius; passivity bound: 2 (b - |B|) / T (Colgate)")
+    shown = [table,
+             f"simulated: a wall collision per grid point (study.stability.verdict), on the "
+             f"scale of the encoder's quantisation noise sigma_q = {result.noise:.3g} {u} "
+             f"(one count / sqrt 12): stable when it settles below sigma_q or decays, unstable "
+             f"when it bounces off or keeps an oscillation above {SUSTAINED:g} sigma_q, "
+             f"marginal when it keeps one at the quantisation's scale; exact limit: the linear "
+             f"loop's spectral radius; passivity bound: 2 (b - |B|) / T (Colgate)"]
     if limits:
         joints = Table(title=f"Joint-space limits K_i < 2 b_i / T (003, Eq. 11) of {device.model}")
         for name in limits["joints"]:
             joints.add_column(name, justify="right")
         joints.add_row(*(f"{v:.4g}" for v in limits["limits"]))
-        _out.print(joints)
-        _out.print("N m/rad. Cartesian wall each posture renders joint by joint at home, "
-                   "min_i K_i / (n . J_i)^2: " + "; ".join(
-                       f"{a}: {c['K_max']:.4g} N/m ({c['critical']})"
-                       for a, c in limits["cartesian"].items()))
-    return 0
+        shown += [joints,
+                  "N m/rad. Cartesian wall each posture renders joint by joint at home, "
+                  "min_i K_i / (n . J_i)^2: " + "; ".join(
+                      f"{a}: {c['K_max']:.4g} N/m ({c['critical']})"
+                      for a, c in limits["cartesian"].items())]
+    return emit(args.json, {**result.as_dict(), **({"joint_limits": limits} if limits else {})},
+                *shown)
+
+
+ZWIDTH = Command(
+    "zwidth", "simulated Z-width: the walls a device renders stably",
+    _zwidth_arguments, _cmd_zwidth, old_name="zwidth",
+    description="simulate wall collisions over a K-B grid: the walls a device renders stably, "
+                "beside the analytic bounds")
+
+
+def _posture_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--device", default="redundant_7dof", help="a redundant arm (default "
+                                                              "redundant_7dof)")
+    p.add_argument("--K", default="100:8000:80", metavar="a:b:n", help="wall stiffnesses, N/m")
+    p.add_argument("--B", default="0:2:5", metavar="a:b:n", help="wall dampings, N s/m")
+    p.add_argument("--csv", metavar="FILE", help="write zwidth.csv (region, posture, B, K_max)")
+    json_flag(p)
+    plot_option(p, "write the posture map and Z-widths")
 
 
 def _cmd_posture(args: argparse.Namespace) -> int:
@@ -250,13 +232,10 @@ def _cmd_posture(args: argparse.Namespace) -> int:
         angles = posture_map(arm, SPHERE, az, el)
         posture_figure(az, el, angles, smooth_map(angles), REGIONS, rows, args.plot)
         _err.print(f"wrote {args.plot}", markup=False)
-    if args.json:
-        finite = [{k: (None if isinstance(v, float) and not np.isfinite(v) else v)
-                   for k, v in r.items()} for r in rows]
-        print(json.dumps({"sphere": {"centre": list(SPHERE.centre), "radius": SPHERE.radius},
-                          "regions": {k: list(v) for k, v in REGIONS.items()}, "rows": finite},
-                         indent=2))
-        return 0
+    finite = [{k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+               for k, v in r.items()} for r in rows]
+    data = {"sphere": {"centre": list(SPHERE.centre), "radius": SPHERE.radius},
+            "regions": {k: list(v) for k, v in REGIONS.items()}, "rows": finite}
     table = Table(title=f"Z-width of {args.device} at the sphere's three regions (N/m; "
                         "simulated K_max, exact limit of the linearised loop in brackets; * "
                         "marginal stiffnesses, listed below)")
@@ -273,18 +252,37 @@ def _cmd_posture(args: argparse.Namespace) -> int:
                 cells.append(f"{r['K_max']:.4g} ({r['boundary']:.4g})"
                              + ("*" if r["K_marginal"] else ""))
         table.add_row(f"{b:.4g}", *cells)
-    _out.print(table)
+    shown = [table]
     marginal = [f"{r['region']} {r['posture']} B {r['B']:g}: "
                 + ", ".join(f"{k:.4g}" for k in r["K_marginal"]) for r in rows if r["K_marginal"]]
     if marginal:
-        _out.print("marginal (an oscillation kept at the quantisation's scale, judged neither "
-                   "way; study.stability.verdict): " + "; ".join(marginal), markup=False)
+        shown.append(Text("marginal (an oscillation kept at the quantisation's scale, judged "
+                          "neither way; study.stability.verdict): " + "; ".join(marginal)))
     angles = {(r["region"], r["posture"]): r["angle"] for r in rows}
-    _out.print("redundant joint: " + "; ".join(
+    shown.append("redundant joint: " + "; ".join(
         f"{region} optimal {angles[(region, 'optimal')]:+.3f} rad, fixed "
         f"{angles[(region, 'fixed')]:+.3f} rad" for region in REGIONS)
         + f". Simulated K_max is capped by the grid's largest K ({K[-1]:g} N/m).")
-    return 0
+    return emit(args.json, data, *shown)
+
+
+POSTURE = Command(
+    "posture", "003's optimal posture of the redundant arm and its Z-width",
+    _posture_arguments, _cmd_posture, old_name="posture",
+    description="003's optimal posture of the redundant arm: the posture map over the sphere and "
+                "the Z-width of optimal and fixed posture in its three regions")
+
+
+def _switching_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--guard", nargs="+", default=["none", "passive_hybrid"],
+                   metavar="GUARD", help="none and/or passive_hybrid (default both)")
+    p.add_argument("--policy", default="skip", help="queue or skip (default skip)")
+    p.add_argument("--period", nargs="+", default=["state", "0.04", "0.1"], metavar="P",
+                   help="request periods, s, or 'state' for 002's state-dependent rule "
+                        "(default: state 0.04 0.1)")
+    p.add_argument("--duration", type=float, default=3.0, help="simulated time, s (default 3)")
+    json_flag(p)
+    plot_option(p, "write the trajectories (002, Figs. 4-5)")
 
 
 def _cmd_switching(args: argparse.Namespace) -> int:
@@ -310,9 +308,6 @@ def _cmd_switching(args: argparse.Namespace) -> int:
 
         switching_figure(runs, args.plot)
         _err.print(f"wrote {args.plot}", markup=False)
-    if args.json:
-        print(json.dumps({label: run.as_dict() for label, run in runs.items()}, indent=2))
-        return 0
     table = Table(title=f"002's switched environments, policy {args.policy}, "
                         f"{args.duration:g} s from x = (0, 1, 1)")
     for col in ("guard, requests", "max |x|", "switches", "missed", "mean delay (ms)",
@@ -324,8 +319,25 @@ def _cmd_switching(args: argparse.Namespace) -> int:
         table.add_row(label, f"{run.max_norm:.3g}", str(d["switches"]),
                       str(d["missed_switches"]), f"{1e3 * d['mean_delay_s']:.1f}",
                       f"{1e3 * d['max_delay_s']:.1f}")
-    _out.print(table)
-    return 0
+    return emit(args.json, {label: run.as_dict() for label, run in runs.items()}, table)
+
+
+SWITCHING = Command(
+    "switching", "002's switched environments, naive and guarded",
+    _switching_arguments, _cmd_switching, old_name="switching",
+    description="002's switched environments: naive and guarded switching, by the state rule or "
+                "user requests")
+
+
+def _transparency_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("path", metavar="RUN_OR_MCAP", help="a run folder or one session's .mcap")
+    p.add_argument("--trial", type=int, help="only this trial number of each recording")
+    p.add_argument("--band", nargs=2, type=float, metavar=("LOW", "HIGH"),
+                   help="the chirp's band, Hz (default: the run's protocol)")
+    p.add_argument("--resolution", type=float, default=1.0,
+                   help="frequency resolution of the estimate, Hz (default 1)")
+    json_flag(p)
+    plot_option(p, "write the Bode figure (001, Fig. 7): each condition's trials averaged")
 
 
 def _cmd_transparency(args: argparse.Namespace) -> int:
@@ -353,14 +365,12 @@ def _cmd_transparency(args: argparse.Namespace) -> int:
         bode_figure(condition_means(trials), args.plot)
         _err.print(f"wrote {args.plot}", markup=False)
     rows = [t.row() for t in trials]
-    if args.json:
-        print(json.dumps({"trials": [{k: (None if isinstance(v, float) and v != v else v)
-                                      for k, v in r.items()} for r in rows],
-                          "skipped": [{"recording": str(s.recording), "participant":
-                                       s.participant, "trial": s.trial, "condition": s.condition,
-                                       "reason": s.reason} for s in skipped],
-                          "published_bandwidth_hz": PUBLISHED_BANDWIDTH_HZ}, indent=2))
-        return 0
+    data = {"trials": [{k: (None if isinstance(v, float) and v != v else v)
+                        for k, v in r.items()} for r in rows],
+            "skipped": [{"recording": str(s.recording), "participant": s.participant,
+                         "trial": s.trial, "condition": s.condition, "reason": s.reason}
+                        for s in skipped],
+            "published_bandwidth_hz": PUBLISHED_BANDWIDTH_HZ}
     table = Table(title="Transparency G_T = F_M / F_D, +-3 dB bandwidth (001)")
     for col in ("participant", "trial", "condition", "bandwidth (Hz)", "left the band",
                 "|G_T| 10 Hz (dB)", "|G_T| 30 Hz (dB)"):
@@ -374,18 +384,18 @@ def _cmd_transparency(args: argparse.Namespace) -> int:
                       else str(r["left_by"]),
                       *(f"{r[k]:+.1f}" if r[k] == r[k] else "-"
                         for k in ("gain_db_at_10hz", "gain_db_at_30hz")))
-    _out.print(table)
-    _out.print("001, Fig. 7: 7 Hz without and 35 Hz with its adaptive cancellation. Bandwidth: "
-               "the lowest frequency where |G_T| leaves +-3 dB, over bins of coherence >= 0.9 "
-               "(study.stability.transparency).")
-    return 0
+    return emit(args.json, data, table,
+                "001, Fig. 7: 7 Hz without and 35 Hz with its adaptive cancellation. Bandwidth: "
+                "the lowest frequency where |G_T| leaves +-3 dB, over bins of coherence >= 0.9 "
+                "(study.stability.transparency).")
 
 
-STABILITY_COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
-    "design-coupling": _cmd_design_coupling,
-    "zwidth": _cmd_zwidth,
-    "posture": _cmd_posture,
-    "transparency": _cmd_transparency,
-    "switching": _cmd_switching,
-}
-"""Command name -> function, merged into the command table of :mod:`study.cli`."""
+TRANSPARENCY = Command(
+    "transparency", "001's transparency of recorded chirps (+-3 dB bandwidth)",
+    _transparency_arguments, _cmd_transparency, old_name="transparency",
+    description="001's transparency G_T = F_M / F_D of recorded chirps: its +-3 dB bandwidth, "
+                "per trial")
+
+LAB = Group("lab", "the papers' stability and transparency labs",
+            (DESIGN_COUPLING, ZWIDTH, POSTURE, SWITCHING, TRANSPARENCY))
+"""``study lab``."""

@@ -70,14 +70,14 @@ def test_study_switching_prints_the_runs_and_refuses_an_unknown_policy(tmp_path,
 
     from study.cli import main
 
-    assert main(["switching", "--period", "state", "0.04", "--duration", "3", "--json",
+    assert main(["lab", "switching", "--period", "state", "0.04", "--duration", "3", "--json",
                  "--plot", str(tmp_path / "s.png")]) == 0
     runs = json.loads(capsys.readouterr().out)
     assert runs["passive_hybrid, every 0.04 s"]["missed_switches"] == 8  # 002: requests missed
     assert runs["none, state rule"]["max_norm"] > 1e6                   # 002: naive diverges
     assert (tmp_path / "s.png").stat().st_size > 10_000
-    assert main(["switching", "--policy", "fifo"]) == 2
+    assert main(["lab", "switching", "--policy", "fifo"]) == 2
     err = capsys.readouterr().err
     assert "policy must be queue or skip, found 'fifo'" in err and len(err.strip().splitlines()) == 1
-    assert main(["switching", "--period", "soon"]) == 2
+    assert main(["lab", "switching", "--period", "soon"]) == 2
     assert "--period 'soon': a period in s or 'state'" in capsys.readouterr().err

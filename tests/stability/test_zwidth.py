@@ -133,7 +133,7 @@ def test_zwidth_command(tmp_path, capsys):
     (["--K", "1", "--B", "0", "--device", "redundant_7dof", "--joint", "elbow"], "has no joint 'elbow'"),
 ])
 def test_zwidth_bad_input_is_one_line(argv, fragment, capsys):
-    assert main(["zwidth", *argv]) == 2
+    assert main(["lab", "zwidth", *argv]) == 2
     err = capsys.readouterr().err
     assert fragment in err and len(err.strip().splitlines()) == 1, err
 
@@ -177,7 +177,7 @@ def test_plan_stability_predicts_each_conditions_margin(capsys):
 def test_design_coupling_checks_a_given_coupling(capsys):
     """Reference: 000's published coupling meets Eq. 12 (margin 4.35); a pole outside the unit
     circle does not (no margin); a non-proper C(z) is bad input."""
-    base = ["design-coupling", "--b", "10", "--T", "0.02", "--K", "1000", "--B", "20"]
+    base = ["lab", "design-coupling", "--b", "10", "--T", "0.02", "--K", "1000", "--B", "20"]
     assert main([*base, "--check", "0.1,-0.0752,0.0016,-0.0101", "1,-1.8407,0.8444,-0.0037",
                  "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["design"]["margin"] == pytest.approx(4.35, abs=0.01)

@@ -135,13 +135,13 @@ def test_a_stage_that_needs_a_force_sensor_is_refused_in_a_task_without_one(caps
 
 def test_study_transparency_refuses_a_recording_without_forces(tmp_path, capsys) -> None:
     path = Sessions(tmp_path).write("sub-01_ses-01.mcap")
-    assert main(["transparency", str(path), "--band", "0", "100"]) == 2
+    assert main(["lab", "transparency", str(path), "--band", "0", "100"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1, err
     assert "no state topic records desired_force_n and measured_force_n" in err
-    assert main(["transparency", str(path)]) == 2
+    assert main(["lab", "transparency", str(path)]) == 2
     assert "outside a run folder: give the chirp's band" in capsys.readouterr().err
-    assert main(["transparency", str(tmp_path / "nothing.mcap")]) == 2
+    assert main(["lab", "transparency", str(tmp_path / "nothing.mcap")]) == 2
     assert "no such file or run folder" in capsys.readouterr().err
 
 

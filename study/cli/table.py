@@ -1,0 +1,114 @@
+"""``study table``: the statistics of any long-format CSV table, one row per observation:
+``anova`` (repeated measures) and ``posthoc`` (pairwise comparisons, simple effects). Also the
+printers of their results that ``study analyze`` and ``study report`` share."""
+
+from __future__ import annotations
+
+import argparse
+
+from study.cli.command import Command, Group
+from study.cli.console import _err, _out, print_json
+from study.cli.options import json_flag, long_table_options
+from study.errors import StudyError
+
+__all__ = ["TABLE"]
+
+
+def _print_anova(results, as_json: bool, single: bool) -> None:
+    from study.stats.tables import anova_table
+
+    if as_json:
+        payload = results[0].to_dict() if single else [r.to_dict() for r in results]
+        print_json(payload)
+        return
+    for r in results:
+        reps = (f"{r.replicates[0]}" if r.replicates[0] == r.replicates[1]
+                else f"{r.replicates[0]}-{r.replicates[1]}")
+        _out.print(anova_table(r))
+        _out.print(f"  {r.n_subjects} subjects, {reps} replicate(s) per cell\n")
+
+
+def _warn(results) -> None:
+    for r in results:
+        for warning in getattr(r, "warnings", ()):
+            _err.print(f"warning: {r.dv}: {warning}", markup=False)
+
+
+def _print_posthoc(results) -> None:
+    from study.stats.posthoc import posthoc_table, simple_effects_table
+
+    for r in results:
+        _out.print(posthoc_table(r))
+        simple = simple_effects_table(r)
+        if simple is not None:
+            _out.print(simple)
+
+
+def _read_csv(path: str):
+    import pandas as pd
+
+    try:
+        return pd.read_csv(path)
+    except FileNotFoundError:
+        raise StudyError(f"{path}: no such file") from None
+    except (OSError, ValueError) as exc:
+        raise StudyError(f"{path}: cannot read as CSV: {exc}") from None
+
+
+def _anova_arguments(p: argparse.ArgumentParser) -> None:
+    long_table_options(p)
+    p.add_argument("--aggregate", choices=["mean"], help="combine replicates per cell")
+    json_flag(p)
+    p.add_argument("--drop-incomplete", action="store_true",
+                   help="leave out subjects lacking a cell (with a warning) instead of failing")
+
+
+def _cmd_anova(args: argparse.Namespace) -> int:
+    from study.stats.anova_frame import rm_anova
+
+    data = _read_csv(args.table)
+    try:
+        result = rm_anova(data, dv=args.dv, within=args.within, subject=args.subject,
+                          aggregate=args.aggregate, drop_incomplete=args.drop_incomplete)
+    except StudyError as exc:
+        raise type(exc)(f"{args.table}: {exc}") from None
+    _warn([result])
+    _print_anova([result], args.json, single=True)
+    return 0
+
+
+ANOVA = Command("anova", "repeated-measures ANOVA of a long-format table", _anova_arguments,
+                _cmd_anova, old_name="anova")
+
+
+def _posthoc_arguments(p: argparse.ArgumentParser) -> None:
+    long_table_options(p)
+    p.add_argument("--factor", required=True, help="factor whose levels are compared")
+    p.add_argument("--by", nargs="+", metavar="FACTOR", help="compare within each level of these")
+    p.add_argument("--adjust", choices=["holm", "bonferroni", "none"], default="holm",
+                   help="multiple-comparison adjustment (default holm)")
+    json_flag(p)
+
+
+def _cmd_posthoc(args: argparse.Namespace) -> int:
+    from study.stats.posthoc import pairwise
+
+    data = _read_csv(args.table)
+    try:
+        result = pairwise(data, args.dv, args.within, args.subject, args.factor,
+                          by=tuple(args.by) if args.by else None, adjust=args.adjust)
+    except StudyError as exc:
+        raise type(exc)(f"{args.table}: {exc}") from None
+    if args.json:
+        print_json(result.to_dict())
+    else:
+        _print_posthoc([result])
+    return 0
+
+
+POSTHOC = Command("posthoc", "pairwise paired comparisons / simple effects of a long table",
+                  _posthoc_arguments, _cmd_posthoc, old_name="posthoc")
+
+TABLE = Group("table", "a long-format CSV table: repeated-measures ANOVA, post-hoc tests",
+              (ANOVA, POSTHOC))
+"""``study table``."""
