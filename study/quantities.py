@@ -4,7 +4,7 @@ Every number a protocol, a device model or a ``--set`` writes is validated by on
 (light: pydantic only). They are *strict*: ``true`` is not a stiffness and ``"3"`` is not a count
 (pydantic's default would read them as 1.0 and 3), while a whole number is a valid real (YAML's
 ``1000`` for ``1000.0``). They are *finite*: ``.inf`` and ``.nan`` are refused. The ranges appear
-in the protocol schema (``study schema``) as ``minimum``/``exclusiveMinimum``/``maximum``.
+in the protocol schema (``study protocol schema``) as ``minimum``/``exclusiveMinimum``/``maximum``.
 """
 
 from __future__ import annotations

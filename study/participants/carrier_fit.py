@@ -31,7 +31,7 @@ trials' comparison features:
 * ``realism`` is not fitted: ``y* = g_r (log(1 + d_0) - log(1 + d)) + bias + e`` with ``d``
   the perceived distance from the real trial in JNDs, whose perceptual noise sits inside the
   distance's nonlinearity; no closed-form likelihood integrates it out, and taking ``d`` at its
-  noise-free value biased the recovered bias by 2 latent units (``study recover``). A
+  noise-free value biased the recovered bias by 2 latent units (``study logs recover``). A
   simulation-based likelihood would be needed.
 """
 

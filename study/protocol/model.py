@@ -3,7 +3,7 @@
 These models check the shape of a protocol (which keys, which types, which values). Checks that
 need several parts at once (factor paths resolving to parameters, conditions naming known levels,
 an order that satisfies the run-length constraints) are made in :mod:`study.protocol.load`.
-``study schema`` prints :func:`protocol_json_schema`.
+``study protocol schema`` prints :func:`protocol_json_schema`.
 """
 
 from __future__ import annotations

@@ -47,7 +47,7 @@ SEARCH_BUDGET = 200_000
 
 ORDER_STREAM, TRAITS_STREAM, TRIAL_STREAM = 0, 1, 2
 SENSOR_NOISE_STREAM = 7
-"""Stream under a participant of the sensor noise ``study recover`` adds to its recordings."""
+"""Stream under a participant of the sensor noise ``study logs recover`` adds to its recordings."""
 """Stream keys under a participant: its order, its traits, its trials."""
 
 

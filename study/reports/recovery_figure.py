@@ -1,4 +1,4 @@
-"""The scatter figure of parameter recovery (``study recover --plot``)."""
+"""The scatter figure of parameter recovery (``study logs recover --plot``)."""
 
 from __future__ import annotations
 

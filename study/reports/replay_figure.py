@@ -1,4 +1,4 @@
-"""The figure of logged against replayed motion (``study replay --plot``)."""
+"""The figure of logged against replayed motion (``study logs replay --plot``)."""
 
 from __future__ import annotations
 

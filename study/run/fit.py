@@ -1,4 +1,4 @@
-"""``study fit-participants``: a participant model fitted to logged people, and the population
+"""``study logs fit``: a participant model fitted to logged people, and the population
 their fits make (:mod:`study.participants.fitting`)."""
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ class FitResult:
         from study.participants.fitting import population_yaml
 
         header = [f"Population of participant model {self.model} of task {self.task}, fitted "
-                  f"by study fit-participants", f"to {len(self.fits)} logged people "
+                  f"by study logs fit", f"to {len(self.fits)} logged people "
                   f"({self.source}). 'population' is what a protocol's",
                   "participants.population takes (or participants.population_file names); "
                   "traits the logs", "cannot identify keep the model's defaults. The SD is "

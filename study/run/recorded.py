@@ -1,5 +1,5 @@
 """Transparency read back from recordings: the ``G_T`` of each recorded trial of a run folder
-or of one session's MCAP file (``study transparency``).
+or of one session's MCAP file (``study lab transparency``).
 
 A trial qualifies when its state topic holds the desired and the measured force
 (``desired_force_n``, ``measured_force_n``: task ``transparency_chirp``). The band the chirp

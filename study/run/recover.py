@@ -1,4 +1,4 @@
-"""``study recover``: parameter recovery. A protocol's synthetic population (known traits) is
+"""``study logs recover``: parameter recovery. A protocol's synthetic population (known traits) is
 simulated, the participant model is fitted back to the recordings and answers
 (:func:`~study.run.fit.fit_participants`), and each trait's estimates are compared with the
 truth: bias, RMS error and correlation (the check of a fitting procedure that cognitive

@@ -5,7 +5,7 @@ from __future__ import annotations
 __all__ = ["STATE_FIELDS", "MEASURES", "DESIRED_FIELD", "MEASURED_FIELD"]
 
 DESIRED_FIELD = "desired_force_n"
-"""The field of the desired force F_D (what ``study transparency`` reads)."""
+"""The field of the desired force F_D (what ``study lab transparency`` reads)."""
 MEASURED_FIELD = "measured_force_n"
 """The field of the measured force F_M."""
 
