@@ -1,28 +1,26 @@
-"""The stability commands of ``study``: ``design-coupling``, ``zwidth``, ``posture``,
-``switching`` and ``transparency`` (thin: parse, call :mod:`study.stability`, print)."""
+"""``study lab``: the stability and transparency labs of the papers, on a device model or a
+run's recordings: ``design-coupling`` (000), ``zwidth`` (003's walls, any device),
+``posture`` (003's redundant arm), ``switching`` (002) and ``transparency`` (001) (thin: parse,
+call :mod:`study.stability`, print)."""
 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
-from typing import Any, Callable
 
 from rich.table import Table
+from rich.text import Text
 
-from study.cli.console import _err, _out
-from study.devices.models import device_model_dirs, find_device_model
-from study.errors import ProtocolError, StudyError
+from study.cli.command import Command, Group
+from study.cli.console import _err, emit
+from study.cli.options import json_flag, plot_option
+from study.errors import StudyError
 from study.files import atomic_write
-from study.param_paths import get_path, parse_path, set_path
 
-__all__ = ["add_stability_parsers", "STABILITY_COMMANDS"]
+__all__ = ["LAB"]
 
 
-def add_stability_parsers(sub: Any) -> None:
-    """Add the stability subcommands to the ``study`` parser's subparsers."""
-    p = sub.add_parser("design-coupling", help="design a virtual coupling meeting 000's Eq. 12 "
-                                               "with the least weighted admittance error")
+def _design_coupling_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--b", type=float, required=True, help="device damping, N s/m")
     p.add_argument("--T", type=float, required=True, help="sampling period, s")
     p.add_argument("--K", type=float, required=True, help="wall stiffness, N/m")
@@ -35,10 +33,82 @@ def add_stability_parsers(sub: Any) -> None:
                         "coefficients, descending powers of z")
     p.add_argument("--starts", type=int, default=4, help="seeded starting points (default 4)")
     p.add_argument("--seed", type=int, default=0, help="seed of the starting points")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
+    json_flag(p)
 
-    p = sub.add_parser("zwidth", help="simulate wall collisions over a K-B grid: the walls a "
-                                      "device renders stably, beside the analytic bounds")
+
+def _coefficients(text: str, what: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise StudyError(f"{what}: comma-separated numbers expected, found {text!r}") from None
+
+
+def _cmd_design_coupling(args: argparse.Namespace) -> int:
+    from study.stability import (EXAMPLE_000, admittance_error, coupling_margin, design_coupling,
+                                 evaluate_coupling, passivity_margin, wall_impedance)
+    from study.stability.passivity import check_period
+
+    check_period(args.T)
+    if not 1 <= args.starts <= 100:
+        raise StudyError(f"--starts must be from 1 to 100, found {args.starts}")
+    weight = None if args.weight is None else (_coefficients(args.weight[0], "--weight NUM"),
+                                               _coefficients(args.weight[1], "--weight DEN"))
+    if args.check is not None:
+        num = _coefficients(args.check[0], "--check NUM")
+        den = _coefficients(args.check[1], "--check DEN")
+        design = evaluate_coupling(num, den, args.b, args.T, args.K, args.B, weight)
+    else:
+        _err.print("designing ...", markup=False)
+        design = design_coupling(args.b, args.T, args.K, args.B, args.order, weight,
+                                 starts=args.starts, seed=args.seed)
+    e = EXAMPLE_000
+    same_problem = (args.b, args.T, args.K, args.B) == (e.b, e.T, e.K, e.B)
+    published = {
+        "num": list(e.num), "den": list(e.den),
+        "margin": coupling_margin(e.num, e.den, e.T, e.b),
+        "gamma": admittance_error(e.num, e.den, e.K, e.B, e.T, weight),
+        "gamma_published": e.gamma, "source": e.source,
+        "problem": {"b": e.b, "T": e.T, "K": e.K, "B": e.B}}
+    wall = passivity_margin(args.b, args.T, wall_impedance(args.K, args.B, args.T))
+    data = {"problem": {"b": args.b, "T": args.T, "K": args.K, "B": args.B, "order": args.order},
+            "wall_margin": wall, "design": design.as_dict(), "published_example": published}
+    table = Table(title="Virtual coupling C(z) = num / den (force -> stretch, m/N)")
+    for col in ("", "numerator", "denominator", "margin Eq. 12", "gamma"):
+        table.add_column(col, justify="left" if not col or col.endswith("ator") else "right")
+    label = "checked" if args.check is not None else f"designed (order {args.order})"
+    table.add_row(label, _poly(design.num), _poly(design.den),
+                  f"{design.margin:.4g}", f"{design.gamma:.4g}")
+    label = "000 Example 1" + ("" if same_problem else " (its own problem)")
+    table.add_row(label, _poly(e.num), _poly(e.den), f"{published['margin']:.4g}",
+                  f"{published['gamma']:.4g} (paper: {e.gamma})")
+    passive = "passive" if wall >= 0 else "not passive: needs the coupling"
+    met = ("meets Eq. 12" if design.margin > 0 else "does not meet Eq. 12")
+    starts = "" if args.check is not None else f"{design.feasible} of {design.starts} starts met Eq. 12; "
+    return emit(args.json, data, table,
+                f"bare wall K = {args.K}, B = {args.B}: passivity margin b - KT/2 - |B| = "
+                f"{wall:.4g} N s/m ({passive})",
+                f"{starts}the coupling {met}; gamma = max |W (H/(1+HC) - H)| on the unit circle "
+                "(study.stability.coupling_design)")
+
+
+def _poly(c: tuple[float, ...]) -> str:
+    n = len(c) - 1
+    terms = []
+    for i, v in enumerate(c):
+        power = n - i
+        z = "" if power == 0 else ("z" if power == 1 else f"z^{power}")
+        terms.append(f"{v:+.4g}{' ' + z if z else ''}")
+    return " ".join(terms).lstrip("+")
+
+
+DESIGN_COUPLING = Command(
+    "design-coupling", "design or check a virtual coupling (000's Eq. 12)",
+    _design_coupling_arguments, _cmd_design_coupling, old_name="design-coupling",
+    description="design a virtual coupling meeting 000's Eq. 12 with the least weighted "
+                "admittance error")
+
+
+def _zwidth_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--device", default="one_dof", help="device model NAME (device_models/NAME.yaml;"
                                                        " default one_dof)")
     where = p.add_mutually_exclusive_group()
@@ -54,177 +124,19 @@ def add_stability_parsers(sub: Any) -> None:
                    help="the hand on the handle: none (device alone, as 003) or the synthetic "
                         "population's mean")
     p.add_argument("--duration", type=float, default=4.0, help="simulated time per wall, s")
-    p.add_argument("--json", action="store_true", help="print {B, K_max, bound, ...} as JSON")
-    p.add_argument("--plot", metavar="FILE.png", help="write the Z-width figure")
-
-    p = sub.add_parser("posture", help="003's optimal posture of the redundant arm: the posture "
-                                       "map over the sphere and the Z-width of optimal and fixed "
-                                       "posture in its three regions")
-    p.add_argument("--device", default="redundant_7dof", help="a redundant arm (default "
-                                                              "redundant_7dof)")
-    p.add_argument("--K", default="100:8000:80", metavar="a:b:n", help="wall stiffnesses, N/m")
-    p.add_argument("--B", default="0:2:5", metavar="a:b:n", help="wall dampings, N s/m")
-    p.add_argument("--csv", metavar="FILE", help="write zwidth.csv (region, posture, B, K_max)")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--plot", metavar="FILE.png", help="write the posture map and Z-widths")
-
-    p = sub.add_parser("switching", help="002's switched environments: naive and guarded "
-                                         "switching, by the state rule or user requests")
-    p.add_argument("--guard", nargs="+", default=["none", "passive_hybrid"],
-                   metavar="GUARD", help="none and/or passive_hybrid (default both)")
-    p.add_argument("--policy", default="skip", help="queue or skip (default skip)")
-    p.add_argument("--period", nargs="+", default=["state", "0.04", "0.1"], metavar="P",
-                   help="request periods, s, or 'state' for 002's state-dependent rule "
-                        "(default: state 0.04 0.1)")
-    p.add_argument("--duration", type=float, default=3.0, help="simulated time, s (default 3)")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--plot", metavar="FILE.png", help="write the trajectories (002, Figs. 4-5)")
-
-    p = sub.add_parser("transparency", help="001's transparency G_T = F_M / F_D of recorded "
-                                            "chirps: its +-3 dB bandwidth, per trial")
-    p.add_argument("path", metavar="RUN_OR_MCAP", help="a run folder or one session's .mcap")
-    p.add_argument("--trial", type=int, help="only this trial number of each recording")
-    p.add_argument("--band", nargs=2, type=float, metavar=("LOW", "HIGH"),
-                   help="the chirp's band, Hz (default: the run's protocol)")
-    p.add_argument("--resolution", type=float, default=1.0,
-                   help="frequency resolution of the estimate, Hz (default 1)")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--plot", metavar="FILE.png", help="write the Bode figure (001, Fig. 7): "
-                                                      "each condition's trials averaged")
-
-
-def _coefficients(text: str, what: str) -> tuple[float, ...]:
-    try:
-        return tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise StudyError(f"{what}: comma-separated numbers expected, found {text!r}") from None
-
-
-def _cmd_design_coupling(args: argparse.Namespace) -> int:
-    from study.stability import (EXAMPLE_000, admittance_error, coupling_margin, design_coupling,
-                                 passivity_margin, wall_impedance)
-    from study.stability.passivity import check_period
-
-    check_period(args.T)
-    if not 1 <= args.starts <= 100:
-        raise StudyError(f"--starts must be from 1 to 100, found {args.starts}")
-    weight = None if args.weight is None else (_coefficients(args.weight[0], "--weight NUM"),
-                                               _coefficients(args.weight[1], "--weight DEN"))
-    if args.check is not None:
-        from study.stability import CouplingDesign, max_passive_stiffness
-
-        num = _coefficients(args.check[0], "--check NUM")
-        den = _coefficients(args.check[1], "--check DEN")
-        margin = coupling_margin(num, den, args.T, args.b)
-        gamma = admittance_error(num, den, args.K, args.B, args.T, weight)
-        design = CouplingDesign(num, den, margin, gamma,
-                                0.5 * args.T * (max_passive_stiffness(args.b, args.T, args.B)
-                                                - args.K), 0, int(margin > 0))
-    else:
-        _err.print("designing ...", markup=False)
-        design = design_coupling(args.b, args.T, args.K, args.B, args.order, weight,
-                                 starts=args.starts, seed=args.seed)
-    e = EXAMPLE_000
-    same_problem = (args.b, args.T, args.K, args.B) == (e.b, e.T, e.K, e.B)
-    published = {
-        "num": list(e.num), "den": list(e.den),
-        "margin": coupling_margin(e.num, e.den, e.T, e.b),
-        "gamma": admittance_error(e.num, e.den, e.K, e.B, e.T, weight),
-        "gamma_published": e.gamma, "source": e.source,
-        "problem": {"b": e.b, "T": e.T, "K": e.K, "B": e.B}}
-    wall = passivity_margin(args.b, args.T, wall_impedance(args.K, args.B, args.T))
-    if args.json:
-        print(json.dumps({"problem": {"b": args.b, "T": args.T, "K": args.K, "B": args.B,
-                                      "order": args.order},
-                          "wall_margin": wall, "design": design.as_dict(),
-                          "published_example": published}, indent=2))
-        return 0
-    table = Table(title="Virtual coupling C(z) = num / den (force -> stretch, m/N)")
-    for col in ("", "numerator", "denominator", "margin Eq. 12", "gamma"):
-        table.add_column(col, justify="left" if not col or col.endswith("ator") else "right")
-    label = "checked" if args.check is not None else f"designed (order {args.order})"
-    table.add_row(label, _poly(design.num), _poly(design.den),
-                  f"{design.margin:.4g}", f"{design.gamma:.4g}")
-    label = "000 Example 1" + ("" if same_problem else " (its own problem)")
-    table.add_row(label, _poly(e.num), _poly(e.den), f"{published['margin']:.4g}",
-                  f"{published['gamma']:.4g} (paper: {e.gamma})")
-    _out.print(table)
-    _out.print(f"bare wall K = {args.K}, B = {args.B}: passivity margin b - KT/2 - |B| = "
-               f"{wall:.4g} N s/m ({'passive' if wall >= 0 else 'not passive: needs the coupling'})")
-    met = ("meets Eq. 12" if design.margin > 0 else "does not meet Eq. 12")
-    starts = "" if args.check is not None else f"{design.feasible} of {design.starts} starts met Eq. 12; "
-    _out.print(f"{starts}the coupling {met}; gamma = max |W (H/(1+HC) - H)| on the unit circle "
-               "(study.stability.coupling_design)")
-    return 0
-
-
-def _poly(c: tuple[float, ...]) -> str:
-    n = len(c) - 1
-    terms = []
-    for i, v in enumerate(c):
-        power = n - i
-        z = "" if power == 0 else ("z" if power == 1 else f"z^{power}")
-        terms.append(f"{v:+.4g}{' ' + z if z else ''}")
-    return " ".join(terms).lstrip("+")
-
-
-def _device_and_rate(name: str, overrides: list[str]) -> tuple[Any, float, Any]:
-    """The device model ``name`` with ``--set`` applied, its controller rate, and its folder."""
-    import pydantic
-
-    from study.control.sampling import ControllerConfig
-    from study.devices.arm_config import ArmDeviceConfig
-    from study.devices.one_dof_config import OneDofDeviceConfig
-    from study.protocol.load import _parse_value, error_location
-    from study.protocol.yaml_source import dotted, load_yaml
-
-    here = Path.cwd() / "zwidth"
-    path = find_device_model(name, here)
-    if path is None:
-        names = sorted({p.stem for d in device_model_dirs(here) if d.is_dir() for p in d.glob("*.yaml")})
-        raise StudyError(f"--device: no device model {name!r} (available: {', '.join(names)})")
-    data, _ = load_yaml(path.read_text(encoding="utf-8"), str(path))
-    kinds = {"impedance_1dof": OneDofDeviceConfig, "arm": ArmDeviceConfig}
-    model = kinds.get(data.get("type") if isinstance(data, dict) else None)
-    if model is None:
-        raise StudyError(f"{path}: device type {data.get('type')!r} has no Z-width "
-                         f"(types: {', '.join(kinds)})")
-    tree = {"device": {"model": name, **data}, "controller": {"rate_hz": 1000.0}}
-    for item in overrides:
-        if "=" not in item:
-            raise ProtocolError("expected path=value, e.g. device.damping=0.0035", path=f"--set {item}")
-        key, text = item.split("=", 1)
-        try:
-            parts = parse_path(key.strip())
-            if parts[0] not in tree:
-                raise KeyError(f"{parts[0]!r} is neither device nor controller")
-            if parts[0] == "device":
-                allowed = set(model.model_fields) - {"model", "type"}
-                if len(parts) < 2 or parts[1] not in allowed:
-                    raise KeyError(f"{name} has no parameter {dotted(parts[1:])!r} (allowed: "
-                                   f"{', '.join(sorted(allowed))})")
-                get_path(tree, parts)
-            set_path(tree, parts, _parse_value(text))
-        except (ValueError, KeyError) as exc:
-            raise ProtocolError(str(exc.args[0]), path=f"--set {item}") from None
-    for section, cls in (("device", model), ("controller", ControllerConfig)):
-        try:
-            tree[section] = cls.model_validate(tree[section])
-        except pydantic.ValidationError as exc:
-            err = exc.errors(include_url=False)[0]
-            where = dotted((section, *error_location(err)))
-            raise ProtocolError(err["msg"].removeprefix("Value error, "), path=where) from None
-    return tree["device"], tree["controller"].period_s, path.parent
+    json_flag(p, "print {B, K_max, bound, ...} as JSON")
+    plot_option(p, "write the Z-width figure")
 
 
 def _cmd_zwidth(args: argparse.Namespace) -> int:
     from study.devices.axes import arm_handle_axis, arm_joint_axis, arm_joint_limits, one_dof_axis
     from study.participants.synthetic import population_hand
+    from study.protocol.device_alone import load_device_alone
     from study.stability.verdict import SUSTAINED
     from study.stability.zwidth import parse_range, simulate_zwidth
 
     K, B = parse_range(args.K, "K"), parse_range(args.B, "B")
-    device, period, folder = _device_and_rate(args.device, args.overrides)
+    device, period, folder = load_device_alone(args.device, args.overrides)
     hand = population_hand() if args.hand == "population" else None
     if device.type == "arm":
         if args.handle:
@@ -242,10 +154,6 @@ def _cmd_zwidth(args: argparse.Namespace) -> int:
 
         zwidth_figure(result, args.plot)
         _err.print(f"wrote {args.plot}", markup=False)
-    if args.json:
-        print(json.dumps({**result.as_dict(), **({"joint_limits": limits} if limits else {})},
-                         indent=2))
-        return 0
     u, f = axis.unit, axis.force_unit
     table = Table(title=f"Z-width of {axis.name} at {1 / period:g} Hz, hand "
                         f"{args.hand} (inertia {axis.inertia:.4g}, damping {axis.damping:.4g} "
@@ -259,24 +167,42 @@ def _cmd_zwidth(args: argparse.Namespace) -> int:
         cells.append(", ".join(f"{v:.4g}" for v in marginal) or "-")
         cells += [f"{v:.4g}" if v == v else "none stable" for v in (exact, bound)]
         table.add_row(*cells)
-    _out.print(table)
-    _out.print(f"simulated: a wall collision per grid point (study.stability.verdict), on the "
-               f"scale of the encoder's quantisation noise sigma_q = {result.noise:.3g} {u} "
-               f"(one count / sqrt 12): stable when it settles below sigma_q or decays, unstable "
-               f"when it bounces off or keeps an oscillation above {SUSTAINED:g} sigma_q, "
-               f"marginal when it keeps one at the quantisation's scale; exact limit: the linear "
-               f"loop's spectral radius; passivity bound: 2 (b - |B|) / T (Colgate)")
+    shown = [table,
+             f"simulated: a wall collision per grid point (study.stability.verdict), on the "
+             f"scale of the encoder's quantisation noise sigma_q = {result.noise:.3g} {u} "
+             f"(one count / sqrt 12): stable when it settles below sigma_q or decays, unstable "
+             f"when it bounces off or keeps an oscillation above {SUSTAINED:g} sigma_q, "
+             f"marginal when it keeps one at the quantisation's scale; exact limit: the linear "
+             f"loop's spectral radius; passivity bound: 2 (b - |B|) / T (Colgate)"]
     if limits:
         joints = Table(title=f"Joint-space limits K_i < 2 b_i / T (003, Eq. 11) of {device.model}")
         for name in limits["joints"]:
             joints.add_column(name, justify="right")
         joints.add_row(*(f"{v:.4g}" for v in limits["limits"]))
-        _out.print(joints)
-        _out.print("N m/rad. Cartesian wall each posture renders joint by joint at home, "
-                   "min_i K_i / (n . J_i)^2: " + "; ".join(
-                       f"{a}: {c['K_max']:.4g} N/m ({c['critical']})"
-                       for a, c in limits["cartesian"].items()))
-    return 0
+        shown += [joints,
+                  "N m/rad. Cartesian wall each posture renders joint by joint at home, "
+                  "min_i K_i / (n . J_i)^2: " + "; ".join(
+                      f"{a}: {c['K_max']:.4g} N/m ({c['critical']})"
+                      for a, c in limits["cartesian"].items())]
+    return emit(args.json, {**result.as_dict(), **({"joint_limits": limits} if limits else {})},
+                *shown)
+
+
+ZWIDTH = Command(
+    "zwidth", "simulated Z-width: the walls a device renders stably",
+    _zwidth_arguments, _cmd_zwidth, old_name="zwidth",
+    description="simulate wall collisions over a K-B grid: the walls a device renders stably, "
+                "beside the analytic bounds")
+
+
+def _posture_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--device", default="redundant_7dof", help="a redundant arm (default "
+                                                              "redundant_7dof)")
+    p.add_argument("--K", default="100:8000:80", metavar="a:b:n", help="wall stiffnesses, N/m")
+    p.add_argument("--B", default="0:2:5", metavar="a:b:n", help="wall dampings, N s/m")
+    p.add_argument("--csv", metavar="FILE", help="write zwidth.csv (region, posture, B, K_max)")
+    json_flag(p)
+    plot_option(p, "write the posture map and Z-widths")
 
 
 def _cmd_posture(args: argparse.Namespace) -> int:
@@ -284,10 +210,11 @@ def _cmd_posture(args: argparse.Namespace) -> int:
 
     from study.devices.arm import ArmDevice
     from study.devices.redundancy import REGIONS, SPHERE, compare_postures, posture_map, smooth_map
+    from study.protocol.device_alone import load_device_alone
     from study.stability.zwidth import parse_range
 
     K, B = parse_range(args.K, "K"), parse_range(args.B, "B")
-    device, period, folder = _device_and_rate(args.device, [])
+    device, period, folder = load_device_alone(args.device, [])
     if device.type != "arm" or "joint3" not in device.joints or "joint4" not in device.joints:
         raise StudyError(f"--device {args.device}: the optimal posture needs a redundant arm with "
                          "joint3 (redundant) and joint4 (critical elbow), as redundant_7dof")
@@ -305,13 +232,10 @@ def _cmd_posture(args: argparse.Namespace) -> int:
         angles = posture_map(arm, SPHERE, az, el)
         posture_figure(az, el, angles, smooth_map(angles), REGIONS, rows, args.plot)
         _err.print(f"wrote {args.plot}", markup=False)
-    if args.json:
-        finite = [{k: (None if isinstance(v, float) and not np.isfinite(v) else v)
-                   for k, v in r.items()} for r in rows]
-        print(json.dumps({"sphere": {"centre": list(SPHERE.centre), "radius": SPHERE.radius},
-                          "regions": {k: list(v) for k, v in REGIONS.items()}, "rows": finite},
-                         indent=2))
-        return 0
+    finite = [{k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+               for k, v in r.items()} for r in rows]
+    data = {"sphere": {"centre": list(SPHERE.centre), "radius": SPHERE.radius},
+            "regions": {k: list(v) for k, v in REGIONS.items()}, "rows": finite}
     table = Table(title=f"Z-width of {args.device} at the sphere's three regions (N/m; "
                         "simulated K_max, exact limit of the linearised loop in brackets; * "
                         "marginal stiffnesses, listed below)")
@@ -328,18 +252,37 @@ def _cmd_posture(args: argparse.Namespace) -> int:
                 cells.append(f"{r['K_max']:.4g} ({r['boundary']:.4g})"
                              + ("*" if r["K_marginal"] else ""))
         table.add_row(f"{b:.4g}", *cells)
-    _out.print(table)
+    shown = [table]
     marginal = [f"{r['region']} {r['posture']} B {r['B']:g}: "
                 + ", ".join(f"{k:.4g}" for k in r["K_marginal"]) for r in rows if r["K_marginal"]]
     if marginal:
-        _out.print("marginal (an oscillation kept at the quantisation's scale, judged neither "
-                   "way; study.stability.verdict): " + "; ".join(marginal), markup=False)
+        shown.append(Text("marginal (an oscillation kept at the quantisation's scale, judged "
+                          "neither way; study.stability.verdict): " + "; ".join(marginal)))
     angles = {(r["region"], r["posture"]): r["angle"] for r in rows}
-    _out.print("redundant joint: " + "; ".join(
+    shown.append("redundant joint: " + "; ".join(
         f"{region} optimal {angles[(region, 'optimal')]:+.3f} rad, fixed "
         f"{angles[(region, 'fixed')]:+.3f} rad" for region in REGIONS)
         + f". Simulated K_max is capped by the grid's largest K ({K[-1]:g} N/m).")
-    return 0
+    return emit(args.json, data, *shown)
+
+
+POSTURE = Command(
+    "posture", "003's optimal posture of the redundant arm and its Z-width",
+    _posture_arguments, _cmd_posture, old_name="posture",
+    description="003's optimal posture of the redundant arm: the posture map over the sphere and "
+                "the Z-width of optimal and fixed posture in its three regions")
+
+
+def _switching_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--guard", nargs="+", default=["none", "passive_hybrid"],
+                   metavar="GUARD", help="none and/or passive_hybrid (default both)")
+    p.add_argument("--policy", default="skip", help="queue or skip (default skip)")
+    p.add_argument("--period", nargs="+", default=["state", "0.04", "0.1"], metavar="P",
+                   help="request periods, s, or 'state' for 002's state-dependent rule "
+                        "(default: state 0.04 0.1)")
+    p.add_argument("--duration", type=float, default=3.0, help="simulated time, s (default 3)")
+    json_flag(p)
+    plot_option(p, "write the trajectories (002, Figs. 4-5)")
 
 
 def _cmd_switching(args: argparse.Namespace) -> int:
@@ -365,9 +308,6 @@ def _cmd_switching(args: argparse.Namespace) -> int:
 
         switching_figure(runs, args.plot)
         _err.print(f"wrote {args.plot}", markup=False)
-    if args.json:
-        print(json.dumps({label: run.as_dict() for label, run in runs.items()}, indent=2))
-        return 0
     table = Table(title=f"002's switched environments, policy {args.policy}, "
                         f"{args.duration:g} s from x = (0, 1, 1)")
     for col in ("guard, requests", "max |x|", "switches", "missed", "mean delay (ms)",
@@ -379,8 +319,25 @@ def _cmd_switching(args: argparse.Namespace) -> int:
         table.add_row(label, f"{run.max_norm:.3g}", str(d["switches"]),
                       str(d["missed_switches"]), f"{1e3 * d['mean_delay_s']:.1f}",
                       f"{1e3 * d['max_delay_s']:.1f}")
-    _out.print(table)
-    return 0
+    return emit(args.json, {label: run.as_dict() for label, run in runs.items()}, table)
+
+
+SWITCHING = Command(
+    "switching", "002's switched environments, naive and guarded",
+    _switching_arguments, _cmd_switching, old_name="switching",
+    description="002's switched environments: naive and guarded switching, by the state rule or "
+                "user requests")
+
+
+def _transparency_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("path", metavar="RUN_OR_MCAP", help="a run folder or one session's .mcap")
+    p.add_argument("--trial", type=int, help="only this trial number of each recording")
+    p.add_argument("--band", nargs=2, type=float, metavar=("LOW", "HIGH"),
+                   help="the chirp's band, Hz (default: the run's protocol)")
+    p.add_argument("--resolution", type=float, default=1.0,
+                   help="frequency resolution of the estimate, Hz (default 1)")
+    json_flag(p)
+    plot_option(p, "write the Bode figure (001, Fig. 7): each condition's trials averaged")
 
 
 def _cmd_transparency(args: argparse.Namespace) -> int:
@@ -408,14 +365,12 @@ def _cmd_transparency(args: argparse.Namespace) -> int:
         bode_figure(condition_means(trials), args.plot)
         _err.print(f"wrote {args.plot}", markup=False)
     rows = [t.row() for t in trials]
-    if args.json:
-        print(json.dumps({"trials": [{k: (None if isinstance(v, float) and v != v else v)
-                                      for k, v in r.items()} for r in rows],
-                          "skipped": [{"recording": str(s.recording), "participant":
-                                       s.participant, "trial": s.trial, "condition": s.condition,
-                                       "reason": s.reason} for s in skipped],
-                          "published_bandwidth_hz": PUBLISHED_BANDWIDTH_HZ}, indent=2))
-        return 0
+    data = {"trials": [{k: (None if isinstance(v, float) and v != v else v)
+                        for k, v in r.items()} for r in rows],
+            "skipped": [{"recording": str(s.recording), "participant": s.participant,
+                         "trial": s.trial, "condition": s.condition, "reason": s.reason}
+                        for s in skipped],
+            "published_bandwidth_hz": PUBLISHED_BANDWIDTH_HZ}
     table = Table(title="Transparency G_T = F_M / F_D, +-3 dB bandwidth (001)")
     for col in ("participant", "trial", "condition", "bandwidth (Hz)", "left the band",
                 "|G_T| 10 Hz (dB)", "|G_T| 30 Hz (dB)"):
@@ -429,18 +384,18 @@ def _cmd_transparency(args: argparse.Namespace) -> int:
                       else str(r["left_by"]),
                       *(f"{r[k]:+.1f}" if r[k] == r[k] else "-"
                         for k in ("gain_db_at_10hz", "gain_db_at_30hz")))
-    _out.print(table)
-    _out.print("001, Fig. 7: 7 Hz without and 35 Hz with its adaptive cancellation. Bandwidth: "
-               "the lowest frequency where |G_T| leaves +-3 dB, over bins of coherence >= 0.9 "
-               "(study.stability.transparency).")
-    return 0
+    return emit(args.json, data, table,
+                "001, Fig. 7: 7 Hz without and 35 Hz with its adaptive cancellation. Bandwidth: "
+                "the lowest frequency where |G_T| leaves +-3 dB, over bins of coherence >= 0.9 "
+                "(study.stability.transparency).")
 
 
-STABILITY_COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
-    "design-coupling": _cmd_design_coupling,
-    "zwidth": _cmd_zwidth,
-    "posture": _cmd_posture,
-    "transparency": _cmd_transparency,
-    "switching": _cmd_switching,
-}
-"""Command name -> function, merged into the command table of :mod:`study.cli`."""
+TRANSPARENCY = Command(
+    "transparency", "001's transparency of recorded chirps (+-3 dB bandwidth)",
+    _transparency_arguments, _cmd_transparency, old_name="transparency",
+    description="001's transparency G_T = F_M / F_D of recorded chirps: its +-3 dB bandwidth, "
+                "per trial")
+
+LAB = Group("lab", "the papers' stability and transparency labs",
+            (DESIGN_COUPLING, ZWIDTH, POSTURE, SWITCHING, TRANSPARENCY))
+"""``study lab``."""
