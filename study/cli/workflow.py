@@ -286,51 +286,32 @@ POWER = Command("power", "power and sample size, from a design or a protocol's t
                             "digital twin")
 
 
-def _cmd_check(args: argparse.Namespace) -> int:
-    from study.control.check import check_stage
-    from study.control.registry import stage_spec
-    from study.environments.check import check_environment
-    from study.participants.check import check_logged, check_participant
-    from study.participants.registry import logged_spec
-    from study.stats.check import check_analysis
-    from study.stats.registry import analysis_spec
-    from study.tasks.check import check_task
+def _check_arguments(p: argparse.ArgumentParser) -> None:
+    protocol_options(p)
+    p.add_argument("--run", metavar="DIR", help="a finished run of the protocol: also check its "
+                                                "report, on copies of the run")
 
-    protocol, _ = _load(args)
-    if protocol.task.short_trial:  # a short trial of the same protocol; the user's --set last
-        args.overrides = [*protocol.task.short_trial, *(args.overrides or [])]
-        protocol, _ = _load(args)
-    params = protocol.trial_params(protocol.conditions[0])
-    task, model = protocol.task, protocol.participant_model
-    checks = [(f"task {task.name}", lambda: check_task(task, params=params,
-                                                        participant=model.name)),
-              (f"participant model {model.name} ({task.name})",
-               lambda: check_participant(model, motor=task.motor))]
-    for stage in getattr(params.controller, "chain", ()):
-        checks.append((f"stage {stage.stage}",
-                       lambda stage=stage: check_stage(stage_spec(stage.stage), config=stage)))
-    environment = protocol.environment
-    if environment is not None:
-        checks.append((f"environment {environment.name}",
-                       lambda: check_environment(environment, config=params.environment)))
-    if protocol.logged is not None:
-        checks.append((f"logged participant model of {task.name}",
-                       lambda: check_logged(logged_spec(task.name), protocol)))
-    if protocol.spec.analysis is not None:
-        for name, _ in protocol.spec.analysis.selected():
-            checks.append((f"analysis method {name}",
-                           lambda name=name: check_analysis(analysis_spec(name))))
-    for what, check in checks:
-        _out.print(f"{what}: ok ({', '.join(check())})", markup=False)
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from study.reports.protocol_check import protocol_checks
+
+    checks = protocol_checks(args.protocol, participants=args.participants, seed=args.seed,
+                             overrides=args.overrides, run_folder=args.run)
+    for check in checks:
+        if check.run is None:
+            _out.print(f"{check.what}: {check.skipped}", markup=False)
+        else:
+            _out.print(f"{check.what}: ok ({', '.join(check.run())})", markup=False)
     return 0
 
 
 CHECK = Command("check", "check the contracts of a protocol's plug-ins with a short run",
-                protocol_options, _cmd_check,
+                _check_arguments, _cmd_check,
                 description="check the contracts of a protocol's task, participant model, "
-                            "controller stages and environment with a short run of its first "
-                            "condition (the task's short_trial overrides, then any --set), "
-                            "twice with one seed")
+                            "controller stages, environment, logged participant model and "
+                            "analysis methods with a short run of its first condition (the "
+                            "task's short_trial overrides, then any --set), twice with one seed; "
+                            "with --run DIR, a finished run of it, its report too")
 
 WORKFLOW: tuple[Command, ...] = (VALIDATE, PLAN, RUN, ANALYZE, REPORT, POWER, CHECK)
 """The study's own commands, in the order of its work and of ``study --help``."""

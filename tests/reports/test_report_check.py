@@ -66,3 +66,19 @@ def test_broken_reports_are_refused_with_their_problem(write, problem, small_run
                                write=f"tests.reports.test_report_check:{write}")
     with pytest.raises(ContractError, match=problem.replace("[", r"\[").replace("]", r"\]")):
         check_report(spec, small_runs.path("virtual_wall"))
+
+
+def test_study_check_checks_the_report_on_a_given_run(small_runs):
+    """``study check P --run DIR`` adds the report's check on copies of the run; without a run
+    it says the report was not checked, and why."""
+    from tests.helpers import study_command
+
+    protocol, run = small_runs.protocol_file("virtual_wall"), small_runs.path("virtual_wall")
+    done = study_command("check", protocol, "--run", run)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[-1] == "report generic: ok (declarations, imports, writes, determinism, json)"
+    assert "analysis method rm_anova: ok (" in done.stdout
+    done = study_command("check", protocol)
+    assert done.stdout.splitlines()[-1] == (
+        "report generic: not checked: it needs a finished run of the protocol (--run DIR)")
