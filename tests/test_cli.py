@@ -320,3 +320,14 @@ def test_emit_prints_json_or_the_tables(capsys):
     assert emit(False, {"a": [1]}, table, "text [b]x[/b]") == 0
     out = capsys.readouterr().out
     assert "{" not in out and out.rstrip().endswith("text x")
+
+
+def test_json_output_is_strict_json(capsys) -> None:
+    """An undefined statistic (NaN, an infinity) is null in every --json output: the one output
+    helper writes strict JSON, which a strict parser (JavaScript's, jq's) reads."""
+    from study.cli.console import print_json
+
+    print_json({"p": float("nan"), "F": [1.5, float("inf"), -float("inf")], "n": (3, 4.0)})
+    text = capsys.readouterr().out
+    assert json.loads(text) == {"p": None, "F": [1.5, None, None], "n": [3, 4.0]}
+    assert "NaN" not in text and "Infinity" not in text

@@ -6,6 +6,7 @@ every command of :mod:`study.cli`."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import unicodedata
@@ -41,10 +42,22 @@ def _one_line(text: str) -> str:
     return "".join(repr(c)[1:-1] if unicodedata.category(c) == "Cc" else c for c in text)
 
 
+def _finite(value: Any) -> Any:
+    """``value`` with every NaN and infinity (which JSON cannot write) as None."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
 def print_json(data: Any, *, default: Callable[[Any], Any] | None = None) -> None:
-    """``data`` on stdout as JSON indented by two spaces (``default`` as :func:`json.dumps`
-    takes it, for values JSON has no type for)."""
-    print(json.dumps(data, indent=2, default=default))
+    """``data`` on stdout as strict JSON indented by two spaces: a NaN or an infinity (an
+    undefined statistic) is ``null``; ``default`` as :func:`json.dumps` takes it, for values
+    JSON has no type for."""
+    print(json.dumps(_finite(data), indent=2, default=default, allow_nan=False))
 
 
 def emit(as_json: bool, data: Any, *renderables: RenderableType,

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
 from rich.markup import escape
 from rich.table import Table
@@ -100,16 +99,11 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         table.add_row(escape(name), *(f"{d[k]:.4g}" for k in ("mean", "mean_se", "sd", "min",
                                                                "max")),
                       str(d["n"]))
-    emit(args.json, data, table, Text(f"wrote {out}: use it as participants.population_file"),
-         default=_plain)
+    emit(args.json, data, table, Text(f"wrote {out}: use it as participants.population_file"))
     if not args.json:
         for note in sorted({n for f in result.fits for n in f.notes}):
             _err.print(f"note: {note}", markup=False)
     return 0
-
-
-def _plain(value: Any) -> Any:
-    return None if isinstance(value, float) and value != value else value
 
 
 FIT = Command("fit", "fit a participant model to logged people: the population they make",
