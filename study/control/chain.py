@@ -66,9 +66,10 @@ from study.control.batching import as_batch
 from study.control.chain_config import chain_structure, structure_difference
 from study.control.contract import StageContext
 from study.control.registry import stage_spec
-from study.plugins import resolve
 from study.control.tick import ChainOutput, Tick, _Model
+from study.devices.rigid_tree import mapped_frame_jacobian
 from study.kernels import kernel
+from study.plugins import resolve
 
 __all__ = ["ControllerChain"]
 
@@ -225,6 +226,11 @@ class ControllerChain:
             for i, theta in enumerate(w.theta_rows):
                 jac6[i] = jacobian(model, data, theta, frame, world)
                 x_h[i] = translation
+        elif m.tree is not None:
+            tree = m.tree
+            mapped_frame_jacobian(tree.parent, tree.rotation0, tree.translation0, tree.axis,
+                                  tree.support, tree.frame_body, tree.frame_translation,
+                                  w.theta, m.s, x_h, jac)
         else:
             for i, theta in enumerate(w.theta_rows):
                 jac[i] = jacobian(model, data, theta, frame, world)[:3] @ m.s

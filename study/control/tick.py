@@ -8,6 +8,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from study.devices.rigid_tree import RigidTree
+from study.kernels import COMPILED
+
 __all__ = ["ChainOutput", "Tick"]
 
 class ChainOutput:
@@ -180,6 +183,10 @@ class _Model:
                       else self.model.getFrameId(frame))
         self.translation = self.data.oMf[self.frame].translation
         """The handle frame's position in ``data``: a view that Pinocchio's kinematics update."""
+        self.tree = (RigidTree.of(self.model, self.frame) if COMPILED and not self.identity
+                     else None)
+        """A closed chain's or remapped arm's kinematics for the compiled kernels (None: the
+        tick takes the handle's Jacobian from Pinocchio)."""
 
     def rnea(self, pool: pin.ModelPool, theta: np.ndarray, theta_d: np.ndarray,
              theta_dd: np.ndarray) -> np.ndarray:

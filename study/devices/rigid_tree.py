@@ -434,3 +434,27 @@ def tree_terms(tree: RigidTree, theta: np.ndarray, theta_d: np.ndarray
     _tree_terms(*tree.arrays, np.asarray(theta, dtype=float), np.asarray(theta_d, dtype=float),
                 True, M, bias, position, J)
     return M, bias, position, J
+
+
+@kernel
+def mapped_frame_jacobian(parent, rotation0, translation0, axis, support, frame_body,
+                          frame_translation, theta, s, position, jacobian):
+    """At the tree coordinates ``theta`` of every trial, ``(n, nb)`` (rad): the frame's world
+    position into ``position`` (n, 3; m) and its linear Jacobian in device coordinates,
+    ``J(theta) S``, into ``jacobian`` (n, 3, dof; m/rad): what a controller tick takes of
+    Pinocchio's ``computeFrameJacobian`` (``LOCAL_WORLD_ALIGNED``, linear rows) times ``S``."""
+    n, nb = theta.shape
+    dof = s.shape[1]
+    R = np.empty((nb, 3, 3))
+    p = np.empty((nb, 3))
+    z = np.empty((nb, 3))
+    J = np.empty((3, nb))
+    for i in range(n):
+        _kinematics(parent, rotation0, translation0, axis, theta[i], R, p, z)
+        _frame(R, p, z, support, frame_body, frame_translation, True, position[i], J)
+        for r in range(3):
+            for k in range(dof):
+                t = 0.0
+                for b in range(nb):
+                    t += J[r, b] * s[b, k]
+                jacobian[i, r, k] = t

@@ -15,7 +15,8 @@ import pytest
 from study.devices.arm import ArmDevice
 from study.devices.arm_config import load_arm_config
 from study.devices.models import shipped_models_dir
-from study.devices.rigid_tree import RigidTree, mapped_dynamics, mapped_handle_motion, tree_terms
+from study.devices.rigid_tree import (RigidTree, mapped_dynamics, mapped_frame_jacobian,
+                                      mapped_handle_motion, tree_terms)
 
 MODELS = ("virtuose_6d_positioning", "virtuose_6d_positioning_serial", "redundant_7dof",
           "phantom_premium")
@@ -96,6 +97,24 @@ def test_handle_motion_equals_pinocchios(name):
         jac = pin.computeFrameJacobian(model, data, s @ q[i], frame, pin.LOCAL_WORLD_ALIGNED)
         _close(position[i], data.oMf[frame].translation)
         _close(velocity[i], jac[:3] @ (s @ qd[i]))
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_the_ticks_jacobian_equals_pinocchios(name):
+    """What a controller tick takes of Pinocchio (:mod:`study.control.chain`): the handle's
+    position and its linear Jacobian in device coordinates, ``J(S q) S``."""
+    device = _device(name)
+    model, data, frame, s = device.model, device.model.createData(), device._frame, device.joint_map
+    tree = RigidTree.of(model, frame)
+    theta = np.random.default_rng(4).uniform(-1.5, 1.5, (5, device.n)) @ s.T
+    position, jacobian = np.empty((5, 3)), np.empty((5, 3, device.n))
+    mapped_frame_jacobian(tree.parent, tree.rotation0, tree.translation0, tree.axis,
+                          tree.support, tree.frame_body, tree.frame_translation, theta, s,
+                          position, jacobian)
+    for i in range(5):
+        jac = pin.computeFrameJacobian(model, data, theta[i], frame, pin.LOCAL_WORLD_ALIGNED)
+        _close(position[i], data.oMf[frame].translation)
+        _close(jacobian[i], jac[:3] @ s)
 
 
 def test_a_joint_the_kernels_do_not_implement_keeps_pinocchio():
