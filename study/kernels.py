@@ -18,8 +18,8 @@ a batch: :func:`kernel` compiles them with numba.
 
 The kernels keep the order of the floating-point operations their formulas are written in; their
 outputs are the callers' preallocated buffers, and they allocate nothing but a few scratch arrays
-of the size of one arm per call (the rigid-body terms) and the least-squares fallback at a
-singular posture.
+once per call (the rigid-body terms of a batch share one work space, whatever its number of
+arms) and the least-squares fallback at a singular posture.
 """
 
 from __future__ import annotations

@@ -138,12 +138,12 @@ def _cross(a, b, out):
 
 
 @kernel
-def _kinematics(parent, rotation0, translation0, axis, theta, R, p, z):
+def _kinematics(parent, rotation0, translation0, axis, theta, R, p, z, scratch):
     """World rotation ``R[b]``, joint origin ``p[b]`` (m) and world joint axis ``z[b]`` of every
-    body at the joint angles ``theta`` (rad)."""
+    body at the joint angles ``theta`` (rad); ``scratch``: 18 values of work space."""
     nb = parent.shape[0]
-    before = np.empty((3, 3))
-    turn = np.empty((3, 3))
+    before = scratch[:9].reshape(3, 3)
+    turn = scratch[9:18].reshape(3, 3)
     for b in range(nb):
         a = parent[b]
         if a < 0:  # (element by element: numba compiles array slicing slowly)
@@ -181,21 +181,29 @@ def _kinematics(parent, rotation0, translation0, axis, theta, R, p, z):
 
 
 @kernel
+def scratch_size(nb):
+    """The work space :func:`_tree_terms` takes for a tree of ``nb`` bodies (float64 values)."""
+    return 45 * nb + 48
+
+
+@kernel
 def _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, armature, gravity,
                 support, frame_body, frame_translation, theta, theta_d, jacobian,
-                M, bias, frame_position, frame_jacobian):
+                M, bias, frame_position, frame_jacobian, scratch):
     """At the state ``(theta, theta_d)`` (rad, rad/s): the mass matrix into ``M`` (nb, nb;
     kg m^2), the bias torques into ``bias`` (nb; N m), the frame's world position into
     ``frame_position`` (3; m) and, if ``jacobian``, its linear Jacobian into ``frame_jacobian``
-    (3, nb; m/rad). See the module docstring."""
+    (3, nb; m/rad); ``scratch``: :func:`scratch_size` values of work space, so that a call
+    allocates nothing. See the module docstring."""
     nb = parent.shape[0]
-    R = np.empty((nb, 3, 3))
-    p = np.empty((nb, 3))
-    z = np.empty((nb, 3))
-    _kinematics(parent, rotation0, translation0, axis, theta, R, p, z)
-    c = np.empty((nb, 3))        # centres of mass
-    Iw = np.empty((nb, 3, 3))    # world inertias about them
-    tmp = np.empty((3, 3))
+    R = scratch[:9 * nb].reshape(nb, 3, 3)
+    p = scratch[9 * nb:12 * nb].reshape(nb, 3)
+    z = scratch[12 * nb:15 * nb].reshape(nb, 3)
+    _kinematics(parent, rotation0, translation0, axis, theta, R, p, z,
+                scratch[45 * nb + 24:45 * nb + 42])
+    c = scratch[15 * nb:18 * nb].reshape(nb, 3)        # centres of mass
+    Iw = scratch[18 * nb:27 * nb].reshape(nb, 3, 3)    # world inertias about them
+    tmp = scratch[45 * nb:45 * nb + 9].reshape(3, 3)
     for b in range(nb):
         for r in range(3):
             c[b, r] = p[b, r] + R[b, r, 0] * lever[b, 0] + R[b, r, 1] * lever[b, 1] + R[b, r, 2] * lever[b, 2]
@@ -209,9 +217,9 @@ def _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, arm
     for j in range(nb):
         for k in range(nb):
             M[j, k] = 0.0
-    jv = np.empty((nb, 3))
-    iz = np.empty(3)
-    arm = np.empty(3)
+    jv = scratch[27 * nb:30 * nb].reshape(nb, 3)
+    iz = scratch[45 * nb + 9:45 * nb + 12]
+    arm = scratch[45 * nb + 12:45 * nb + 15]
     for b in range(nb):
         for j in range(nb):
             if support[b, j]:
@@ -233,14 +241,14 @@ def _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, arm
             M[k, j] = M[j, k]
 
     # Bias torques: Newton-Euler at zero joint acceleration, the base accelerating at -g.
-    w = np.empty((nb, 3))        # angular velocity
-    wd = np.empty((nb, 3))       # angular acceleration
-    ap = np.empty((nb, 3))       # acceleration of the joint origin
-    F = np.empty((nb, 3))        # force and moment (about the joint origin) the subtree needs
-    N = np.empty((nb, 3))
-    t1 = np.empty(3)
-    t2 = np.empty(3)
-    rvec = np.empty(3)
+    w = scratch[30 * nb:33 * nb].reshape(nb, 3)    # angular velocity
+    wd = scratch[33 * nb:36 * nb].reshape(nb, 3)   # angular acceleration
+    ap = scratch[36 * nb:39 * nb].reshape(nb, 3)   # acceleration of the joint origin
+    F = scratch[39 * nb:42 * nb].reshape(nb, 3)    # force and moment (about the joint origin)
+    N = scratch[42 * nb:45 * nb].reshape(nb, 3)    # the subtree needs
+    t1 = scratch[45 * nb + 15:45 * nb + 18]
+    t2 = scratch[45 * nb + 18:45 * nb + 21]
+    rvec = scratch[45 * nb + 21:45 * nb + 24]
     for b in range(nb):
         a = parent[b]
         if a < 0:
@@ -285,17 +293,19 @@ def _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, arm
                 N[a, r] += N[b, r] + t1[r]
 
     _frame(R, p, z, support, frame_body, frame_translation, jacobian, frame_position,
-           frame_jacobian)
+           frame_jacobian, scratch[45 * nb + 42:45 * nb + 48])
 
 
 @kernel
-def _frame(R, p, z, support, frame_body, frame_translation, jacobian, position, frame_jacobian):
+def _frame(R, p, z, support, frame_body, frame_translation, jacobian, position, frame_jacobian,
+           scratch):
     """The frame's world position into ``position`` (3; m) and, if ``jacobian``, its linear
     Jacobian into ``frame_jacobian`` (3, nb; m/rad; zero for the joints that do not carry it),
-    from the bodies' kinematics ``R``, ``p``, ``z`` (:func:`_kinematics`)."""
+    from the bodies' kinematics ``R``, ``p``, ``z`` (:func:`_kinematics`); ``scratch``: 6
+    values of work space."""
     f = frame_body
-    arm = np.empty(3)
-    column = np.empty(3)
+    arm = scratch[:3]
+    column = scratch[3:6]
     for r in range(3):
         position[r] = p[f, r] + (R[f, r, 0] * frame_translation[0]
                                  + R[f, r, 1] * frame_translation[1]
@@ -351,11 +361,12 @@ def mapped_dynamics(parent, rotation0, translation0, axis, mass, lever, inertia,
     MS = np.empty((nb, dof))
     A = np.empty((dof, dof))
     rhs = np.empty(dof)
+    scratch = np.empty(scratch_size(nb))
     for i in arms:
         _device_to_tree(s, q, qd, i, theta, theta_d)
         _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
                     gravity, support, frame_body, frame_translation, theta, theta_d, push, M,
-                    bias, position, J)
+                    bias, position, J, scratch)
         for r in range(nb):
             torque[r] = -bias[r]
             if push:
@@ -414,10 +425,12 @@ def mapped_handle_motion(parent, rotation0, translation0, axis, support, frame_b
     p = np.empty((nb, 3))
     z = np.empty((nb, 3))
     J = np.empty((3, nb))
+    scratch = np.empty(24)
     for i in range(q.shape[0]):
         _device_to_tree(s, q, qd, i, theta, theta_d)
-        _kinematics(parent, rotation0, translation0, axis, theta, R, p, z)
-        _frame(R, p, z, support, frame_body, frame_translation, True, position[i], J)
+        _kinematics(parent, rotation0, translation0, axis, theta, R, p, z, scratch)
+        _frame(R, p, z, support, frame_body, frame_translation, True, position[i], J,
+               scratch[18:])
         for r in range(3):
             v = 0.0
             for j in range(nb):
@@ -432,7 +445,7 @@ def tree_terms(tree: RigidTree, theta: np.ndarray, theta_d: np.ndarray
     nb = tree.parent.shape[0]
     M, bias, position, J = np.empty((nb, nb)), np.empty(nb), np.empty(3), np.empty((3, nb))
     _tree_terms(*tree.arrays, np.asarray(theta, dtype=float), np.asarray(theta_d, dtype=float),
-                True, M, bias, position, J)
+                True, M, bias, position, J, np.empty(scratch_size(nb)))
     return M, bias, position, J
 
 
@@ -449,9 +462,11 @@ def mapped_frame_jacobian(parent, rotation0, translation0, axis, support, frame_
     p = np.empty((nb, 3))
     z = np.empty((nb, 3))
     J = np.empty((3, nb))
+    scratch = np.empty(24)
     for i in range(n):
-        _kinematics(parent, rotation0, translation0, axis, theta[i], R, p, z)
-        _frame(R, p, z, support, frame_body, frame_translation, True, position[i], J)
+        _kinematics(parent, rotation0, translation0, axis, theta[i], R, p, z, scratch)
+        _frame(R, p, z, support, frame_body, frame_translation, True, position[i], J,
+               scratch[18:])
         for r in range(3):
             for k in range(dof):
                 t = 0.0
