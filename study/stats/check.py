@@ -10,6 +10,7 @@ JSON-serialisable data both times, and render in the terminal and in Markdown.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 from typing import Any
@@ -101,7 +102,7 @@ def check_analysis(spec: Any, data: AnalysisInput | None = None) -> list[str]:
         before = analysis_spec(name)
         earlier[name] = tuple(resolved(before.run, problems)(data, _options(before, problems)))
     fail(what, problems)
-    data = AnalysisInput(**{**data.__dict__, "earlier": earlier})
+    data = dataclasses.replace(data, earlier=earlier)
     try:
         one, two = (tuple(run(data, options)) for _ in range(2))
     except StudyError:
