@@ -370,6 +370,12 @@ class ArmDevice:
             tau -= self._k * (np.asarray(q, dtype=float) - self._q_rest)
         return tau
 
+    def handle_motion(self) -> tuple[np.ndarray, np.ndarray]:
+        """The handle's true position (m) and velocity (m/s), world axes, as new arrays
+        (:meth:`ArmBatch.handle_motion`: one kernel call on a closed chain)."""
+        position, velocity = self._batch.handle_motion()
+        return position[0].copy(), velocity[0].copy()
+
     def handle_position(self, q: Any = None) -> np.ndarray:
         """Position of the handle frame in the world, m (at ``q``; the true state by default)."""
         pin.framesForwardKinematics(self.model, self.data, self._theta(q))

@@ -40,8 +40,7 @@ force of the step's midpoint, predicted from the handle's velocity."""
 
 def _handle_motion(device: ArmDevice) -> tuple[np.ndarray, np.ndarray]:
     """The handle's true position (m) and velocity (m/s), world axes."""
-    q = device.q
-    return device.handle_position(q), device.handle_jacobian(q) @ device.qd
+    return device.handle_motion()
 
 
 def _adaptive(chain: ControllerChain):
