@@ -199,6 +199,19 @@ def test_handle_jacobian_matches_finite_differences(name):
 
 
 @pytest.mark.parametrize("name", MODELS)
+def test_handle_motion_is_position_and_jacobian_times_velocity(name):
+    """Reference: handle_position and handle_jacobian (Pinocchio) at the true state."""
+    dev = _device(name)
+    for q, qd, _ in _states(dev, 5, seed=71):
+        dev.reset(q, qd)
+        position, velocity = dev.handle_motion()
+        scale = max(1.0, float(np.abs(dev.handle_jacobian(q) @ qd).max()))
+        np.testing.assert_allclose(position, dev.handle_position(q), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(velocity, dev.handle_jacobian(q) @ qd, rtol=0,
+                                   atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("name", MODELS)
 def test_hand_force_acts_through_jacobian_transpose(name):
     """Reference: principle of virtual work; a force f at the handle is the joint torque J^T f."""
     dev = _device(name)
