@@ -20,21 +20,20 @@ import pydantic
 from pydantic import BaseModel, TypeAdapter
 
 from study.devices.models import device_model_dirs, find_device_model
-from study.errors import ProtocolError, UnknownRecord
+from study.errors import ProtocolError
 from study.files import file_sha256
 from study.param_paths import as_tree, get_path, parse_path, with_values
 from study.participants.contract import Question
 from study.participants.population import TraitDistribution, range_problem
 from study.participants.registry import participant_spec, participant_specs
 from study.protocol.cast import load_cast
-from study.plugins import resolve
 from study.protocol.model import (NAME_PATTERN, RESERVED_COLUMNS, AnalysisSection,
                                   ExplicitCondition, ProtocolSpec)
 from study.protocol.schedule import Condition
 from study.protocol.validated import Protocol
 from study.protocol.yaml_source import SourceMap, dotted, load_yaml, plain_number, safe_load
 from study.quantities import KeyProblem
-from study.stats.registry import analysis_spec
+from study.stats.registry import MethodChoiceError, chosen_methods
 from study.tasks.contract import PARAMETER_SECTIONS, TaskSpec, measures_of
 from study.tasks.registry import task_specs
 
@@ -646,26 +645,11 @@ def _check_methods(analysis: AnalysisSection, source: SourceMap) -> None:
         if isinstance(item, dict) and len(item) != 1:
             raise source.error(f"analysis.methods[{i}]", "a method with options is one key, its "
                                f"name ({{posthoc: {{adjust: holm}}}}), found {list(item)}")
-    listed: list[str] = []
-    for i, (name, options) in enumerate(analysis.selected()):
-        where = f"analysis.methods[{i}]"
-        try:
-            method = analysis_spec(name)
-        except UnknownRecord as exc:
-            raise source.error(where, str(exc)) from None
-        if name in listed:
-            raise source.error(where, f"{name} is listed twice")
-        missing = [m for m in method.after if m not in listed]
-        if missing:
-            raise source.error(where, f"{name} reads the results of {', '.join(missing)}: "
-                                      "list it before")
-        listed.append(name)
-        model = resolve(method.options) if method.options is not None else None
-        if model is None:
-            if options:
-                raise source.error(f"{where}.{name}", f"{name} takes no options")
-            continue
-        try:
-            model.model_validate(options)
-        except pydantic.ValidationError as exc:
-            raise _pydantic_error(exc, source, ("analysis", "methods", i, name), model) from None
+    try:
+        chosen_methods(analysis.selected())
+    except MethodChoiceError as exc:
+        if exc.options_error is not None:
+            name = analysis.selected()[exc.index][0]
+            raise _pydantic_error(exc.options_error, source,
+                                  ("analysis", "methods", exc.index, name), exc.model) from None
+        raise source.error(f"analysis.methods[{exc.index}]{exc.at}", str(exc)) from None

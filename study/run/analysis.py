@@ -11,9 +11,8 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import pydantic
 
-from study.errors import DataError, RunFolderError, StudyError
+from study.errors import DataError, RunFolderError
 from study.plugins import resolve
 from study.protocol.load import load_spec
 from study.run.folder import MANIFEST_FILE, PROTOCOL_FILE, TRIALS_FILE, load_trials
@@ -22,7 +21,7 @@ from study.stats.contract import Analysis, AnalysisInput, AnalysisSpec
 from study.stats.methods import run_posthoc
 from study.stats.options import PosthocOptions
 from study.stats.posthoc import PosthocResult
-from study.stats.registry import analysis_spec
+from study.stats.registry import chosen_methods
 
 __all__ = ["run_analysis", "analyze_run", "posthoc_run", "terminal_view", "write_analysis_files",
            "markdown_sections", "analysed_values", "cell_means", "check_trials", "unfinished"]
@@ -209,32 +208,15 @@ def run_analysis(folder: Path, *, methods: Sequence[str] | None = None,
     """
     folder = Path(folder)
     spec, trials, incomplete = _analysis(folder, allow_incomplete)
-    analysis = spec.analysis
-    given = dict(analysis.selected())
+    given = dict(spec.analysis.selected())
     names = list(methods) if methods is not None else list(given)
     names += [name for name in extra if name not in names]
-    data = AnalysisInput(
-        table=_dv_table(folder, trials, analysis.dvs, analysis.within),
-        dvs=tuple(analysis.dvs), within=tuple(analysis.within), subject="participant",
-        aggregate=analysis.aggregate,
-        order={name: tuple(map(str, f.levels)) for name, f in spec.factors.items()},
-        source=str(folder / TRIALS_FILE), drop_incomplete=drop_incomplete,
-        warnings=(f"analysed {incomplete}",) if incomplete else ())
+    data = _input(folder, spec, trials, drop_incomplete=drop_incomplete,
+                  warnings=(f"analysed {incomplete}",) if incomplete else ())
+    chosen = chosen_methods([(name, {**given.get(name, {}), **(options or {}).get(name, {})})
+                             for name in names])
     done: list[tuple[AnalysisSpec, Any, tuple[Any, ...]]] = []
-    for name in names:
-        method = analysis_spec(name)
-        missing = [m for m in method.after if m not in {s.name for s, _, _ in done}]
-        if missing:
-            raise StudyError(f"analysis method {name} reads the results of "
-                             f"{', '.join(missing)}: list it before")
-        chosen = {**given.get(name, {}), **(options or {}).get(name, {})}
-        model = resolve(method.options) if method.options is not None else None
-        try:
-            settings = model.model_validate(chosen) if model is not None else None
-        except pydantic.ValidationError as exc:
-            first = exc.errors(include_url=False)[0]
-            raise StudyError(f"analysis method {name}: {'.'.join(map(str, first['loc']))}: "
-                             f"{first['msg']}") from None
+    for method, settings in chosen:
         earlier = {s.name: results for s, _, results in done}
         results = tuple(resolve(method.run)(dataclasses.replace(data, earlier=earlier),
                                             settings))
@@ -260,12 +242,20 @@ def posthoc_run(folder: Path, results: list[AnovaResult], *, alpha: float = 0.05
     ``posthoc`` method, :func:`study.stats.methods.run_posthoc`)."""
     folder = Path(folder)
     spec, trials, _ = _analysis(folder, allow_incomplete=True)
-    analysis = spec.analysis
-    data = AnalysisInput(
-        table=_dv_table(folder, trials, analysis.dvs, analysis.within),
-        dvs=tuple(analysis.dvs), within=tuple(analysis.within), aggregate=analysis.aggregate,
-        source=str(folder / TRIALS_FILE), earlier={"rm_anova": tuple(results)})
+    data = dataclasses.replace(_input(folder, spec, trials), earlier={"rm_anova": tuple(results)})
     return list(run_posthoc(data, PosthocOptions(alpha=alpha, adjust=adjust)))
+
+
+def _input(folder: Path, spec: Any, trials: pd.DataFrame, *, drop_incomplete: bool = False,
+           warnings: tuple[str, ...] = ()) -> AnalysisInput:
+    """What every method of the protocol's analysis reads of the run's trials."""
+    analysis = spec.analysis
+    return AnalysisInput(
+        table=_dv_table(folder, trials, analysis.dvs, analysis.within),
+        dvs=tuple(analysis.dvs), within=tuple(analysis.within), subject="participant",
+        aggregate=analysis.aggregate,
+        order={name: tuple(map(str, f.levels)) for name, f in spec.factors.items()},
+        source=str(folder / TRIALS_FILE), drop_incomplete=drop_incomplete, warnings=warnings)
 
 
 def terminal_view(analysis: Analysis) -> list[Any]:

@@ -7,11 +7,17 @@ each entry point naming an :class:`~study.stats.contract.AnalysisSpec`.
 
 from __future__ import annotations
 
-from study.plugins import Registry
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import pydantic
+
+from study.errors import StudyError, UnknownRecord
+from study.plugins import Registry, resolve
 from study.stats.contract import AnalysisSpec, analysis_declaration_problems
 
-__all__ = ["DEFAULT_METHODS", "POSTHOC", "REGISTRY", "RM_ANOVA", "analysis_spec",
-           "analysis_specs"]
+__all__ = ["DEFAULT_METHODS", "POSTHOC", "REGISTRY", "RM_ANOVA", "MethodChoiceError",
+           "analysis_spec", "analysis_specs", "chosen_methods"]
 
 RM_ANOVA = AnalysisSpec(
     "rm_anova", "study.stats.methods:run_rm_anova", "Repeated-measures ANOVA",
@@ -47,3 +53,63 @@ analysis_specs = REGISTRY.all
 analysis_spec = REGISTRY.get
 """The method called ``name`` (:class:`~study.errors.UnknownRecord` naming the registered ones
 if there is none)."""
+
+
+class MethodChoiceError(StudyError):
+    """A list of analysis methods the registry or a method's options refuse.
+
+    Attributes
+    ----------
+    index : int
+        The refused item of the list.
+    at : str
+        Where in the item, after ``analysis.methods[index]`` (``""``, or ``.posthoc`` for its
+        options).
+    options_error : pydantic.ValidationError or None
+        The options model's own error (``model`` the model), for a caller that locates it.
+    """
+
+    def __init__(self, index: int, message: str, at: str = "",
+                 options_error: pydantic.ValidationError | None = None,
+                 model: Any = None) -> None:
+        super().__init__(message)
+        self.index, self.at, self.options_error, self.model = index, at, options_error, model
+
+
+def chosen_methods(selected: Sequence[tuple[str, Mapping[str, Any]]]
+                   ) -> list[tuple[AnalysisSpec, Any]]:
+    """Each method of ``selected`` (name, options; a protocol's
+    :meth:`~study.protocol.model.AnalysisSection.selected`) with its options validated by its
+    model (None for a method without options), in order.
+
+    Raises
+    ------
+    MethodChoiceError
+        A method not registered or listed twice, one listed before a method whose results it
+        reads, or options its model refuses.
+    """
+    chosen: list[tuple[AnalysisSpec, Any]] = []
+    for i, (name, options) in enumerate(selected):
+        try:
+            method = analysis_spec(name)
+        except UnknownRecord as exc:
+            raise MethodChoiceError(i, str(exc)) from None
+        listed = [m.name for m, _ in chosen]
+        if name in listed:
+            raise MethodChoiceError(i, f"{name} is listed twice")
+        missing = [m for m in method.after if m not in listed]
+        if missing:
+            raise MethodChoiceError(i, f"{name} reads the results of {', '.join(missing)}: "
+                                       "list it before")
+        model = resolve(method.options) if method.options is not None else None
+        if model is None and options:
+            raise MethodChoiceError(i, f"{name} takes no options", at=f".{name}")
+        try:
+            settings = model.model_validate(dict(options)) if model is not None else None
+        except pydantic.ValidationError as exc:
+            first = exc.errors(include_url=False)[0]
+            raise MethodChoiceError(i, f"{name}: {'.'.join(map(str, first['loc']))}: "
+                                       f"{first['msg']}", at=f".{name}", options_error=exc,
+                                    model=model) from None
+        chosen.append((method, settings))
+    return chosen
