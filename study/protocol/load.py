@@ -23,6 +23,7 @@ from study.devices.models import device_model_dirs, find_device_model
 from study.errors import ProtocolError
 from study.files import file_sha256
 from study.param_paths import as_tree, get_path, parse_path, with_values
+from study.participants.check import motor_problems
 from study.participants.contract import Question
 from study.participants.population import TraitDistribution, range_problem
 from study.participants.registry import participant_spec, participant_specs
@@ -300,10 +301,9 @@ def _participant_model(spec: ProtocolSpec, source: SourceMap, task: TaskSpec) ->
         raise source.error("participants.model", f"{name!r} is not a participant model of task "
                                                  f"{task.name} (models: {', '.join(known) or 'none'})")
     model = participant_spec(name, task.name).model
-    missing = task.motor.missing(model) if task.motor is not None else []
-    if missing:
-        raise source.error("participants.model", f"{name!r} lacks {', '.join(missing)}() of the "
-                                                 f"motor interface of task {task.name}")
+    problems = motor_problems(model, task.motor, task.name)
+    if problems:
+        raise source.error("participants.model", "; ".join(problems))
     return model
 
 

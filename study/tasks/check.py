@@ -22,6 +22,7 @@ from pydantic import BaseModel
 
 from study.contract_check import ContractError, fail, same
 from study.errors import StudyError
+from study.participants.check import motor_problems
 from study.participants.contract import Question
 from study.tasks.contract import (MotorInterface, TaskSpec, environment_of,
                                  task_declaration_problems)
@@ -78,8 +79,7 @@ def check_task(spec: Any, *, params: BaseModel | None = None, participant: str =
         problems.append(str(exc.args[0]))
         model = None
     if model is not None and isinstance(spec.motor, MotorInterface):
-        problems += [f"participant model {participant!r} lacks {name}() of the task's motor "
-                     "interface" for name in spec.motor.missing(model)]
+        problems += motor_problems(model, spec.motor, spec.name)
     fail(what, problems)
     passed += ["declarations", "imports"]
     if params is None or simulate is None or model is None:
