@@ -75,9 +75,9 @@ def simulate(params: TransparencyChirpParams, participant, rng: np.random.Genera
     resolution = task.sensor_resolution_n
     tau_applied = np.zeros(device.n)
     status = "ok"
+    x, v = _handle_motion(device)  # then the motion after each period's steps, for the next
     for k in range(n):
         q_m, qd_m = device.sample()
-        x, v = _handle_motion(device)
         f_true = grip_k * (x - x0) + grip_b * v  # the grip's force on the hand
         f_m = np.round(f_true / resolution) * resolution if resolution > 0.0 else f_true
         command = chain.compute(q_m, qd_m, sensed_force=f_m, applied_torque=tau_applied)
@@ -110,7 +110,8 @@ def simulate(params: TransparencyChirpParams, participant, rng: np.random.Genera
                 x, v = _handle_motion(device)
             device.step(tau, -(grip_k * (x + v * (h / 2.0) - x0) + grip_b * v), h)
         tau_applied = tau
-        if device.diverged or not np.linalg.norm(device.handle_position() - x0) < _ESCAPE_M:
+        x, v = _handle_motion(device)
+        if device.diverged or not np.linalg.norm(x - x0) < _ESCAPE_M:
             status, n = "unstable", k + 1
             out = {name: a[:n] for name, a in out.items()}
             break
