@@ -189,3 +189,22 @@ def test_the_checker_input_has_the_effect_it_claims() -> None:
     assert {e.effect: e.p < 1e-4 for e in y.effects}["A"]
     assert all(e.p > 0.05 for e in z.effects)
     assert y.warnings[-1] == z.warnings[-1] == "analysed an unfinished run (the checker's)"
+
+
+def test_the_toy_labs_friedman_test_agrees_with_scipys(monkeypatch) -> None:
+    """The plug-in's rank formula against scipy.stats.friedmanchisquare on the checker's 3 x 2
+    design (6 cells, per-subject cell means): the reference the closed form of its two-level
+    protocol in test_plugins.py cannot give."""
+    from scipy import stats
+
+    monkeypatch.syspath_prepend(str(REPO / "tests" / "plugins" / "toy_lab"))
+    from toy_lab.analysis import run
+
+    data = example_input()
+    for result in run(data, None):
+        cells = (data.dv_table(result.dv).groupby(["participant", "A", "B"])[result.dv].mean()
+                 .unstack(["A", "B"]).to_numpy())
+        expected = stats.friedmanchisquare(*cells.T)
+        assert (result.n, result.k) == (8, 6)
+        assert result.chi2 == pytest.approx(expected.statistic, rel=1e-12)
+        assert result.p == pytest.approx(expected.pvalue, rel=1e-9)
