@@ -12,7 +12,8 @@ from typing import Any, Callable
 import numpy as np
 import pinocchio as pin
 
-from study.devices.rigid_tree import RigidTree, mapped_dynamics, mapped_handle_motion
+from study.devices.rigid_tree import (RigidTree, dynamics_work_size, mapped_dynamics,
+                                     mapped_handle_motion)
 from study.kernels import COMPILED, kernel
 
 __all__ = ["ArmBatch"]
@@ -184,6 +185,8 @@ class ArmBatch:
         self._tree = (RigidTree.of(model, self._frame) if COMPILED and not self._identity
                       else None)
         self._every = np.arange(self.n)
+        nb, dof = self._joint_map.shape
+        self._dynamics_work = np.empty(dynamics_work_size(nb, dof))  # (the kernels' work space)
         if self._identity:
             self._acceleration = self._serial_acceleration()
         elif self._tree is not None:
@@ -375,7 +378,7 @@ class ArmBatch:
             finite = _tree_rk4_step(*self._tree.arrays, self._rows, self._stage, self._new,
                                     c1, c2, c3, self._final, self._force, self._torque_map,
                                     self._tau_rows, push, self._joint_map, self._dev_idx,
-                                    self._every)
+                                    self._every, self._dynamics_work)
         else:
             # The first stage is at the state, where handle_motion may have taken the Jacobians.
             acceleration(2, at_state, push and not self._jacobian_at_state)
@@ -479,8 +482,7 @@ class ArmBatch:
         for every arm's mass matrix, bias torques, hand Jacobian and reduced dynamics
         ``S^T M S q_dd = S^T (tau_theta - b)`` (:func:`~study.devices.rigid_tree.mapped_dynamics`,
         which equals Pinocchio's constrained dynamics to rounding)."""
-        tree = self._tree.arrays
-        every = np.arange(self.n)
+        tree, every, work = self._tree.arrays, self._every, self._dynamics_work
         rows, force, torque_map, tau = self._rows, self._force, self._torque_map, self._tau_rows
         s, dev_idx = self._joint_map, self._dev_idx
         torques, dynamics = _joint_torques, mapped_dynamics
@@ -489,7 +491,7 @@ class ArmBatch:
             q, qd, _, _, _, arms = at
             torques(q, qd, force, torque_map, tau)
             dynamics(*tree, every if isinstance(arms, slice) else np.array(arms, dtype=np.intp),
-                     q, qd, tau, force, push, s, dev_idx, rows[row])
+                     q, qd, tau, force, push, s, dev_idx, rows[row], work)
 
         return acceleration
 
@@ -558,26 +560,27 @@ def _rk4_combine(coefficients, known, out):
 @kernel
 def _tree_rk4_step(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
                    gravity, support, frame_body, frame_translation, rows, stage, new, c1, c2, c3,
-                   final, force, torque_map, tau, push, s, dev_idx, every):
+                   final, force, torque_map, tau, push, s, dev_idx, every, work):
     """One RK4 sub-step of every arm of a tree batch, as :meth:`ArmBatch.step` does it stage by
     stage (the same kernels, in the same order): the accelerations at the state into
     ``rows[2]``, each later stage's state ``c_k @ rows[:k + 3]`` into ``stage`` and its
     accelerations into ``rows[k + 3]``, and the update ``final @ rows`` into ``new``; whether
-    the update is all finite."""
+    the update is all finite. ``work``: :func:`~study.devices.rigid_tree.mapped_dynamics`'s work
+    space, shared by the four stages."""
     n, dof = rows.shape[1], rows.shape[2]
     known = rows.reshape(6, n * dof)
     flat_stage = stage.reshape(2, n * dof)
     _joint_torques(rows[0], rows[1], force, torque_map, tau)
     mapped_dynamics(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
                     gravity, support, frame_body, frame_translation, every, rows[0], rows[1],
-                    tau, force, push, s, dev_idx, rows[2])
+                    tau, force, push, s, dev_idx, rows[2], work)
     for k in range(3):
         coefficients = c1 if k == 0 else (c2 if k == 1 else c3)
         _rk4_combine(coefficients, known[:k + 3], flat_stage)
         _joint_torques(stage[0], stage[1], force, torque_map, tau)
         mapped_dynamics(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
                         gravity, support, frame_body, frame_translation, every, stage[0],
-                        stage[1], tau, force, push, s, dev_idx, rows[k + 3])
+                        stage[1], tau, force, push, s, dev_idx, rows[k + 3], work)
     return _rk4_combine(final, known, new.reshape(2, n * dof))
 
 

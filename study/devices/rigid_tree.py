@@ -187,6 +187,13 @@ def scratch_size(nb):
 
 
 @kernel
+def dynamics_work_size(nb, dof):
+    """The work space :func:`mapped_dynamics` takes for a tree of ``nb`` bodies driven by ``dof``
+    device joints (float64 values)."""
+    return 7 * nb + nb * nb + nb * dof + dof * dof + dof + 3 + scratch_size(nb)
+
+
+@kernel
 def _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, armature, gravity,
                 support, frame_body, frame_translation, theta, theta_d, jacobian,
                 M, bias, frame_position, frame_jacobian, scratch):
@@ -340,7 +347,7 @@ def _device_to_tree(s, q, qd, i, theta, theta_d):
 @kernel
 def mapped_dynamics(parent, rotation0, translation0, axis, mass, lever, inertia, armature, gravity,
                     support, frame_body, frame_translation, arms, q, qd, tau, force, push, s,
-                    dev_idx, out):
+                    dev_idx, out, work):
     """Device-joint accelerations (rad/s^2) of the arms ``arms`` into ``out[arm]``, for a tree
     driven in device coordinates ``q`` through ``theta = S q`` (``s``: (nb, dof), the identity on
     the rows ``dev_idx``): the motor torques ``tau`` (N m, (n, dof)) act on the rows ``dev_idx``
@@ -349,19 +356,24 @@ def mapped_dynamics(parent, rotation0, translation0, axis, mass, lever, inertia,
     coordinates ``S q`` are those of ``S^T M S q_dd = S^T (tau_theta - b)``: a closed chain
     whose loop is the linear constraint ``C theta = 0`` with ``C S = 0`` (Pinocchio's
     ``forwardDynamics`` with that ``C``), or a reordered serial arm (``S`` a permutation,
-    ``pin.aba``). ``S^T M S`` is positive definite: solved by Cholesky."""
+    ``pin.aba``). ``S^T M S`` is positive definite: solved by Cholesky. ``work``: at least
+    :func:`dynamics_work_size` values of work space (its contents do not matter), so that the
+    call allocates nothing."""
     nb, dof = s.shape
-    theta = np.empty(nb)
-    theta_d = np.empty(nb)
-    M = np.empty((nb, nb))
-    bias = np.empty(nb)
-    position = np.empty(3)
-    J = np.zeros((3, nb))
-    torque = np.empty(nb)
-    MS = np.empty((nb, dof))
-    A = np.empty((dof, dof))
-    rhs = np.empty(dof)
-    scratch = np.empty(scratch_size(nb))
+    theta = work[:nb]
+    theta_d = work[nb:2 * nb]
+    bias = work[2 * nb:3 * nb]
+    torque = work[3 * nb:4 * nb]
+    M = work[4 * nb:4 * nb + nb * nb].reshape(nb, nb)
+    o = 4 * nb + nb * nb
+    J = work[o:o + 3 * nb].reshape(3, nb)  # (written where read: only with push)
+    MS = work[o + 3 * nb:o + 3 * nb + nb * dof].reshape(nb, dof)
+    o += 3 * nb + nb * dof
+    A = work[o:o + dof * dof].reshape(dof, dof)
+    rhs = work[o + dof * dof:o + dof * dof + dof]
+    position = work[o + dof * dof + dof:o + dof * dof + dof + 3]
+    o += dof * dof + dof + 3
+    scratch = work[o:o + scratch_size(nb)]
     for i in arms:
         _device_to_tree(s, q, qd, i, theta, theta_d)
         _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, armature,

@@ -15,8 +15,8 @@ import pytest
 from study.devices.arm import ArmDevice
 from study.devices.arm_config import load_arm_config
 from study.devices.models import shipped_models_dir
-from study.devices.rigid_tree import (RigidTree, mapped_dynamics, mapped_frame_jacobian,
-                                      mapped_handle_motion, tree_terms)
+from study.devices.rigid_tree import (RigidTree, dynamics_work_size, mapped_dynamics,
+                                      mapped_frame_jacobian, mapped_handle_motion, tree_terms)
 
 MODELS = ("virtuose_6d_positioning", "virtuose_6d_positioning_serial", "redundant_7dof",
           "phantom_premium")
@@ -66,7 +66,8 @@ def test_mapped_dynamics_equal_pinocchios_constrained_dynamics(name):
     for push in (True, False):
         out = np.full((n, dof), 7.0)
         arms = np.array([0, 2, 3, 5])
-        mapped_dynamics(*tree.arrays, arms, q, qd, tau, force, push, s, dev_idx, out)
+        mapped_dynamics(*tree.arrays, arms, q, qd, tau, force, push, s, dev_idx, out,
+                        np.full(dynamics_work_size(*s.shape), np.nan))  # (contents unused)
         for i in range(n):
             if i not in arms:
                 assert (out[i] == 7.0).all()
