@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from pydantic import BaseModel
+from pydantic import BaseModel, ValidationError
 from rich.console import Console
 
 from study.contract_check import ContractError, fail, resolved
@@ -59,7 +59,7 @@ def _options(spec: Any, problems: list[str]) -> Any:
         return None
     try:
         return model()
-    except Exception:  # (pydantic's ValidationError: a required option)
+    except ValidationError:  # a required option
         problems.append("every option needs a default (a protocol may name the method alone)")
         return None
 
