@@ -228,7 +228,7 @@ def _cmd_posture(args: argparse.Namespace) -> int:
     if args.plot:
         from study.reports.zwidth_figure import posture_figure
 
-        az, el = np.linspace(-1.2, 1.2, 25), np.linspace(-1.0, 1.0, 17)
+        az, el = np.linspace(-1.2, 1.2, 24), np.linspace(-1.0, 1.0, 17)  # (no column on the ridge)
         angles = posture_map(arm, SPHERE, az, el)
         posture_figure(az, el, angles, smooth_map(angles), REGIONS, rows, args.plot)
         _err.print(f"wrote {args.plot}", markup=False)

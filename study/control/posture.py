@@ -26,8 +26,11 @@ from study.devices.redundancy import Sphere, posture_map, smooth_map
 
 __all__ = ["OptimalPosture", "MAP_AZIMUTHS", "MAP_ELEVATIONS"]
 
-MAP_AZIMUTHS = np.linspace(-math.pi / 2, math.pi / 2, 31)
-"""Azimuths of the posture map's grid, rad (the sphere's half facing the device)."""
+MAP_AZIMUTHS = np.linspace(-math.pi / 2, math.pi / 2, 32)
+"""Azimuths of the posture map's grid, rad (the sphere's half facing the device). An even
+number, so that no column lies on azimuth 0: a sphere centred on the arm's plane of symmetry has
+its map's ridge there, where the optimum's two ends cost the same and the search's choice
+between them would rest on the last bits of floating point."""
 MAP_ELEVATIONS = np.linspace(-1.2, 1.2, 17)
 """Elevations of the grid, rad."""
 

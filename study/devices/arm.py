@@ -66,6 +66,7 @@ returns ``False`` and :attr:`ArmDevice.diverged` is set.
 from __future__ import annotations
 
 import math
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +76,7 @@ import pinocchio as pin
 from study.devices.arm_batch import ArmBatch
 from study.devices.arm_config import ArmDeviceConfig, load_arm_config
 from study.devices.models import shipped_models_dir
+from study.devices.rigid_tree import RigidTree
 
 __all__ = ["ArmDevice"]
 
@@ -210,6 +212,7 @@ class ArmDevice:
         self.model.inertias[frame.parentJoint] = self.model.inertias[frame.parentJoint] + point
         self.data = self.model.createData()
         self._batch._bind_model(self.model.copy())
+        self.__dict__.pop("kinematic_tree", None)  # (the inertias changed)
 
     # -- state and sensing -------------------------------------------------------------------
 
@@ -386,6 +389,13 @@ class ArmDevice:
         jac = pin.computeFrameJacobian(self.model, self.data, self._theta(q), self._frame,
                                        pin.LOCAL_WORLD_ALIGNED)[:3]
         return np.array(jac) if self._identity else jac @ self.joint_map
+
+    @cached_property
+    def kinematic_tree(self) -> RigidTree | None:
+        """The model's constants for the compiled kinematic kernels
+        (:attr:`~study.devices.rigid_tree.RigidTree.kinematics`), or None where a joint is one
+        they do not implement."""
+        return RigidTree.of(self.model, self._frame)
 
     def kinetic_energy(self, q: Any = None, qd: Any = None) -> float:
         """Kinetic energy of links and rotors, J (at the true state by default)."""

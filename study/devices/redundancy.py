@@ -9,8 +9,10 @@ torque for the contact force (its Eq. 12), by golden-section search (MATLAB's ``
 the angles as a map over the sphere, smooths the ridge where the optimum jumps from one end of
 the joint's range to the other, and drives the redundant joint to the mapped angle.
 
-Here: :func:`posture_at` solves the positioning joints for a handle position with the redundant
-joint (and the wrist) held (damped least squares on the Pinocchio Jacobian), :func:`golden_section`
+Here: :class:`SelfMotion` follows the postures that hold the handle at a position as the
+redundant joint turns from home (the home posture's branch; the positioning joints solved by damped
+least squares in a compiled kernel, the wrist held), :func:`posture_at` is one of them,
+:func:`golden_section`
 is a bounded golden-section search, :func:`optimal_redundant_angle` minimises
 ``|(J' n)_critical|`` over the redundant joint's range, :func:`posture_map` does it over a grid of
 the sphere, :func:`smooth_map` smooths it, and :func:`posture_axis` linearises the arm at a
@@ -34,7 +36,8 @@ import numpy as np
 from study.errors import StudyError
 from study.stability.zwidth import ArmAxis, simulate_zwidth
 
-__all__ = ["Sphere", "SPHERE", "REGIONS", "compare_postures", "golden_section", "posture_at", "critical_lever",
+__all__ = ["Sphere", "SPHERE", "REGIONS", "SelfMotion", "compare_postures", "golden_section",
+           "posture_at", "critical_lever",
            "optimal_redundant_angle", "posture_map", "smooth_map", "posture_axis",
            "REDUNDANT_RANGE"]
 
@@ -96,36 +99,112 @@ def golden_section(f: Callable[[float], float], lo: float, hi: float,
     return min((best, lo, hi), key=f)
 
 
-def posture_at(device, position, redundant: str, angle: float, q0=None,
-               iterations: int = 50) -> np.ndarray:
-    """Joint angles putting the handle at ``position`` (m) with joint ``redundant`` at ``angle``
-    (rad) and the joints that do not move the handle held at ``q0`` (default: home).
+_CONVERGED_M = 1e-10
+"""A solve ends once the handle is this close to where it was asked, m."""
+_REACHED_M = 1e-6
+"""Farther than this after a solve's iterations, the position is out of reach, m."""
+_MOVE_STEP_M = 0.01
+"""The handle's steps along the line from its home position to a posture's position, m."""
+_TURN_STEP_RAD = 0.05
+"""The redundant joint's steps from its home angle to a posture's angle, rad."""
+_ITERATIONS = 50
+"""Damped-least-squares iterations per step at most."""
 
-    Damped least squares on the positional Jacobian from ``q0``.
+
+class SelfMotion:
+    """The postures of the home posture's branch that hold the handle at ``position`` (m),
+    by the angle of joint ``redundant``: the arm's self-motion there.
+
+    The handle is moved from its home position to ``position`` along a straight line in steps of
+    :data:`_MOVE_STEP_M`, the redundant joint held at its home angle; then the redundant joint
+    turns towards the asked angle in steps of :data:`_TURN_STEP_RAD` while the handle stays.
+    Each step is solved by damped least squares on the positional Jacobian to
+    :data:`_CONVERGED_M` (:func:`~study.devices.rigid_tree.solve_frame_position`), from the
+    step before, so the posture follows the branch continuously, as a posture controller turning
+    the joint would move the arm. (Solved from home in one go, the iteration can pass near a
+    singular posture, where it takes wild steps and lands on another branch, elbow up or down,
+    depending on the last bits of floating point.) The postures at the steps are kept, so a
+    search over the angle solves each once.
 
     Raises
     ------
     StudyError
-        If the position is out of reach from that redundant angle.
+        If a joint is not a revolute joint the kinematic kernels implement.
     """
-    config = device.config
-    q = np.array(config.home if q0 is None else q0, dtype=float)
-    r = config.joints.index(redundant)
-    q[r] = angle
-    J = device.handle_jacobian(q)
-    free = [i for i in range(len(q)) if i != r and np.linalg.norm(J[:, i]) > 1e-9]
-    target = np.asarray(position, dtype=float)
-    for _ in range(iterations):
-        error = target - device.handle_position(q)
-        if np.linalg.norm(error) < 1e-10:
-            return q
-        Jf = device.handle_jacobian(q)[:, free]
-        step = Jf.T @ np.linalg.solve(Jf @ Jf.T + 1e-8 * np.eye(3), error)
-        q[free] += step
-    if np.linalg.norm(target - device.handle_position(q)) > 1e-6:
-        raise StudyError(f"{config.model}: {np.round(target, 4).tolist()} m is out of reach with "
-                         f"{redundant} at {angle:.3f} rad")
-    return q
+
+    def __init__(self, device, position, redundant: str) -> None:
+        from study.devices.rigid_tree import follow_frame_path
+
+        config = device.config
+        tree = device.kinematic_tree
+        if tree is None:
+            raise StudyError(f"{config.model}: the posture search needs an arm of revolute "
+                             "joints about their frames' axes")
+        self._args = (*tree.kinematics, np.ascontiguousarray(device.joint_map, dtype=float))
+        self.model = config.model
+        self.redundant = config.joints.index(redundant)
+        self.position = np.asarray(position, dtype=float)
+        q = np.array(config.home, dtype=float)
+        start = device.handle_position(q)
+        steps = max(1, math.ceil(float(np.linalg.norm(self.position - start)) / _MOVE_STEP_M))
+        waypoints = start + np.outer(np.arange(1, steps + 1) / steps, self.position - start)
+        reached = follow_frame_path(*self._args, q, waypoints, self.redundant, _ITERATIONS,
+                                    _CONVERGED_M, _REACHED_M) == steps
+        self.home_angle = float(q[self.redundant])
+        self._postures = {1: [q], -1: [q]}  # each way: the postures at the steps, 0 first
+        self._ends = {1: 0 if not reached else None, -1: 0 if not reached else None}
+
+    def posture(self, angle: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """The posture with the redundant joint at ``angle`` (rad) and the handle's Jacobian
+        there (3 x joints, m/rad), or None if the branch does not reach that angle."""
+        from study.devices.rigid_tree import solve_frame_position
+
+        way = 1 if angle >= self.home_angle else -1
+        k = max(0, math.ceil(abs(angle - self.home_angle) / _TURN_STEP_RAD) - 1)
+        if not self._turn_to(way, k):
+            return None
+        q = self._postures[way][k].copy()
+        q[self.redundant] = angle
+        jacobian = np.empty((3, len(q)))
+        distance = solve_frame_position(*self._args, self.position, self.redundant, q,
+                                        _ITERATIONS, _CONVERGED_M, jacobian)
+        return (q, jacobian) if distance <= _REACHED_M else None
+
+    def _turn_to(self, way: int, k: int) -> bool:
+        """Whether the branch reaches step ``k`` of direction ``way``, solving the steps up to
+        it that are not yet."""
+        known, end = self._postures[way], self._ends[way]
+        if end is not None:
+            return k < end
+        if k < len(known):
+            return True
+        angles = self.home_angle + way * _TURN_STEP_RAD * np.arange(len(known), k + 1)
+        postures = np.empty((len(angles), len(known[0])))
+        q = known[-1].copy()
+        from study.devices.rigid_tree import turn_holding_frame
+
+        done = turn_holding_frame(*self._args, q, self.position, self.redundant, angles,
+                                  _ITERATIONS, _CONVERGED_M, _REACHED_M, postures)
+        known.extend(postures[:done])
+        if done < len(angles):
+            self._ends[way] = len(known)
+        return done == len(angles)
+
+
+def posture_at(device, position, redundant: str, angle: float) -> np.ndarray:
+    """Joint angles of the home posture's branch putting the handle at ``position`` (m) with
+    joint ``redundant`` at ``angle`` (rad) (:class:`SelfMotion`).
+
+    Raises
+    ------
+    StudyError
+        If the branch does not reach the position with that redundant angle.
+    """
+    found = SelfMotion(device, position, redundant).posture(angle)
+    if found is None:
+        raise StudyError(f"{device.config.model}: {np.round(np.asarray(position, float), 4).tolist()}"
+                         f" m is out of reach with {redundant} at {angle:.3f} rad")
+    return found[0]
 
 
 def critical_lever(device, q, normal, critical: str) -> float:
@@ -140,14 +219,19 @@ def optimal_redundant_angle(device, position, normal, redundant: str = "joint3",
                             tol: float = 1e-4) -> tuple[float, np.ndarray]:
     """The redundant angle in ``bounds`` minimising the critical joint's torque for a contact
     force along ``normal`` at ``position`` (golden-section search), and its posture."""
-    def cost(angle: float) -> float:
-        try:
-            return critical_lever(device, posture_at(device, position, redundant, angle),
-                                  normal, critical)
-        except StudyError:
-            return math.inf
+    motion = SelfMotion(device, position, redundant)
+    c = device.config.joints.index(critical)
+    normal = np.asarray(normal, dtype=float)
+
+    def cost(angle: float) -> float:  # critical_lever at the posture, inf beyond the branch
+        found = motion.posture(angle)
+        return math.inf if found is None else abs(float(found[1][:, c] @ normal))
     angle = golden_section(cost, *bounds, tol=tol)
-    return angle, posture_at(device, position, redundant, angle)
+    found = motion.posture(angle)
+    if found is None:
+        raise StudyError(f"{device.config.model}: no posture reaches "
+                         f"{np.round(np.asarray(position, float), 4).tolist()} m")
+    return angle, found[0]
 
 
 def posture_map(device, sphere: Sphere, azimuths, elevations, **kwargs) -> np.ndarray:

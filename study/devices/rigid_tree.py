@@ -21,7 +21,10 @@ ch. 3 and 5; Siciliano et al., *Robotics: Modelling, Planning and Control*, 2009
   ``nonLinearEffects``);
 * the frame's world position and linear Jacobian (``LOCAL_WORLD_ALIGNED``, Pinocchio's
   ``computeFrameJacobian(...)[:3]``): column ``j`` is ``z_j x (p_f - p_j)`` for the joints that
-  carry the frame.
+  carry the frame;
+* the frame placed at a position by damped least squares on that Jacobian, some joints held
+  (:func:`solve_frame_position`), along a path of positions (:func:`follow_frame_path`) or while
+  a held joint turns (:func:`turn_holding_frame`): an arm's postures for a position.
 
 The results equal Pinocchio's to rounding (``tests/devices/test_rigid_tree.py`` compares them on
 every shipped model at random states, to 1e-12 relative).
@@ -36,7 +39,8 @@ import pinocchio as pin
 
 from study.kernels import kernel
 
-__all__ = ["RigidTree", "mapped_dynamics", "mapped_handle_motion", "tree_terms"]
+__all__ = ["RigidTree", "follow_frame_path", "mapped_dynamics", "mapped_handle_motion",
+           "solve_frame_position", "tree_terms", "turn_holding_frame"]
 
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
          "JointModelRZ": (0.0, 0.0, 1.0)}
@@ -128,6 +132,14 @@ class RigidTree:
         return (self.parent, self.rotation0, self.translation0, self.axis, self.mass, self.lever,
                 self.inertia, self.armature, self.gravity, self.support, self.frame_body,
                 self.frame_translation)
+
+    @property
+    def kinematics(self) -> tuple:
+        """The constants of the kinematic kernels (:func:`mapped_handle_motion`,
+        :func:`mapped_frame_jacobian`, :func:`solve_frame_position`), in their argument
+        order."""
+        return (self.parent, self.rotation0, self.translation0, self.axis, self.support,
+                self.frame_body, self.frame_translation)
 
 
 @kernel
@@ -485,3 +497,118 @@ def mapped_frame_jacobian(parent, rotation0, translation0, axis, support, frame_
                 for b in range(nb):
                     t += J[r, b] * s[b, k]
                 jacobian[i, r, k] = t
+
+
+@kernel
+def solve_frame_position(parent, rotation0, translation0, axis, support, frame_body,
+                         frame_translation, s, target, held, q, iterations, tolerance, jacobian):
+    """Move the device joints ``q`` (rad, in place) until the frame is at ``target`` (m), by
+    damped least squares (Siciliano et al. 2009, Sect. 3.7; damping 1e-8 m^2): joint ``held``
+    stays, and so does every joint whose column of the frame's Jacobian ``J(S q) S`` is zero at
+    the start (it cannot move the frame, e.g. the wrist's). At most ``iterations`` steps; stops
+    once the error is below ``tolerance`` (m). Returns the frame's remaining distance from
+    ``target`` (m) and leaves the Jacobian at the final ``q`` in ``jacobian`` (3, dof; m/rad)."""
+    nb, dof = s.shape
+    theta = np.empty(nb)
+    R = np.empty((nb, 3, 3))
+    p = np.empty((nb, 3))
+    z = np.empty((nb, 3))
+    J = np.empty((3, nb))
+    scratch = np.empty(24)
+    position = np.empty(3)
+    error = np.empty(3)
+    A = np.empty((3, 3))
+    y = np.empty(3)
+    free = np.zeros(dof, dtype=np.bool_)
+    distance = np.inf
+    for step in range(iterations + 1):
+        for r in range(nb):
+            t = 0.0
+            for k in range(dof):
+                t += s[r, k] * q[k]
+            theta[r] = t
+        _kinematics(parent, rotation0, translation0, axis, theta, R, p, z, scratch)
+        _frame(R, p, z, support, frame_body, frame_translation, True, position, J, scratch[18:])
+        for r in range(3):
+            for k in range(dof):
+                t = 0.0
+                for b in range(nb):
+                    t += J[r, b] * s[b, k]
+                jacobian[r, k] = t
+        if step == 0:
+            for k in range(dof):
+                norm = np.sqrt(jacobian[0, k] ** 2 + jacobian[1, k] ** 2 + jacobian[2, k] ** 2)
+                free[k] = k != held and norm > 1e-9
+        for r in range(3):
+            error[r] = target[r] - position[r]
+        distance = np.sqrt(error[0] ** 2 + error[1] ** 2 + error[2] ** 2)
+        if distance < tolerance or step == iterations:
+            break
+        # (J_f J_f^T + 1e-8 I) y = error by Cholesky, then q_f += J_f^T y
+        for r in range(3):
+            for c in range(3):
+                t = 0.0
+                for k in range(dof):
+                    if free[k]:
+                        t += jacobian[r, k] * jacobian[c, k]
+                A[r, c] = t
+            A[r, r] += 1e-8
+        for r in range(3):
+            for c in range(r + 1):
+                t = A[r, c]
+                for m in range(c):
+                    t -= A[r, m] * A[c, m]
+                if c == r:
+                    A[r, r] = np.sqrt(t)
+                else:
+                    A[r, c] = t / A[c, c]
+        for r in range(3):
+            t = error[r]
+            for m in range(r):
+                t -= A[r, m] * y[m]
+            y[r] = t / A[r, r]
+        for r in range(2, -1, -1):
+            t = y[r]
+            for m in range(r + 1, 3):
+                t -= A[m, r] * y[m]
+            y[r] = t / A[r, r]
+        for k in range(dof):
+            if free[k]:
+                q[k] += jacobian[0, k] * y[0] + jacobian[1, k] * y[1] + jacobian[2, k] * y[2]
+    return distance
+
+
+@kernel
+def follow_frame_path(parent, rotation0, translation0, axis, support, frame_body,
+                      frame_translation, s, q, waypoints, held, iterations, converged, reached):
+    """Move the frame through ``waypoints`` (m, (n, 3)) with joint ``held`` fixed, each by
+    :func:`solve_frame_position` from the last (``q``, rad, in place): the number of waypoints
+    reached (within ``reached``, m)."""
+    jacobian = np.empty((3, q.shape[0]))
+    for k in range(waypoints.shape[0]):
+        distance = solve_frame_position(parent, rotation0, translation0, axis, support,
+                                        frame_body, frame_translation, s, waypoints[k], held, q,
+                                        iterations, converged, jacobian)
+        if distance > reached:
+            return k
+    return waypoints.shape[0]
+
+
+@kernel
+def turn_holding_frame(parent, rotation0, translation0, axis, support, frame_body,
+                       frame_translation, s, q, position, held, angles, iterations, converged,
+                       reached, postures):
+    """Turn joint ``held`` through ``angles`` (rad) with the frame held at ``position`` (m), each
+    by :func:`solve_frame_position` from the last (``q``, rad, in place) into ``postures``
+    (rad, (n, joints)): the number of angles reached (within ``reached``, m)."""
+    jacobian = np.empty((3, q.shape[0]))
+    for k in range(angles.shape[0]):
+        q[held] = angles[k]
+        distance = solve_frame_position(parent, rotation0, translation0, axis, support,
+                                        frame_body, frame_translation, s, position, held, q,
+                                        iterations, converged, jacobian)
+        if distance > reached:
+            return k
+        for j in range(q.shape[0]):
+            postures[k, j] = q[j]
+    return angles.shape[0]

@@ -17,9 +17,12 @@ import pytest
 from study.devices.arm import ArmDevice
 from study.devices.arm_config import load_arm_config
 from study.devices.models import shipped_models_dir
-from study.devices.redundancy import (REDUNDANT_RANGE, SPHERE, compare_postures, critical_lever,
-                                      golden_section, optimal_redundant_angle, posture_at,
-                                      posture_map, smooth_map)
+from study.control.posture import MAP_AZIMUTHS, MAP_ELEVATIONS
+from study.devices import redundancy
+from study.devices.redundancy import (REDUNDANT_RANGE, SPHERE, SelfMotion, Sphere,
+                                      compare_postures, critical_lever, golden_section,
+                                      optimal_redundant_angle, posture_at, posture_map,
+                                      smooth_map)
 from study.errors import StudyError
 
 
@@ -64,6 +67,40 @@ def test_the_map_has_003s_ridge_and_smoothing_softens_it(arm):
     assert np.all(angles[2, :3] < -1.0) and np.all(angles[2, 4:] > 1.0)
     smooth = smooth_map(angles, sigma=1.0)
     assert np.max(np.abs(np.diff(smooth, axis=1))) < np.max(np.abs(np.diff(angles, axis=1)))
+
+
+def test_the_self_motion_keeps_the_handle_and_its_branch(arm):
+    """Along the turn of the redundant joint the handle stays on the contact point (Pinocchio's
+    kinematics) and the posture moves continuously: no step of 0.05 rad in the redundant joint
+    moves another joint by more than 0.2 rad. The point and the angle are where solving from home
+    in one go jumped to another branch (joint angles of hundreds of radians on the way)."""
+    p, _ = SPHERE.contact(-0.10471975511965992, -0.15)
+    motion = SelfMotion(arm, p, "joint3")
+    postures = [motion.posture(a)[0] for a in np.arange(0.0, -math.pi / 2 - 1e-9, -0.05)]
+    for q in postures:
+        assert np.linalg.norm(arm.handle_position(q) - p) < 1e-9
+    assert np.max(np.abs(np.diff(postures, axis=0))[:, [0, 1, 3]]) < 0.2
+    assert np.all(np.abs(postures[-1]) < 2 * math.pi)
+    q, jacobian = motion.posture(-math.pi / 2)
+    np.testing.assert_array_equal(q, posture_at(arm, p, "joint3", -math.pi / 2))
+    np.testing.assert_allclose(jacobian, arm.handle_jacobian(q), rtol=0, atol=1e-12)
+
+
+def test_the_map_does_not_hang_on_the_steps_or_the_last_bits(arm, monkeypatch):
+    """The map of the protocol's grid (every other point) with the self-motion's steps halved
+    and with the sphere moved by 1 nm along each axis: the same angles to the search's tolerance
+    (1e-4 rad). The sphere lies on the arm's plane of symmetry, so the map is antisymmetric in
+    the azimuth, exactly."""
+    az, el = MAP_AZIMUTHS[::2], MAP_ELEVATIONS[::2]
+    base = posture_map(arm, SPHERE, MAP_AZIMUTHS, el)
+    np.testing.assert_array_equal(base, -base[:, ::-1])
+    base = base[:, ::2]
+    for axis in range(3):
+        moved = Sphere(tuple(np.add(SPHERE.centre, 1e-9 * np.eye(3)[axis])), SPHERE.radius)
+        np.testing.assert_allclose(posture_map(arm, moved, az, el), base, rtol=0, atol=1e-4)
+    monkeypatch.setattr(redundancy, "_TURN_STEP_RAD", redundancy._TURN_STEP_RAD / 2)
+    monkeypatch.setattr(redundancy, "_MOVE_STEP_M", redundancy._MOVE_STEP_M / 2)
+    np.testing.assert_allclose(posture_map(arm, SPHERE, az, el), base, rtol=0, atol=1e-4)
 
 
 def test_the_optimal_posture_raises_the_stiffness_limit_where_003_says(arm):

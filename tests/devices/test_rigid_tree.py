@@ -16,7 +16,8 @@ from study.devices.arm import ArmDevice
 from study.devices.arm_config import load_arm_config
 from study.devices.models import shipped_models_dir
 from study.devices.rigid_tree import (RigidTree, dynamics_work_size, mapped_dynamics,
-                                      mapped_frame_jacobian, mapped_handle_motion, tree_terms)
+                                      mapped_frame_jacobian, mapped_handle_motion,
+                                      solve_frame_position, tree_terms)
 
 MODELS = ("virtuose_6d_positioning", "virtuose_6d_positioning_serial", "redundant_7dof",
           "phantom_premium")
@@ -116,6 +117,27 @@ def test_the_ticks_jacobian_equals_pinocchios(name):
         jac = pin.computeFrameJacobian(model, data, theta[i], frame, pin.LOCAL_WORLD_ALIGNED)
         _close(position[i], data.oMf[frame].translation)
         _close(jacobian[i], jac[:3] @ s)
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_the_position_solve_puts_pinocchios_handle_on_the_target(name):
+    """Damped least squares from a posture to the handle position of another one 0.2 rad away,
+    the first joint held: Pinocchio's forward kinematics of the result is on the target, the
+    Jacobian left behind is Pinocchio's there, and the held joint has not moved."""
+    device = _device(name)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        start = np.asarray(device.config.home, float) + rng.uniform(-0.3, 0.3, device.n)
+        goal = start + rng.uniform(-0.2, 0.2, device.n)
+        goal[0] = start[0]
+        target = device.handle_position(goal)
+        q, jacobian = start.copy(), np.empty((3, device.n))
+        distance = solve_frame_position(*device.kinematic_tree.kinematics, device.joint_map,
+                                        target, 0, q, 50, 1e-12, jacobian)
+        assert distance < 1e-12
+        assert np.linalg.norm(device.handle_position(q) - target) < 1e-12
+        _close(jacobian, device.handle_jacobian(q))
+        assert q[0] == start[0]
 
 
 def test_a_joint_the_kernels_do_not_implement_keeps_pinocchio():

@@ -1,7 +1,7 @@
 """Tests of the sphere-contact task and the optimal-posture study (003, Sect. 4 and Fig. 12).
 
 References: the linearised Z-width of study.devices.redundancy (regions (a) and (b): the fixed
-posture's exact limit is 298 N/m, the optimal's 2925 N/m), which the full, non-linear collisions
+posture's exact limit is 298 N/m, the optimal's 2989 N/m), which the full, non-linear collisions
 run through ``study run`` must agree with at 200 and 1600 N/m: below the exact limit a collision
 settles or keeps a limit cycle at the encoders' quantisation (marginal), above it it is unstable;
 003's statement that the optimal posture raises the stable stiffness in regions (a) and (b) and
@@ -33,11 +33,10 @@ def test_the_optimal_posture_study_runs_and_writes_zwidth_csv(small_runs, tmp_pa
     trials = load_trials(out).set_index(["region", "posture", "K", "B"])
     for region in "ab":
         # B = 0: 200 N/m settles with either posture; 1600 N/m, 5 times the fixed posture's exact
-        # limit (298 N/m), is unstable with it, and below the optimal's (2925 N/m) it is not:
-        # the optimal posture keeps a limit cycle at the encoders' quantisation there (marginal)
+        # limit (298 N/m), is unstable with it, and below the optimal's (2989 N/m) it settles
         assert K[(region, "fixed", 0.0)] == (200.0, "")
         assert trials.loc[(region, "fixed", "K1600", "B0"), "unstable_contact"] == 1
-        assert K[(region, "optimal", 0.0)] == (200.0, "1600.0")
+        assert K[(region, "optimal", 0.0)] == (1600.0, "")
         assert trials.loc[(region, "optimal", "K1600", "B0"), "unstable_contact"] == 0
     # (c): the optimal posture is home there, so both postures are one and give one result
     assert K[("c", "fixed", 0.0)] == K[("c", "optimal", 0.0)]
@@ -52,13 +51,12 @@ def test_the_protocol_validates_and_its_trials_are_the_grid(capsys):
 
 
 README_ZWIDTH = {  # (region, posture, B): (K_max, K_marginal), N/m: the README's table
-    ("a", "fixed", 0.0): (400.0, ()), ("a", "optimal", 0.0): (800.0, (1200, 1600, 2400, 3200)),
-    ("b", "fixed", 0.0): (400.0, ()), ("b", "optimal", 0.0): (800.0, (1200, 1600, 2400, 3200)),
-    ("c", "fixed", 0.0): (1600.0, ()), ("c", "optimal", 0.0): (1600.0, (1200,)),
-    ("a", "fixed", 1.0): (1200.0, (600, 1600)), ("a", "optimal", 1.0): (2400.0, (3200,)),
-    ("b", "fixed", 1.0): (1200.0, (600, 1600)),
-    ("b", "optimal", 1.0): (800.0, (1200, 1600, 2400, 3200)),
-    ("c", "fixed", 1.0): (3200.0, ()), ("c", "optimal", 1.0): (2400.0, (3200,)),
+    ("a", "fixed", 0.0): (400.0, ()), ("a", "optimal", 0.0): (1600.0, (1200, 2400, 3200)),
+    ("b", "fixed", 0.0): (400.0, ()), ("b", "optimal", 0.0): (1600.0, (1200, 2400, 3200)),
+    ("c", "fixed", 0.0): (1600.0, ()), ("c", "optimal", 0.0): (1600.0, ()),
+    ("a", "fixed", 1.0): (1200.0, (600, 1600)), ("a", "optimal", 1.0): (2400.0, (1200, 3200)),
+    ("b", "fixed", 1.0): (1200.0, (600, 1600)), ("b", "optimal", 1.0): (2400.0, (1200, 3200)),
+    ("c", "fixed", 1.0): (3200.0, ()), ("c", "optimal", 1.0): (3200.0, ()),
 }
 
 
