@@ -23,6 +23,8 @@ import numpy as np
 from study.control.batching import BatchedStage, as_batch, same_structure
 from study.control.contract import StageContext
 from study.devices.redundancy import Sphere, posture_map, smooth_map
+from study.devices.rigid_tree import mapped_mass_matrices
+from study.kernels import kernel
 
 __all__ = ["OptimalPosture", "MAP_AZIMUTHS", "MAP_ELEVATIONS"]
 
@@ -35,26 +37,74 @@ MAP_ELEVATIONS = np.linspace(-1.2, 1.2, 17)
 """Elevations of the grid, rad."""
 
 
-_MAPS: dict[tuple, Any] = {}
+_MAPS: dict[tuple, np.ndarray] = {}
 """Smoothed posture maps computed in this process, by device configuration and sphere."""
 
 
 def _smoothed_map(device: Any, centre: tuple, radius: float, redundant: str,
-                  critical: str) -> Any:
-    """The smoothed posture map of ``device`` on the sphere, as an interpolator of (elevation,
-    azimuth): computed once per process for each device configuration and sphere (every trial
-    builds a device of its own; the map depends only on its configuration)."""
-    from scipy.interpolate import RegularGridInterpolator
-
+                  critical: str) -> np.ndarray:
+    """The smoothed posture map of ``device`` on the sphere, rad, ``[elevation, azimuth]`` on
+    :data:`MAP_ELEVATIONS` x :data:`MAP_AZIMUTHS`: computed once per process for each device
+    configuration and sphere (every trial builds a device of its own; the map depends only on
+    its configuration)."""
     key = (device.config.model_dump_json(), centre, radius, redundant, critical)
     if key not in _MAPS:
         angles = smooth_map(posture_map(device, Sphere(centre, radius), MAP_AZIMUTHS,
                                         MAP_ELEVATIONS, redundant=redundant, critical=critical))
         if len(_MAPS) >= 8:
             _MAPS.pop(next(iter(_MAPS)))
-        _MAPS[key] = RegularGridInterpolator((MAP_ELEVATIONS, MAP_AZIMUTHS), angles,
-                                             bounds_error=False, fill_value=None)
+        _MAPS[key] = angles
     return _MAPS[key]
+
+
+@kernel
+def _cell(grid, x):
+    """The cell of the ascending ``grid`` that holds ``x`` (its first and last cell beyond the
+    ends) and ``x``'s fraction of the way across it (below 0 or above 1 there)."""
+    n = grid.shape[0]
+    i = 0
+    while i < n - 2 and x >= grid[i + 1]:
+        i += 1
+    return i, (x - grid[i]) / (grid[i + 1] - grid[i])
+
+
+@kernel
+def _map_targets(elevations, azimuths, angles, centre, x_h, target):
+    """The map's angle (rad) for the contact on the sphere in the direction of each handle
+    position ``x_h`` (m, (n, 3)) from ``centre`` into ``target``: bilinear in (elevation,
+    azimuth), extrapolated linearly beyond the grid (scipy's ``RegularGridInterpolator``,
+    ``method="linear"``, ``fill_value=None``). The contact's normal is ``d / |d|`` with ``d =
+    x_h - centre``, :meth:`Sphere.contact`'s ``(-cos e cos a, -cos e sin a, sin e)``."""
+    for k in range(x_h.shape[0]):
+        d0 = x_h[k, 0] - centre[0]
+        d1 = x_h[k, 1] - centre[1]
+        d2 = x_h[k, 2] - centre[2]
+        elevation = np.arctan2(d2, np.hypot(d0, d1))
+        azimuth = np.arctan2(-d1, -d0)
+        i, u = _cell(elevations, elevation)
+        j, v = _cell(azimuths, azimuth)
+        target[k] = ((1.0 - u) * ((1.0 - v) * angles[i, j] + v * angles[i, j + 1])
+                     + u * ((1.0 - v) * angles[i + 1, j] + v * angles[i + 1, j + 1]))
+
+
+@kernel
+def _null_space_torques(M, jac, q, qd, r, target, k, b, tau):
+    """Add to ``tau`` (N m, (n, dof)) each arm's posture torque ``tau_0 = e_r (k (target - q_r)
+    - b q_r')`` projected into the null space of its handle Jacobian ``J`` ((n, 3, dof)) with
+    the mass matrix ``M`` ((n, dof, dof)): ``tau_0 - J' Jbar' tau_0``, ``Jbar = M^-1 J'
+    (J M^-1 J')^+`` (the pseudo-inverse: at a singular posture too)."""
+    for i in range(q.shape[0]):
+        J = np.ascontiguousarray(jac[i])
+        JT = np.ascontiguousarray(J.T)
+        minv_jt = np.linalg.solve(M[i], JT)
+        jbar = minv_jt @ np.linalg.pinv(J @ minv_jt)
+        tau_r = k[i] * (target[i] - q[i, r]) - b[i] * qd[i, r]
+        for a in range(q.shape[1]):
+            projected = 0.0
+            for c in range(3):
+                projected += JT[a, c] * jbar[r, c]
+            tau[i, a] -= projected * tau_r
+        tau[i, r] += tau_r
 
 
 class OptimalPosture(BatchedStage):
@@ -96,31 +146,32 @@ class OptimalPosture(BatchedStage):
                                       config.critical_joint)
         self.target = np.full(len(configs), self._home)
         """This tick's target angle of the redundant joint per trial, rad."""
+        tree = device.rigid_tree
+        if tree is None:
+            raise ValueError(f"optimal_posture: {device.config.model} has a joint the posture's "
+                             "kernels do not implement (revolute joints about an axis only)")
+        self._tree = tree.arrays
+        self._s = np.ascontiguousarray(device.joint_map, dtype=float)
+        self._mass = np.zeros((len(configs), model.n, model.n))
 
     def reset(self) -> None:
         """No state (the target follows the handle)."""
 
     def targets(self, x_h: np.ndarray) -> np.ndarray:
         """Target angles for handle positions ``x_h`` (N x 3, m): the map's, or home."""
+        x_h = np.ascontiguousarray(x_h, dtype=float)
         if self._map is None:
             return np.full(len(x_h), self._home)
-        d = x_h - self._centre
-        horizontal = np.hypot(d[:, 0], d[:, 1])
-        # the contact point's normal n = d/|d|; Sphere.contact: n = (-cos e cos a, -cos e sin a, sin e)
-        elevation = np.arctan2(d[:, 2], horizontal)
-        azimuth = np.arctan2(-d[:, 1], -d[:, 0])
-        return self._map(np.column_stack([elevation, azimuth]))
+        out = np.empty(len(x_h))
+        _map_targets(MAP_ELEVATIONS, MAP_AZIMUTHS, self._map, self._centre, x_h, out)
+        return out
 
     def apply(self, w: Any) -> None:
         """Add the null-space posture torque of this tick to the command (every trial's mass
-        matrix from Pinocchio, the projection for all trials at once)."""
-        m = self._m
-        self.target[:] = self.targets(w.x_h)
-        M = np.stack([m.device.mass_matrix(q) for q in w.q])
-        J = w.jac
-        JT = np.swapaxes(J, 1, 2)
-        tau0 = np.zeros((len(w.q), m.n))
-        tau0[:, self._r] = self._k * (self.target - w.q[:, self._r]) - self._b * w.qd[:, self._r]
-        Minv_JT = np.linalg.solve(M, JT)
-        Jbar = Minv_JT @ np.linalg.pinv(J @ Minv_JT)  # pinv: at a singular posture too
-        w.tau += tau0 - (JT @ (np.swapaxes(Jbar, 1, 2) @ tau0[:, :, None]))[:, :, 0]
+        matrix and projection in compiled kernels)."""
+        if self._map is not None:
+            _map_targets(MAP_ELEVATIONS, MAP_AZIMUTHS, self._map, self._centre, w.x_h,
+                         self.target)
+        mapped_mass_matrices(*self._tree, w.q, self._s, self._mass)
+        _null_space_torques(self._mass, w.jac, w.q, w.qd, self._r, self.target, self._k,
+                            self._b, w.tau)

@@ -212,7 +212,7 @@ class ArmDevice:
         self.model.inertias[frame.parentJoint] = self.model.inertias[frame.parentJoint] + point
         self.data = self.model.createData()
         self._batch._bind_model(self.model.copy())
-        self.__dict__.pop("kinematic_tree", None)  # (the inertias changed)
+        self.__dict__.pop("rigid_tree", None)  # (the inertias changed)
 
     # -- state and sensing -------------------------------------------------------------------
 
@@ -391,10 +391,10 @@ class ArmDevice:
         return np.array(jac) if self._identity else jac @ self.joint_map
 
     @cached_property
-    def kinematic_tree(self) -> RigidTree | None:
-        """The model's constants for the compiled kinematic kernels
-        (:attr:`~study.devices.rigid_tree.RigidTree.kinematics`), or None where a joint is one
-        they do not implement."""
+    def rigid_tree(self) -> RigidTree | None:
+        """The model's constants for the compiled rigid-body kernels
+        (:class:`~study.devices.rigid_tree.RigidTree`: the posture search's and the posture
+        stage's), or None where a joint is one they do not implement."""
         return RigidTree.of(self.model, self._frame)
 
     def kinetic_energy(self, q: Any = None, qd: Any = None) -> float:

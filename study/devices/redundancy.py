@@ -136,7 +136,7 @@ class SelfMotion:
         from study.devices.rigid_tree import follow_frame_path
 
         config = device.config
-        tree = device.kinematic_tree
+        tree = device.rigid_tree
         if tree is None:
             raise StudyError(f"{config.model}: the posture search needs an arm of revolute "
                              "joints about their frames' axes")

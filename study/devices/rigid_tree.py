@@ -40,7 +40,7 @@ import pinocchio as pin
 from study.kernels import kernel
 
 __all__ = ["RigidTree", "follow_frame_path", "mapped_dynamics", "mapped_handle_motion",
-           "solve_frame_position", "tree_terms", "turn_holding_frame"]
+           "mapped_mass_matrices", "solve_frame_position", "tree_terms", "turn_holding_frame"]
 
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
          "JointModelRZ": (0.0, 0.0, 1.0)}
@@ -612,3 +612,38 @@ def turn_holding_frame(parent, rotation0, translation0, axis, support, frame_bod
         for j in range(q.shape[0]):
             postures[k, j] = q[j]
     return angles.shape[0]
+
+
+@kernel
+def mapped_mass_matrices(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
+                         gravity, support, frame_body, frame_translation, q, s, out):
+    """The mass matrix in device coordinates, ``S^T M(S q) S`` (kg m^2, armature included), of
+    every arm at ``q`` ((n, dof), rad) into ``out`` ((n, dof, dof)): Pinocchio's ``crba`` at
+    ``theta = S q`` seen through ``S`` (``ArmDevice.mass_matrix``)."""
+    nb, dof = s.shape
+    theta = np.empty(nb)
+    rest = np.zeros(nb)
+    M = np.empty((nb, nb))
+    MS = np.empty((nb, dof))
+    bias = np.empty(nb)
+    position = np.empty(3)
+    J = np.empty((3, nb))
+    scratch = np.empty(scratch_size(nb))
+    for i in range(q.shape[0]):
+        _device_to_tree(s, q, q, i, theta, rest)
+        rest[:] = 0.0  # (the bias torques at rest are not used)
+        _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
+                    gravity, support, frame_body, frame_translation, theta, rest, False, M, bias,
+                    position, J, scratch)
+        for r in range(nb):
+            for k in range(dof):
+                t = 0.0
+                for m in range(nb):
+                    t += M[r, m] * s[m, k]
+                MS[r, k] = t
+        for a in range(dof):
+            for k in range(dof):
+                t = 0.0
+                for r in range(nb):
+                    t += s[r, a] * MS[r, k]
+                out[i, a, k] = t

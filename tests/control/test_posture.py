@@ -83,3 +83,44 @@ def test_optimal_targets_follow_the_posture_search(arm):
             assert abs(target - best) < 0.1
     assert _chain(arm, {"stage": "optimal_posture", "strategy": "fixed"}).stages[0].targets(
         np.zeros((2, 3))).tolist() == [0.0, 0.0]
+
+
+def test_the_stages_kernels_equal_pinocchio_numpy_and_scipy(arm):
+    """The compiled stage against the formulas computed from the libraries, trial by trial, at
+    random postures and handle positions (some beyond the map's grid, where both extrapolate):
+    the map's target by scipy's ``RegularGridInterpolator`` (linear, extrapolating), and the
+    torque ``tau_0 - J' Jbar' tau_0`` with Pinocchio's ``crba`` and Jacobian, numpy's ``solve``
+    and ``pinv``."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    from study.control.posture import MAP_AZIMUTHS, MAP_ELEVATIONS
+
+    n = 6
+    chain = ControllerChain([ControllerChainConfig.model_validate({"rate_hz": 1000.0, "chain": [
+        {"stage": "optimal_posture", "stiffness": 2.0 + i, "damping": 0.1 * i}]})
+        for i in range(n)], arm)
+    stage = chain.stages[0]
+    rng = np.random.default_rng(3)
+    q = np.asarray(arm.config.home, float) + rng.uniform(-0.8, 0.8, (n, 7))
+    qd = rng.uniform(-1.0, 1.0, (n, 7))
+    output = chain.compute(q, qd)
+    x_h = output.handle_position
+    lookup = RegularGridInterpolator((MAP_ELEVATIONS, MAP_AZIMUTHS), stage._map,
+                                     bounds_error=False, fill_value=None)
+    d = x_h - np.asarray(stage.config.sphere_centre)
+    points = np.column_stack([np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1])),
+                              np.arctan2(-d[:, 1], -d[:, 0])])
+    np.testing.assert_allclose(stage.target, lookup(points), rtol=0, atol=1e-12)
+    beyond = np.array([[1.4, 0.3], [-1.5, -0.2], [0.2, 2.0], [-0.3, -1.9], [1.3, 1.8]])
+    e, a = beyond.T  # (elevation, azimuth) beyond the grid's ends: extrapolated
+    x = np.asarray(stage.config.sphere_centre) + 0.05 * np.column_stack(
+        [-np.cos(e) * np.cos(a), -np.cos(e) * np.sin(a), np.sin(e)])
+    np.testing.assert_allclose(stage.targets(x), lookup(beyond), rtol=0, atol=1e-12)
+    for i in range(n):
+        M, J = arm.mass_matrix(q[i]), arm.handle_jacobian(q[i])
+        tau0 = np.zeros(7)
+        tau0[2] = (2.0 + i) * (stage.target[i] - q[i, 2]) - 0.1 * i * qd[i, 2]
+        minv_jt = np.linalg.solve(M, J.T)
+        jbar = minv_jt @ np.linalg.pinv(J @ minv_jt)
+        np.testing.assert_allclose(output.tau_requested[i], tau0 - J.T @ (jbar.T @ tau0), rtol=0,
+                                   atol=1e-12 * max(1.0, np.abs(tau0).max()))

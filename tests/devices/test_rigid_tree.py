@@ -17,7 +17,7 @@ from study.devices.arm_config import load_arm_config
 from study.devices.models import shipped_models_dir
 from study.devices.rigid_tree import (RigidTree, dynamics_work_size, mapped_dynamics,
                                       mapped_frame_jacobian, mapped_handle_motion,
-                                      solve_frame_position, tree_terms)
+                                      mapped_mass_matrices, solve_frame_position, tree_terms)
 
 MODELS = ("virtuose_6d_positioning", "virtuose_6d_positioning_serial", "redundant_7dof",
           "phantom_premium")
@@ -120,6 +120,17 @@ def test_the_ticks_jacobian_equals_pinocchios(name):
 
 
 @pytest.mark.parametrize("name", MODELS)
+def test_the_mass_matrices_in_device_coordinates_equal_pinocchios(name):
+    """``S^T crba(S q) S`` at random states (``ArmDevice.mass_matrix``)."""
+    device = _device(name)
+    q = np.random.default_rng(5).uniform(-1.5, 1.5, (4, device.n))
+    out = np.empty((4, device.n, device.n))
+    mapped_mass_matrices(*device.rigid_tree.arrays, q, device.joint_map, out)
+    for i in range(4):
+        _close(out[i], device.mass_matrix(q[i]))
+
+
+@pytest.mark.parametrize("name", MODELS)
 def test_the_position_solve_puts_pinocchios_handle_on_the_target(name):
     """Damped least squares from a posture to the handle position of another one 0.2 rad away,
     the first joint held: Pinocchio's forward kinematics of the result is on the target, the
@@ -132,7 +143,7 @@ def test_the_position_solve_puts_pinocchios_handle_on_the_target(name):
         goal[0] = start[0]
         target = device.handle_position(goal)
         q, jacobian = start.copy(), np.empty((3, device.n))
-        distance = solve_frame_position(*device.kinematic_tree.kinematics, device.joint_map,
+        distance = solve_frame_position(*device.rigid_tree.kinematics, device.joint_map,
                                         target, 0, q, 50, 1e-12, jacobian)
         assert distance < 1e-12
         assert np.linalg.norm(device.handle_position(q) - target) < 1e-12
