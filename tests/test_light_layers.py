@@ -39,3 +39,14 @@ def test_library_layers_and_light_commands_import_no_physics(tiny_protocol, tmp_
     loaded = [step["physics"] for step in steps]
     assert loaded[:1 + len(commands)] == [[]] * (1 + len(commands))
     assert "pinocchio" in loaded[-2] and "pymunk" in loaded[-1]  # the check can fail
+
+
+def test_a_run_loads_no_analysis_library(tiny_protocol, tmp_path) -> None:
+    """``study run`` writes trials and recordings and analyses nothing, so its start-up leaves
+    out pandas, statsmodels and matplotlib (scipy.signal, which the wall's vibration feature
+    filters with, loads scipy.stats itself)."""
+    libraries = ("pandas", "statsmodels", "matplotlib")
+    steps = in_fresh_process(["run", tiny_protocol, "--out", tmp_path / "run"],
+                             f"import sys; print([m for m in {libraries!r} if m in sys.modules])")
+    assert steps[0]["code"] == 0, steps[0]["stderr"]
+    assert steps[1]["stdout"].strip() == "[]"

@@ -20,10 +20,9 @@ from collections import defaultdict
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import numpy as np
-import pandas as pd
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import EndOfFile, McapError
 from mcap.opcode import Opcode
@@ -45,6 +44,9 @@ from rich.text import Text
 from study.errors import RecordingError
 from study.recording.protobuf import StateLayout, parse_state_descriptor
 from study.recording.writer import SessionWriter
+
+if TYPE_CHECKING:  # (pandas takes 0.3 s to import: a run writes recordings, reads none)
+    import pandas as pd
 
 __all__ = [
     "TopicInfo",
@@ -324,6 +326,8 @@ def _state_frame(path: Path, topic: str, fields: tuple[str, ...], times: np.ndar
                  datas: list[bytes]) -> pd.DataFrame:
     """The table of a protobuf state topic: ``log_time_ns``, ``trial`` (int64), ``t`` and the
     fields (float64)."""
+    import pandas as pd
+
     try:
         records = StateLayout(fields).decode(datas)
     except ValueError as exc:
@@ -337,6 +341,8 @@ def _state_frame(path: Path, topic: str, fields: tuple[str, ...], times: np.ndar
 
 def _frame(path: Path, topic: str, encoding: str, schema: Schema | None,
            log_times: list[int], datas: list[bytes]) -> pd.DataFrame:
+    import pandas as pd
+
     times = np.asarray(log_times, dtype=np.int64)
     if encoding == MessageEncoding.Protobuf and schema is not None \
             and schema.encoding == SchemaEncoding.Protobuf:
