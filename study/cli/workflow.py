@@ -12,7 +12,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, Task,
+                           TextColumn, TimeRemainingColumn)
+from rich.text import Text
 from rich.table import Table
 
 from study.cli.command import Command
@@ -115,6 +117,14 @@ def _run_arguments(p: argparse.ArgumentParser) -> None:
     dask_option(p, "simulate on a dask cluster (tcp://host:port)")
 
 
+class _TrialRate(ProgressColumn):
+    """Trials finished per second of this run (blank until the first)."""
+
+    def render(self, task: Task) -> Text:
+        speed = task.finished_speed or task.speed
+        return Text("" if speed is None else f"{speed:.3g} trials/s", style="progress.data.speed")
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from study.run.runner import RunTerminated, run_study
 
@@ -126,12 +136,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGTERM, terminated)
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-               TextColumn("trials"), TimeRemainingColumn())
+               TextColumn("trials"), _TrialRate(), TimeRemainingColumn())
     bar = Progress(*columns, console=_err, transient=False)
     task = bar.add_task(protocol.spec.study, total=len(plan.trials))
 
-    def progress(done: int, total: int) -> None:  # the bar appears once the run folder is held
-        bar.start()
+    def progress(done: int, total: int) -> None:
+        if not bar.live.is_started:  # the bar appears once the run folder is held; a resumed
+            bar.start()               # run's trials done before do not count in the rate
+            bar.reset(task, completed=done)
         bar.update(task, completed=done)
 
     try:
