@@ -95,7 +95,9 @@ class RecursiveLeastSquares:
         vec *= lam
         vec += renew * self._prior_vector
         vec += phi.T @ y
-        self.estimate = cho_solve(cho_factor(info), vec)
+        # (no finiteness check per tick: a non-finite observation makes the estimate and then
+        # the torques non-finite, and the trial ends as diverged)
+        self.estimate = cho_solve(cho_factor(info, check_finite=False), vec, check_finite=False)
 
 
 class _StateVariableFilter:

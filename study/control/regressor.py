@@ -66,7 +66,11 @@ class BaseRegressor:
         self._model = device.model
         self._data = self._model.createData()
         self._s = np.asarray(device.joint_map, dtype=float)
-        self.n = self._s.shape[1]
+        self.n = n = self._s.shape[1]
+        self._rigid = 10 * (self._model.njoints - 1)
+        self._joints = np.arange(n)
+        self._blank = np.zeros((n, self._rigid + 4 * n))  # the spring offsets' identity set
+        self._blank[self._joints, self._rigid + 3 * n + self._joints] = 1.0
         joints = tuple(device.config.joints)
         bodies = tuple(self._model.names[i] for i in range(1, self._model.njoints))
         links = [self._child_link(i) for i in range(1, self._model.njoints)]
@@ -98,8 +102,14 @@ class BaseRegressor:
         s = self._s
         q, qd, qdd = (np.asarray(v, dtype=float) for v in (q, qd, qdd))
         y_pin = pin.computeJointTorqueRegressor(self._model, self._data, s @ q, s @ qd, s @ qdd)
+        out = self._blank.copy()  # [S^T Y_pin, diag(qdd), diag(qd), diag(q), I]
+        out[:, :self._rigid] = s.T @ y_pin
+        rows, rigid = self._joints, self._rigid
         n = self.n
-        return np.hstack([s.T @ y_pin, np.diag(qdd), np.diag(qd), np.diag(q), np.eye(n)])
+        out[rows, rigid + rows] = qdd
+        out[rows, rigid + n + rows] = qd
+        out[rows, rigid + 2 * n + rows] = q
+        return out
 
     def full_parameters(self, device) -> np.ndarray:
         """The full parameter vector of ``device`` (the truth of a simulated arm)."""

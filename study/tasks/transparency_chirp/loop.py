@@ -74,6 +74,19 @@ def simulate(params: TransparencyChirpParams, participant, rng: np.random.Genera
         joints = list(params.device.joints)[:3]
     resolution = task.sensor_resolution_n
     tau_applied = np.zeros(device.n)
+    shown = range(min(device.n, 3))  # the recorded joints' columns, looked up once
+    encoder_cols = [out[f"encoder_angle_{j + 1}_rad"] for j in shown]
+    motor_cols = [out[f"motor_torque_{j + 1}_n_m"] for j in shown]
+    stage_cols = [out[f"stage_torque_{j + 1}_n_m"] for j in shown]
+    sensor_cols = [out[f"sensor_force_{axis}_n"] for axis in "xyz"]
+    desired, measured = out[DESIRED_FIELD], out[MEASURED_FIELD]
+    position, cancellation = out["position_m"], out["cancellation_force_n"]
+    estimate_cols = []  # (column, index of the base parameter)
+    if adaptive is not None:
+        estimate_cols = [(out[f"{kind}_estimate_{j + 1}_{_UNITS[kind]}"], names[f"{kind}.{joint}"])
+                         for j, joint in enumerate(joints) for kind in ("damping", "stiffness")
+                         if f"{kind}.{joint}" in names]
+        estimate_error = out["estimate_error_1"]
     status = "ok"
     x, v = _handle_motion(device)  # then the motion after each period's steps, for the next
     for k in range(n):
@@ -86,24 +99,21 @@ def simulate(params: TransparencyChirpParams, participant, rng: np.random.Genera
         f_d = chirp[k] * u - env.stiffness * (x_h - x0) - env.damping * v_h
         jac = np.asarray(command.handle_jacobian)
         tau = device.saturate(command.tau + jac.T @ f_d)
-        out[DESIRED_FIELD][k] = f_d @ u
-        out[MEASURED_FIELD][k] = f_m @ u
-        out["position_m"][k] = (x - x0) @ u
-        out["cancellation_force_n"][k] = (np.asarray(command.force_map) @ command.tau) @ u
-        for j in range(min(device.n, 3)):
-            out[f"encoder_angle_{j + 1}_rad"][k] = q_m[j]
-            out[f"motor_torque_{j + 1}_n_m"][k] = tau[j]
-            out[f"stage_torque_{j + 1}_n_m"][k] = command.tau[j]
-        for a, axis in enumerate("xyz"):
-            out[f"sensor_force_{axis}_n"][k] = f_m[a]
+        desired[k] = f_d @ u
+        measured[k] = f_m @ u
+        position[k] = (x - x0) @ u
+        cancellation[k] = (np.asarray(command.force_map) @ command.tau) @ u
+        for j in shown:
+            encoder_cols[j][k] = q_m[j]
+            motor_cols[j][k] = tau[j]
+            stage_cols[j][k] = command.tau[j]
+        for a in range(3):
+            sensor_cols[a][k] = f_m[a]
         if adaptive is not None:
             beta = adaptive.estimate
-            out["estimate_error_1"][k] = reg.torque_error(beta, truth)
-            for j, joint in enumerate(joints):
-                for kind in ("damping", "stiffness"):
-                    i = names.get(f"{kind}.{joint}")
-                    if i is not None:
-                        out[f"{kind}_estimate_{j + 1}_{_UNITS[kind]}"][k] = beta[i]
+            estimate_error[k] = reg.torque_error(beta, truth)
+            for column, i in estimate_cols:
+                column[k] = beta[i]
         h = period / _GRIP_STEPS
         for step in range(_GRIP_STEPS):
             if step:  # the sample's motion serves the first step
