@@ -323,6 +323,28 @@ class ArmDevice:
                 return False
         return True
 
+    def step_in_grip(self, tau_motor: Any, anchor: Any, stiffness: float, damping: float,
+                     period: float, grips: int) -> bool:
+        """Advance the arm by one controller period with the motor torques held and the handle
+        held by a grip, a spring (N/m) and damper (N s/m) to ``anchor`` (m, world frame): in
+        ``grips`` equal parts, each of ``substeps`` RK4 sub-steps, the grip's force taken again
+        for each part at its midpoint (:meth:`ArmBatch.step_in_grip`).
+
+        Returns
+        -------
+        bool
+            ``True`` while the state is finite (as :meth:`step`).
+        """
+        if self.diverged:
+            return False
+        if not period > 0.0:
+            raise ValueError("period must be positive")
+        tau = np.asarray(tau_motor, dtype=float)
+        if tau.shape != (self.n,):
+            raise ValueError(f"tau_motor has shape {tau.shape}, expected ({self.n},)")
+        return bool(self._batch.step_in_grip(tau, anchor, stiffness, damping, period / grips,
+                                             grips, self._substeps)[0])
+
     def forward_dynamics(self, q: Any, qd: Any, tau_motor: Any,
                          f_hand_world: Any = None) -> np.ndarray:
         """Joint accelerations of the plant (rad/s^2): motor torques, hand force, friction,

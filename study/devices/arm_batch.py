@@ -403,6 +403,58 @@ class ArmBatch:
         np.add(self._clock, h, out=self._clock, where=ok)
         return self._alive_out
 
+    def step_in_grip(self, tau: Any, anchor: Any, stiffness: Any, damping: Any, h: float,
+                     grips: int, substeps: int) -> np.ndarray:
+        """Advance every arm by ``grips`` parts of ``h`` seconds, each of ``substeps`` RK4
+        sub-steps (:meth:`step`), with the motor torques held and each handle held by a grip:
+        a spring and damper to ``anchor``. The grip's force is taken again at the start of each
+        part and held over it, at the part's midpoint predicted from the handle's velocity,
+        ``f = -(k (x + v h / 2 - anchor) + b v)``: a spring force held over the part as sampled
+        at its start would lag by ``h / 2`` (a negative damping ``k h / 2``). A tree's arms take
+        the whole advance in one kernel; the rest, and what follows a divergence, go part by
+        part through :meth:`step` (the same operations).
+
+        Parameters
+        ----------
+        tau : array_like
+            Motor torques after saturation, N m, (n, dof).
+        anchor : array_like
+            Where each grip's spring rests, world frame, m, (n, 3).
+        stiffness, damping : array_like
+            Each grip's spring (N/m) and damper (N s/m), (n,).
+        h : float
+            A part, s.
+        grips, substeps : int
+            Parts, and RK4 sub-steps per part.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) bool, as :meth:`step`: ``False`` for the arms that have diverged.
+        """
+        anchor = np.asarray(anchor, dtype=float).reshape(self.n, 3)
+        k = np.asarray(stiffness, dtype=float).reshape(self.n)
+        b = np.asarray(damping, dtype=float).reshape(self.n)
+        h_sub = h / substeps
+        done = 0
+        if self._tree is not None and not self._any_diverged:
+            if h_sub != self._tableau_h:
+                self._set_tableau(h_sub)
+            self._hold_inputs(tau, None)
+            (_, c1, _), (_, c2, _), (_, c3, _) = self._tableau
+            done = _grip_rk4_steps(*self._tree.arrays, self._rows, self._stage, self._new, c1,
+                                   c2, c3, self._final, self._force, self._torque_map,
+                                   self._tau_rows, self._joint_map, self._dev_idx, self._every,
+                                   self._dynamics_work, self._position, self._velocity, anchor,
+                                   k, b, h, grips, substeps, self._clock)
+        force = self._force.copy()  # (the grip's force of a part the kernel broke off in)
+        for index in range(done, grips * substeps):
+            if index % substeps == 0:
+                x, v = self.handle_motion()
+                force = -(k[:, None] * (x + v * (h / 2.0) - anchor) + b[:, None] * v)
+            self.step(tau, force if force.any() else None, h_sub)
+        return self._alive_out
+
     def forward_dynamics(self, q: Any, qd: Any, tau: Any, f_hand: Any = None) -> np.ndarray:
         """Joint accelerations of every arm's plant (rad/s^2) at the given state and inputs, as
         :meth:`step` integrates them: motor torques, hand force, friction, damping and springs.
@@ -582,6 +634,45 @@ def _tree_rk4_step(parent, rotation0, translation0, axis, mass, lever, inertia, 
                         gravity, support, frame_body, frame_translation, every, stage[0],
                         stage[1], tau, force, push, s, dev_idx, rows[k + 3], work)
     return _rk4_combine(final, known, new.reshape(2, n * dof))
+
+
+@kernel
+def _grip_rk4_steps(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
+                    gravity, support, frame_body, frame_translation, rows, stage, new, c1, c2, c3,
+                    final, force, torque_map, tau, s, dev_idx, every, work, position, velocity,
+                    anchor, stiffness, damping, h, grips, substeps, clock):
+    """:meth:`ArmBatch.step_in_grip` on a tree's arms, all live, in one call: for each of
+    ``grips`` parts the handles' motion (:func:`~study.devices.rigid_tree.mapped_handle_motion`)
+    and the grips' force into ``force``, then ``substeps`` of :func:`_tree_rk4_step`, each
+    finite update taken into ``rows`` and the ``clock``. Returns the sub-steps taken: fewer
+    than ``grips * substeps`` when an update was not finite (that one is not taken)."""
+    n, dof = rows.shape[1], rows.shape[2]
+    h_sub = h / substeps
+    done = 0
+    for g in range(grips):
+        mapped_handle_motion(parent, rotation0, translation0, axis, support, frame_body,
+                             frame_translation, rows[0], rows[1], s, position, velocity)
+        push = False
+        for i in range(n):
+            for r in range(3):
+                x, v = position[i, r], velocity[i, r]
+                f = -(stiffness[i] * (x + v * (h / 2.0) - anchor[i, r]) + damping[i] * v)
+                force[i, r] = f
+                push = push or f != 0.0
+        for _ in range(substeps):
+            if not _tree_rk4_step(parent, rotation0, translation0, axis, mass, lever, inertia,
+                                  armature, gravity, support, frame_body, frame_translation,
+                                  rows, stage, new, c1, c2, c3, final, force, torque_map, tau,
+                                  push, s, dev_idx, every, work):
+                return done
+            for i in range(n):
+                for j in range(dof):
+                    rows[0, i, j] = new[0, i, j]
+                    rows[1, i, j] = new[1, i, j]
+                clock[0, i] += h_sub
+                clock[1, i] += h_sub
+            done += 1
+    return done
 
 
 @kernel

@@ -363,3 +363,30 @@ def test_added_handle_mass_is_simulated_from_the_current_state(name):
     assert dev.time == time
     energy, kinetic, _ = _run(dev, 1.0)
     assert np.abs(energy - energy[0]).max() < 1e-5 * kinetic.max()
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_a_step_in_a_grip_is_its_parts_through_step(name):
+    """Reference: the grip written out with the checked public methods on a twin device, part by
+    part: the handle's motion, the spring-damper force at the part's midpoint, ``step`` over the
+    part. ``step_in_grip`` (one kernel on a closed chain, the same loop through ``step`` on a
+    serial arm) gives the same state, bit for bit, through a divergence too (a torque of 1e300
+    N m): both stop there, at the same last finite state."""
+    fused, parts = _device(name, 50.0), _device(name, 50.0)
+    for device in (fused, parts):
+        _start(device, 5)
+    anchor = fused.handle_position() + np.array([0.01, -0.005, 0.0])
+    k, b, grips = 300.0, 2.0, 2
+    rng = np.random.default_rng(6)
+    for tick in range(60):
+        tau = rng.uniform(-0.2, 0.2, fused.n) * (1e300 if tick == 50 else 1.0)
+        alive = fused.step_in_grip(tau, anchor, k, b, PERIOD, grips)
+        h = PERIOD / grips
+        for _ in range(grips):
+            x, v = parts.handle_motion()
+            if not parts.step(tau, -(k * (x + v * (h / 2.0) - anchor) + b * v), h):
+                break
+        assert alive == (not parts.diverged) == (tick < 50)
+        np.testing.assert_array_equal(fused.q, parts.q)
+        np.testing.assert_array_equal(fused.qd, parts.qd)
+        assert fused.time == parts.time

@@ -32,10 +32,8 @@ _ESCAPE_M = 0.3  # a handle this far from its start has diverged
 _UNITS = {"damping": "n_m_s_per_rad", "stiffness": "n_m_per_rad"}
 """Unit endings of the recorded joint estimates."""
 _GRIP_STEPS = 2
-"""Steps per controller period at which the grip's force is evaluated again (the motors' torque
-held). The grip is a spring and damper of the hand, not a sampled force: holding it over a step
-of length h would delay it by h / 2 (a negative damping ``k h / 2``), so each step holds the
-force of the step's midpoint, predicted from the handle's velocity."""
+"""Parts of a controller period at which the grip's force is evaluated again (the motors'
+torque held; :meth:`~study.devices.arm.ArmDevice.step_in_grip`)."""
 
 
 def _handle_motion(device: ArmDevice) -> tuple[np.ndarray, np.ndarray]:
@@ -114,11 +112,7 @@ def simulate(params: TransparencyChirpParams, participant, rng: np.random.Genera
             estimate_error[k] = reg.torque_error(beta, truth)
             for column, i in estimate_cols:
                 column[k] = beta[i]
-        h = period / _GRIP_STEPS
-        for step in range(_GRIP_STEPS):
-            if step:  # the sample's motion serves the first step
-                x, v = _handle_motion(device)
-            device.step(tau, -(grip_k * (x + v * (h / 2.0) - x0) + grip_b * v), h)
+        device.step_in_grip(tau, x0, grip_k, grip_b, period, _GRIP_STEPS)
         tau_applied = tau
         x, v = _handle_motion(device)
         if device.diverged or not np.linalg.norm(x - x0) < _ESCAPE_M:
