@@ -38,8 +38,9 @@ import numpy as np
 
 from study.control.batching import BatchedStage, as_batch
 from study.control.contract import StageContext
-from study.control.regressor import BaseRegressor
+from study.control.regressor import BaseRegressor, device_regressor
 from study.control.tick import Tick
+from study.kernels import kernel
 
 __all__ = ["AdaptiveCancellation", "RecursiveLeastSquares"]
 
@@ -176,6 +177,13 @@ class AdaptiveCancellation(BatchedStage):
         self._last_q = np.zeros((trials, n))
         self._last_sensed = np.zeros((trials, n))
         self._last_tau = np.zeros((trials, n))
+        self._kernel = None
+        if reg.kernel_arguments is not None:  # the tick's arithmetic in one kernel per trial
+            r = reg.size
+            full = reg.full(self._zero, self._zero, self._zero)  # (its constant columns)
+            self._kernel = (reg.kernel_arguments, reg.independent.astype(np.int64),
+                            (full, np.zeros(n), np.zeros(n), np.zeros((3, n)), np.zeros((n, r)),
+                             np.zeros(n), np.zeros((r, r)), np.zeros(r)))
         self.reset()
 
     def reset(self) -> None:
@@ -200,11 +208,28 @@ class AdaptiveCancellation(BatchedStage):
 
     def apply(self, w: Tick) -> None:
         """Update the estimate from the last period and add this tick's feed-forward."""
-        reg = self.regressor
         first = self._ticks == 0
         self._ticks += 1
         if not w.has_sensor:
             raise ValueError("adaptive_cancellation needs the handle force sensor")
+        if self._kernel is None:
+            self._apply_in_python(w, first)
+            return
+        regressor, independent, work = self._kernel
+        for i, rls in enumerate(self._rls):
+            angles, torques, config = self._angles[i], self._torques[i], self.configs[i]
+            _adaptive_tick(*regressor, independent, self._scale, self._ticks, first, config.adapt,
+                           config.noise_sd_nm, self._period, self._keep[i], self._gain[i],
+                           self._static_gain[i], w.q[i], w.qd[i], w.jac[i], w.f_sensor[i],
+                           w.tau_applied[i], self._last_q[i], self._last_sensed[i],
+                           self._last_tau[i], self._previous_qd[i], self._qdd[i], angles._a,
+                           angles._b, angles.state, torques._a, torques._b, torques.state,
+                           rls.information, rls.vector, rls._prior_information,
+                           rls._prior_vector, rls.forgetting, rls.estimate, w.tau[i], *work)
+
+    def _apply_in_python(self, w: Tick, first: bool) -> None:
+        """:meth:`apply` for an arm whose joints the regressor's kernel does not implement."""
+        reg = self.regressor
         for i, rls in enumerate(self._rls):
             q, qd = w.q[i], w.qd[i]
             # The torque switches at each sample: around sample k-1 the arm felt the mean of the
@@ -233,3 +258,110 @@ class AdaptiveCancellation(BatchedStage):
             static = reg.base(q, self._zero, self._zero) @ beta
             dynamic = reg.base(q, qd, self._qdd[i]) @ beta - static
             w.tau[i] += self._gain[i] * dynamic + self._static_gain[i] * static
+
+
+@kernel
+def _filter_step(a, b, state, value, scratch):
+    """:meth:`_StateVariableFilter.step` in place: ``state = a @ state + outer(b, value)``."""
+    for r in range(3):
+        for j in range(state.shape[1]):
+            scratch[r, j] = (a[r, 0] * state[0, j] + a[r, 1] * state[1, j]
+                             + a[r, 2] * state[2, j]) + b[r] * value[j]
+    for r in range(3):
+        for j in range(state.shape[1]):
+            state[r, j] = scratch[r, j]
+
+
+@kernel
+def _base_torque(full, independent, beta):
+    """``Y_b beta`` of the full regressor ``full``'s independent columns, N m, a new array."""
+    out = np.zeros(full.shape[0])
+    for j in range(full.shape[0]):
+        t = 0.0
+        for c in range(independent.shape[0]):
+            t += full[j, independent[c]] * beta[c]
+        out[j] = t
+    return out
+
+
+@kernel
+def _adaptive_tick(parent, rotation0, translation0, axis, gravity, s, independent, scale, ticks,
+                   first, adapt, noise, period, keep, gain, static_gain, q, qd, jac, f_sensor,
+                   tau_applied, last_q, last_sensed, last_tau, previous_qd, qdd, a_angles,
+                   b_angles, angles, a_torques, b_torques, torques, information, vector,
+                   prior_information, prior_vector, forgetting, estimate, tau, full, zero, held,
+                   scratch, phi, target, chol, y):
+    """One trial's :meth:`AdaptiveCancellation.apply` (the Python of
+    :meth:`AdaptiveCancellation._apply_in_python`, step for step): the filters, the recursive
+    least squares (:meth:`RecursiveLeastSquares.update`, the normal equations by Cholesky) and
+    the feed-forward added to ``tau``, with the regressor of
+    :func:`~study.control.regressor.device_regressor`. Arrays are updated in place; ``full``
+    to ``y`` are work space."""
+    n = q.shape[0]
+    r = independent.shape[0]
+    if ticks == 2:
+        for j in range(n):
+            angles[0, j] = last_q[j]
+            angles[1, j] = 0.0
+            angles[2, j] = 0.0
+            torques[0, j] = 0.5 * (last_tau[j] + tau_applied[j]) + last_sensed[j]
+            torques[1, j] = 0.0
+            torques[2, j] = 0.0
+    elif ticks > 2:
+        _filter_step(a_angles, b_angles, angles, last_q, scratch)
+        for j in range(n):
+            held[j] = 0.5 * (last_tau[j] + tau_applied[j]) + last_sensed[j]
+        _filter_step(a_torques, b_torques, torques, held, scratch)
+        if adapt:
+            device_regressor(parent, rotation0, translation0, axis, gravity, s, angles[0],
+                             angles[1], angles[2], full)
+            for j in range(n):
+                for c in range(r):
+                    phi[j, c] = full[j, independent[c]] / scale[c] / noise
+                target[j] = torques[0, j] / noise
+            renew = 1.0 - forgetting
+            for a in range(r):
+                for c in range(r):
+                    t = 0.0
+                    for j in range(n):
+                        t += phi[j, a] * phi[j, c]
+                    information[a, c] = (information[a, c] * forgetting
+                                         + renew * prior_information[a, c]) + t
+                t = 0.0
+                for j in range(n):
+                    t += phi[j, a] * target[j]
+                vector[a] = (vector[a] * forgetting + renew * prior_vector[a]) + t
+            # Cholesky of the information, then the two triangular solves
+            for a in range(r):
+                for c in range(a + 1):
+                    t = information[a, c]
+                    for m in range(c):
+                        t -= chol[a, m] * chol[c, m]
+                    chol[a, c] = np.sqrt(t) if c == a else t / chol[c, c]
+            for a in range(r):
+                t = vector[a]
+                for m in range(a):
+                    t -= chol[a, m] * y[m]
+                y[a] = t / chol[a, a]
+            for a in range(r - 1, -1, -1):
+                t = y[a]
+                for m in range(a + 1, r):
+                    t -= chol[m, a] * estimate[m]
+                estimate[a] = t / chol[a, a]
+    for j in range(n):
+        sensed = 0.0
+        for c in range(3):
+            sensed += jac[c, j] * f_sensor[c]
+        last_q[j] = q[j]
+        last_sensed[j] = -sensed
+        last_tau[j] = tau_applied[j]
+        raw = 0.0 if first else (qd[j] - previous_qd[j]) / period
+        previous_qd[j] = qd[j]
+        qdd[j] = keep * qdd[j] + (1.0 - keep) * raw
+    beta = estimate / scale
+    device_regressor(parent, rotation0, translation0, axis, gravity, s, q, zero, zero, full)
+    static = _base_torque(full, independent, beta)
+    device_regressor(parent, rotation0, translation0, axis, gravity, s, q, qd, qdd, full)
+    dynamic = _base_torque(full, independent, beta) - static
+    for j in range(n):
+        tau[j] += gain * dynamic[j] + static_gain * static[j]

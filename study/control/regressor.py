@@ -26,7 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["BaseRegressor"]
+from study.devices.rigid_tree import joint_torque_regressor
+from study.kernels import kernel
+
+__all__ = ["BaseRegressor", "device_regressor"]
 
 _INERTIAL = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 """Pinocchio's order of a body's dynamic parameters (``Inertia.toDynamicParameters``)."""
@@ -71,6 +74,12 @@ class BaseRegressor:
         self._joints = np.arange(n)
         self._blank = np.zeros((n, self._rigid + 4 * n))  # the spring offsets' identity set
         self._blank[self._joints, self._rigid + 3 * n + self._joints] = 1.0
+        tree = device.rigid_tree
+        self.kernel_arguments = None if tree is None else (
+            tree.parent, tree.rotation0, tree.translation0, tree.axis, tree.gravity,
+            np.ascontiguousarray(self._s))
+        """The arm's constants for :func:`device_regressor` (None: a joint the kernels do not
+        implement; :meth:`full` then takes Pinocchio's regressor)."""
         joints = tuple(device.config.joints)
         bodies = tuple(self._model.names[i] for i in range(1, self._model.njoints))
         links = [self._child_link(i) for i in range(1, self._model.njoints)]
@@ -88,6 +97,11 @@ class BaseRegressor:
         return ""
 
     @property
+    def independent(self) -> np.ndarray:
+        """The full regressor's columns that the base parameters stand for (sorted)."""
+        return self._columns.independent
+
+    @property
     def size(self) -> int:
         """Number of base parameters."""
         return len(self.names)
@@ -99,10 +113,19 @@ class BaseRegressor:
         arm alone to follow ``qdd``: rigid-body dynamics with gravity and armature, joint
         damping and friction, and the joint springs.
         """
+        if self.kernel_arguments is None:
+            return self._pinocchio_full(q, qd, qdd)
+        out = self._blank.copy()  # [S^T Y_pin, diag(qdd), diag(qd), diag(q), I]
+        device_regressor(*self.kernel_arguments, np.asarray(q, dtype=float),
+                         np.asarray(qd, dtype=float), np.asarray(qdd, dtype=float), out)
+        return out
+
+    def _pinocchio_full(self, q, qd, qdd) -> np.ndarray:
+        """:meth:`full` from Pinocchio's joint-torque regressor."""
         s = self._s
         q, qd, qdd = (np.asarray(v, dtype=float) for v in (q, qd, qdd))
+        out = self._blank.copy()
         y_pin = pin.computeJointTorqueRegressor(self._model, self._data, s @ q, s @ qd, s @ qdd)
-        out = self._blank.copy()  # [S^T Y_pin, diag(qdd), diag(qd), diag(q), I]
         out[:, :self._rigid] = s.T @ y_pin
         rows, rigid = self._joints, self._rigid
         n = self.n
@@ -167,7 +190,9 @@ class BaseRegressor:
         # enough that only structural dependences are left (deterministic points)
         points = qmc.Halton(d=3 * n, scramble=False).random(_STATES + 1)[1:] * 2.0 - 1.0
         scale = np.concatenate([np.full(n, np.pi / 2), np.full(n, 3.0), np.full(n, 30.0)])
-        rows = [self.full(*np.split(p * scale, 3)) for p in points]
+        # (from Pinocchio whatever full uses: columns of equal norm tie in the pivoting, and
+        # which one the QR keeps must not turn on the last bits of two implementations)
+        rows = [self._pinocchio_full(*np.split(p * scale, 3)) for p in points]
         w = np.vstack(rows)
         _, r, piv = qr(w, mode="economic", pivoting=True)
         diag = np.abs(np.diag(r))
@@ -178,3 +203,37 @@ class BaseRegressor:
         combination, *_ = np.linalg.lstsq(a, w[:, dependent], rcond=None)
         combination[np.abs(combination) < 1e-12] = 0.0
         return _Columns(independent, dependent, combination, a.T @ a / a.shape[0])
+
+
+@kernel
+def device_regressor(parent, rotation0, translation0, axis, gravity, s, q, qd, qdd, out):
+    """:meth:`BaseRegressor.full` at one state into ``out`` (joints x full parameters; its
+    spring-offset columns, the identity, already set): ``S^T Y(S q, S qd, S qdd)`` from
+    :func:`~study.devices.rigid_tree.joint_torque_regressor`, then the armature, damping and
+    stiffness columns ``diag(qdd)``, ``diag(qd)``, ``diag(q)``."""
+    nb, n = s.shape
+    theta = np.empty(nb)
+    theta_d = np.empty(nb)
+    theta_dd = np.empty(nb)
+    for r in range(nb):
+        a = 0.0
+        b = 0.0
+        c = 0.0
+        for k in range(n):
+            a += s[r, k] * q[k]
+            b += s[r, k] * qd[k]
+            c += s[r, k] * qdd[k]
+        theta[r], theta_d[r], theta_dd[r] = a, b, c
+    y = np.empty((nb, 10 * nb))
+    joint_torque_regressor(parent, rotation0, translation0, axis, gravity, theta, theta_d,
+                           theta_dd, y)
+    rigid = 10 * nb
+    for j in range(n):
+        for c in range(rigid):
+            t = 0.0
+            for r in range(nb):
+                t += s[r, j] * y[r, c]
+            out[j, c] = t
+        out[j, rigid + j] = qdd[j]
+        out[j, rigid + n + j] = qd[j]
+        out[j, rigid + 2 * n + j] = q[j]

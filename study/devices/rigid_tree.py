@@ -647,3 +647,123 @@ def mapped_mass_matrices(parent, rotation0, translation0, axis, mass, lever, ine
                 for r in range(nb):
                     t += s[r, a] * MS[r, k]
                 out[i, a, k] = t
+
+
+
+@kernel
+def joint_torque_regressor(parent, rotation0, translation0, axis, gravity, theta, theta_d,
+                           theta_dd, out):
+    """The joint-torque regressor at ``(theta, theta_d, theta_dd)`` (rad, rad/s, rad/s^2) into
+    ``out`` ((nb, 10 nb), N m per parameter unit): ``tau = out @ pi``, with each body's ten
+    parameters in Pinocchio's order (``Inertia.toDynamicParameters``: mass, first moments and
+    the inertia about the joint's origin, body frame), gravity included, no armature
+    (Pinocchio's ``computeJointTorqueRegressor``).
+
+    Forward: each body's world angular velocity ``w``, angular acceleration ``alpha`` and its
+    origin's acceleration ``a`` (the base accelerating at ``-g``). Each body's wrench about its
+    origin, in its frame, is linear in its parameters (Atkeson, An and Hollerbach 1986):
+    ``f = m a + ([alpha]x + [w]x^2) h`` and ``n = -[a]x h + (L(alpha) + [w]x L(w)) I`` (``h``
+    the first moments, ``I w = L(w) I`` for the six inertia entries). Joint ``j`` takes
+    ``z_j . (n + (p_b - p_j) x f)`` in world axes of every body ``b`` it carries."""
+    nb = parent.shape[0]
+    R = np.empty((nb, 3, 3))
+    p = np.empty((nb, 3))
+    z = np.empty((nb, 3))
+    w = np.empty((nb, 3))
+    alpha = np.empty((nb, 3))
+    a = np.empty((nb, 3))
+    _kinematics(parent, rotation0, translation0, axis, theta, R, p, z, np.empty(18))
+    d = np.empty(3)
+    spin = np.empty(3)
+    F = np.empty((3, 10))  # the body's force and moment per parameter, body frame
+    N = np.empty((3, 10))
+    Fw = np.empty((3, 10))
+    Nw = np.empty((3, 10))
+    wb = np.empty(3)
+    ab = np.empty(3)
+    lb = np.empty(3)
+    Lw = np.empty((3, 6))
+    for i in range(nb):
+        for c in range(10 * nb):
+            out[i, c] = 0.0
+    for b in range(nb):
+        up = parent[b]
+        if up < 0:
+            for r in range(3):
+                w[b, r] = z[b, r] * theta_d[b]
+                alpha[b, r] = z[b, r] * theta_dd[b]
+                a[b, r] = -gravity[r]
+        else:
+            for r in range(3):
+                d[r] = p[b, r] - p[up, r]
+                spin[r] = z[b, r] * theta_d[b]
+            # a_b = a_up + alpha_up x d + w_up x (w_up x d); alpha_b = alpha_up + z qdd + w_up x z qd
+            _cross(w[up], d, lb)
+            _cross(w[up], lb, ab)
+            _cross(alpha[up], d, lb)
+            _cross(w[up], spin, wb)
+            for r in range(3):
+                a[b, r] = a[up, r] + lb[r] + ab[r]
+                alpha[b, r] = alpha[up, r] + z[b, r] * theta_dd[b] + wb[r]
+                w[b, r] = w[up, r] + spin[r]
+        # in the body's frame: w, alpha, a
+        for r in range(3):
+            wb[r] = R[b, 0, r] * w[b, 0] + R[b, 1, r] * w[b, 1] + R[b, 2, r] * w[b, 2]
+            lb[r] = R[b, 0, r] * alpha[b, 0] + R[b, 1, r] * alpha[b, 1] + R[b, 2, r] * alpha[b, 2]
+            ab[r] = R[b, 0, r] * a[b, 0] + R[b, 1, r] * a[b, 1] + R[b, 2, r] * a[b, 2]
+        for r in range(3):
+            for c in range(10):
+                F[r, c] = 0.0
+                N[r, c] = 0.0
+            F[r, 0] = ab[r]
+        # ([alpha]x + [w]x^2) and -[a]x on the first moments
+        for r in range(3):
+            for c in range(3):
+                F[r, 1 + c] = wb[r] * wb[c]
+            F[r, 1 + r] -= wb[0] * wb[0] + wb[1] * wb[1] + wb[2] * wb[2]
+        F[0, 2] -= lb[2]
+        F[0, 3] += lb[1]
+        F[1, 1] += lb[2]
+        F[1, 3] -= lb[0]
+        F[2, 1] -= lb[1]
+        F[2, 2] += lb[0]
+        N[0, 2] += ab[2]
+        N[0, 3] -= ab[1]
+        N[1, 1] -= ab[2]
+        N[1, 3] += ab[0]
+        N[2, 1] += ab[1]
+        N[2, 2] -= ab[0]
+        # L(alpha) + [w]x L(w), columns Ixx, Ixy, Iyy, Ixz, Iyz, Izz
+        for r in range(3):
+            for c in range(6):
+                Lw[r, c] = 0.0
+        Lw[0, 0], Lw[0, 1], Lw[0, 3] = wb[0], wb[1], wb[2]
+        Lw[1, 1], Lw[1, 2], Lw[1, 4] = wb[0], wb[1], wb[2]
+        Lw[2, 3], Lw[2, 4], Lw[2, 5] = wb[0], wb[1], wb[2]
+        N[0, 4] += lb[0]
+        N[0, 5] += lb[1]
+        N[0, 7] += lb[2]
+        N[1, 5] += lb[0]
+        N[1, 6] += lb[1]
+        N[1, 8] += lb[2]
+        N[2, 7] += lb[0]
+        N[2, 8] += lb[1]
+        N[2, 9] += lb[2]
+        for c in range(6):
+            N[0, 4 + c] += wb[1] * Lw[2, c] - wb[2] * Lw[1, c]
+            N[1, 4 + c] += wb[2] * Lw[0, c] - wb[0] * Lw[2, c]
+            N[2, 4 + c] += wb[0] * Lw[1, c] - wb[1] * Lw[0, c]
+        for r in range(3):
+            for c in range(10):
+                Fw[r, c] = R[b, r, 0] * F[0, c] + R[b, r, 1] * F[1, c] + R[b, r, 2] * F[2, c]
+                Nw[r, c] = R[b, r, 0] * N[0, c] + R[b, r, 1] * N[1, c] + R[b, r, 2] * N[2, c]
+        j = b
+        while j >= 0:
+            for r in range(3):
+                d[r] = p[b, r] - p[j, r]
+            for c in range(10):
+                m0 = Nw[0, c] + d[1] * Fw[2, c] - d[2] * Fw[1, c]
+                m1 = Nw[1, c] + d[2] * Fw[0, c] - d[0] * Fw[2, c]
+                m2 = Nw[2, c] + d[0] * Fw[1, c] - d[1] * Fw[0, c]
+                out[j, 10 * b + c] = z[j, 0] * m0 + z[j, 1] * m1 + z[j, 2] * m2
+            j = parent[j]

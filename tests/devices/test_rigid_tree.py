@@ -16,8 +16,9 @@ from study.devices.arm import ArmDevice
 from study.devices.arm_config import load_arm_config
 from study.devices.models import shipped_models_dir
 from study.devices.rigid_tree import (RigidTree, dynamics_work_size, mapped_dynamics,
-                                      mapped_frame_jacobian, mapped_handle_motion,
-                                      mapped_mass_matrices, solve_frame_position, tree_terms)
+                                      joint_torque_regressor, mapped_frame_jacobian,
+                                      mapped_handle_motion, mapped_mass_matrices,
+                                      solve_frame_position, tree_terms)
 
 MODELS = ("virtuose_6d_positioning", "virtuose_6d_positioning_serial", "redundant_7dof",
           "phantom_premium")
@@ -117,6 +118,21 @@ def test_the_ticks_jacobian_equals_pinocchios(name):
         jac = pin.computeFrameJacobian(model, data, theta[i], frame, pin.LOCAL_WORLD_ALIGNED)
         _close(position[i], data.oMf[frame].translation)
         _close(jacobian[i], jac[:3] @ s)
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_the_joint_torque_regressor_equals_pinocchios(name):
+    """``computeJointTorqueRegressor`` at random states far from home (gravity included)."""
+    device = _device(name)
+    model, data, tree = device.model, device.model.createData(), device.rigid_tree
+    nb = model.nv
+    rng = np.random.default_rng(8)
+    for _ in range(4):
+        theta, theta_d, theta_dd = rng.uniform(-2.0, 2.0, (3, nb))
+        out = np.empty((nb, 10 * nb))
+        joint_torque_regressor(tree.parent, tree.rotation0, tree.translation0, tree.axis,
+                               tree.gravity, theta, theta_d, theta_dd, out)
+        _close(out, pin.computeJointTorqueRegressor(model, data, theta, theta_d, theta_dd))
 
 
 @pytest.mark.parametrize("name", MODELS)
