@@ -66,8 +66,9 @@ def run_study(protocol: Path, out: Path, participants: int | None, jobs: int,
 
 
 def loop_factor(protocol: Path, overrides: tuple[str, ...]) -> float:
-    """Simulated over wall seconds of one trial of the protocol's first condition, warm."""
-    loaded = load_protocol(protocol, participants=1, overrides=list(overrides))
+    """Simulated over wall seconds of one trial of the protocol's first condition, warm (its
+    first participant's; the protocol's own count, which a logged study cannot go below)."""
+    loaded = load_protocol(protocol, overrides=list(overrides))
     params = loaded.trial_params(loaded.conditions[0])
     participant = draw_participant(loaded, 0)
     simulate = loaded.task.simulator()
