@@ -40,6 +40,7 @@ from study.control.batching import BatchedStage, as_batch
 from study.control.contract import StageContext
 from study.control.regressor import BaseRegressor, device_regressor
 from study.control.tick import Tick
+from study.devices.rigid_tree import cholesky_solve
 from study.kernels import kernel
 
 __all__ = ["AdaptiveCancellation", "RecursiveLeastSquares"]
@@ -331,23 +332,7 @@ def _adaptive_tick(parent, rotation0, translation0, axis, gravity, s, independen
                 for j in range(n):
                     t += phi[j, a] * target[j]
                 vector[a] = (vector[a] * forgetting + renew * prior_vector[a]) + t
-            # Cholesky of the information, then the two triangular solves
-            for a in range(r):
-                for c in range(a + 1):
-                    t = information[a, c]
-                    for m in range(c):
-                        t -= chol[a, m] * chol[c, m]
-                    chol[a, c] = np.sqrt(t) if c == a else t / chol[c, c]
-            for a in range(r):
-                t = vector[a]
-                for m in range(a):
-                    t -= chol[a, m] * y[m]
-                y[a] = t / chol[a, a]
-            for a in range(r - 1, -1, -1):
-                t = y[a]
-                for m in range(a + 1, r):
-                    t -= chol[m, a] * estimate[m]
-                estimate[a] = t / chol[a, a]
+            cholesky_solve(information, vector, chol, y, estimate)
     for j in range(n):
         sensed = 0.0
         for c in range(3):

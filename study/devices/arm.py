@@ -302,13 +302,9 @@ class ArmDevice:
             or an earlier step; the arm then keeps the state of its last finite sub-step, see
             :attr:`diverged`).
         """
+        tau = self._checked_torque(tau_motor, period)
         if self.diverged:
             return False
-        if not period > 0.0:
-            raise ValueError("period must be positive")
-        tau = np.asarray(tau_motor, dtype=float)
-        if tau.shape != (self.n,):
-            raise ValueError(f"tau_motor has shape {tau.shape}, expected ({self.n},)")
         force = None
         if f_hand_world is not None:
             force = np.asarray(f_hand_world, dtype=float)
@@ -323,6 +319,15 @@ class ArmDevice:
                 return False
         return True
 
+    def _checked_torque(self, tau_motor: Any, period: float) -> np.ndarray:
+        """The motor torques of a step as an array, after the checks of its inputs."""
+        if not period > 0.0:
+            raise ValueError("period must be positive")
+        tau = np.asarray(tau_motor, dtype=float)
+        if tau.shape != (self.n,):
+            raise ValueError(f"tau_motor has shape {tau.shape}, expected ({self.n},)")
+        return tau
+
     def step_in_grip(self, tau_motor: Any, anchor: Any, stiffness: float, damping: float,
                      period: float, grips: int) -> bool:
         """Advance the arm by one controller period with the motor torques held and the handle
@@ -335,13 +340,9 @@ class ArmDevice:
         bool
             ``True`` while the state is finite (as :meth:`step`).
         """
+        tau = self._checked_torque(tau_motor, period)
         if self.diverged:
             return False
-        if not period > 0.0:
-            raise ValueError("period must be positive")
-        tau = np.asarray(tau_motor, dtype=float)
-        if tau.shape != (self.n,):
-            raise ValueError(f"tau_motor has shape {tau.shape}, expected ({self.n},)")
         return bool(self._batch.step_in_grip(tau, anchor, stiffness, damping, period / grips,
                                              grips, self._substeps)[0])
 

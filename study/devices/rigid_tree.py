@@ -39,8 +39,9 @@ import pinocchio as pin
 
 from study.kernels import kernel
 
-__all__ = ["RigidTree", "follow_frame_path", "mapped_dynamics", "mapped_handle_motion",
-           "mapped_mass_matrices", "solve_frame_position", "tree_terms", "turn_holding_frame"]
+__all__ = ["RigidTree", "cholesky_solve", "follow_frame_path", "joint_torque_regressor",
+           "mapped_dynamics", "mapped_handle_motion", "mapped_mass_matrices",
+           "solve_frame_position", "tree_terms", "turn_holding_frame"]
 
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
          "JointModelRZ": (0.0, 0.0, 1.0)}
@@ -357,6 +358,62 @@ def _device_to_tree(s, q, qd, i, theta, theta_d):
 
 
 @kernel
+def _project_mass(M, s, MS, out):
+    """``S^T M S`` into ``out`` (dof, dof), ``M S`` into the work space ``MS`` (nb, dof)."""
+    nb, dof = s.shape
+    for r in range(nb):
+        for k in range(dof):
+            t = 0.0
+            for m in range(nb):
+                t += M[r, m] * s[m, k]
+            MS[r, k] = t
+    for a in range(dof):
+        for k in range(dof):
+            t = 0.0
+            for r in range(nb):
+                t += s[r, a] * MS[r, k]
+            out[a, k] = t
+
+
+@kernel
+def _device_jacobian(J, s, out):
+    """``J S`` into ``out`` (3, dof): a frame's Jacobian in device coordinates."""
+    for r in range(3):
+        for k in range(s.shape[1]):
+            t = 0.0
+            for b in range(s.shape[0]):
+                t += J[r, b] * s[b, k]
+            out[r, k] = t
+
+
+@kernel
+def cholesky_solve(A, b, L, y, x):
+    """Solve ``A x = b`` for a symmetric positive definite ``A`` (n, n): its Cholesky factor
+    ``A = L L^T`` into the lower triangle of ``L``, then ``L y = b`` and ``L^T x = y``. ``L``
+    may be ``A`` and ``y`` and ``x`` may be ``b`` (in place)."""
+    n = A.shape[0]
+    for a in range(n):
+        for k in range(a + 1):
+            t = A[a, k]
+            for m in range(k):
+                t -= L[a, m] * L[k, m]
+            if k == a:
+                L[a, a] = np.sqrt(t)
+            else:
+                L[a, k] = t / L[k, k]
+    for a in range(n):
+        t = b[a]
+        for m in range(a):
+            t -= L[a, m] * y[m]
+        y[a] = t / L[a, a]
+    for a in range(n - 1, -1, -1):
+        t = y[a]
+        for m in range(a + 1, n):
+            t -= L[m, a] * x[m]
+        x[a] = t / L[a, a]
+
+
+@kernel
 def mapped_dynamics(parent, rotation0, translation0, axis, mass, lever, inertia, armature, gravity,
                     support, frame_body, frame_translation, arms, q, qd, tau, force, push, s,
                     dev_idx, out, work):
@@ -397,42 +454,13 @@ def mapped_dynamics(parent, rotation0, translation0, axis, mass, lever, inertia,
                 torque[r] += J[0, r] * force[i, 0] + J[1, r] * force[i, 1] + J[2, r] * force[i, 2]
         for k in range(dof):
             torque[dev_idx[k]] += tau[i, k]
-        for r in range(nb):
-            for k in range(dof):
-                t = 0.0
-                for m in range(nb):
-                    t += M[r, m] * s[m, k]
-                MS[r, k] = t
+        _project_mass(M, s, MS, A)
         for a in range(dof):
             t = 0.0
             for r in range(nb):
                 t += s[r, a] * torque[r]
             rhs[a] = t
-            for k in range(dof):
-                t = 0.0
-                for r in range(nb):
-                    t += s[r, a] * MS[r, k]
-                A[a, k] = t
-        # Cholesky A = L L^T in the lower triangle, then the two triangular solves.
-        for a in range(dof):
-            for k in range(a + 1):
-                t = A[a, k]
-                for m in range(k):
-                    t -= A[a, m] * A[k, m]
-                if k == a:
-                    A[a, a] = np.sqrt(t)
-                else:
-                    A[a, k] = t / A[k, k]
-        for a in range(dof):
-            t = rhs[a]
-            for m in range(a):
-                t -= A[a, m] * rhs[m]
-            rhs[a] = t / A[a, a]
-        for a in range(dof - 1, -1, -1):
-            t = rhs[a]
-            for m in range(a + 1, dof):
-                t -= A[m, a] * rhs[m]
-            rhs[a] = t / A[a, a]
+        cholesky_solve(A, rhs, A, rhs, rhs)
         for k in range(dof):
             out[i, k] = rhs[k]
 
@@ -491,12 +519,7 @@ def mapped_frame_jacobian(parent, rotation0, translation0, axis, support, frame_
         _kinematics(parent, rotation0, translation0, axis, theta[i], R, p, z, scratch)
         _frame(R, p, z, support, frame_body, frame_translation, True, position[i], J,
                scratch[18:])
-        for r in range(3):
-            for k in range(dof):
-                t = 0.0
-                for b in range(nb):
-                    t += J[r, b] * s[b, k]
-                jacobian[i, r, k] = t
+        _device_jacobian(J, s, jacobian[i])
 
 
 @kernel
@@ -529,12 +552,7 @@ def solve_frame_position(parent, rotation0, translation0, axis, support, frame_b
             theta[r] = t
         _kinematics(parent, rotation0, translation0, axis, theta, R, p, z, scratch)
         _frame(R, p, z, support, frame_body, frame_translation, True, position, J, scratch[18:])
-        for r in range(3):
-            for k in range(dof):
-                t = 0.0
-                for b in range(nb):
-                    t += J[r, b] * s[b, k]
-                jacobian[r, k] = t
+        _device_jacobian(J, s, jacobian)
         if step == 0:
             for k in range(dof):
                 norm = np.sqrt(jacobian[0, k] ** 2 + jacobian[1, k] ** 2 + jacobian[2, k] ** 2)
@@ -553,25 +571,7 @@ def solve_frame_position(parent, rotation0, translation0, axis, support, frame_b
                         t += jacobian[r, k] * jacobian[c, k]
                 A[r, c] = t
             A[r, r] += 1e-8
-        for r in range(3):
-            for c in range(r + 1):
-                t = A[r, c]
-                for m in range(c):
-                    t -= A[r, m] * A[c, m]
-                if c == r:
-                    A[r, r] = np.sqrt(t)
-                else:
-                    A[r, c] = t / A[c, c]
-        for r in range(3):
-            t = error[r]
-            for m in range(r):
-                t -= A[r, m] * y[m]
-            y[r] = t / A[r, r]
-        for r in range(2, -1, -1):
-            t = y[r]
-            for m in range(r + 1, 3):
-                t -= A[m, r] * y[m]
-            y[r] = t / A[r, r]
+        cholesky_solve(A, error, A, y, y)
         for k in range(dof):
             if free[k]:
                 q[k] += jacobian[0, k] * y[0] + jacobian[1, k] * y[1] + jacobian[2, k] * y[2]
@@ -635,19 +635,7 @@ def mapped_mass_matrices(parent, rotation0, translation0, axis, mass, lever, ine
         _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
                     gravity, support, frame_body, frame_translation, theta, rest, False, M, bias,
                     position, J, scratch)
-        for r in range(nb):
-            for k in range(dof):
-                t = 0.0
-                for m in range(nb):
-                    t += M[r, m] * s[m, k]
-                MS[r, k] = t
-        for a in range(dof):
-            for k in range(dof):
-                t = 0.0
-                for r in range(nb):
-                    t += s[r, a] * MS[r, k]
-                out[i, a, k] = t
-
+        _project_mass(M, s, MS, out[i])
 
 
 @kernel
