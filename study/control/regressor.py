@@ -3,7 +3,8 @@ its base parameters.
 
 001 writes the PHANTOM's manipulator torque ``tau_P = M qdd + V(q, qd) + B qd + K q + G(q)`` as a
 regressor matrix of known functions of the joint state times a vector of constant parameters.
-Here the rigid-body part comes from Pinocchio's joint-torque regressor of the device's URDF
+Here the rigid-body part is the joint-torque regressor of the device's URDF (Pinocchio's, or the
+same computed by :func:`~study.devices.rigid_tree.joint_torque_regressor`)
 (10 inertial parameters per body: mass, first moments, inertia about the joint frame; gravity
 included), taken to the device's coordinates through the parallelogram's joint map
 (``theta = S q``, so ``tau = S^T Y_pin(S q, S qd, S qdd)``); the rotor armature, the joint damping
@@ -12,8 +13,9 @@ spring's rest offset ``-K q_rest`` are columns of their own. Many of these param
 alone (a body's mass on a parallel axis, links moving together): 001 groups them by hand into
 18 parameters (its appendix). This module finds the groups numerically, the standard way of
 dynamic identification: the regressor stacked over a fixed low-discrepancy set of states is
-reduced by a column-pivoted QR decomposition to its independent columns, and the *base
-parameters* are ``beta = psi_independent + R11^-1 R12 psi_dependent``, so that ``Y psi = Y_b
+reduced to its independent columns (taken in order, :func:`_independent_columns`), and the *base
+parameters* are ``beta = psi_independent + C psi_dependent``, with ``C`` the least-squares
+combination of the independent columns that gives the dependent ones, so that ``Y psi = Y_b
 beta`` at every state. ``beta`` is what data can identify, and what the adaptive stage
 estimates.
 """
@@ -36,14 +38,15 @@ _INERTIAL = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 _STATES = 256
 """States stacked to find the base parameters (each gives one row per joint)."""
 _RANK_TOL = 1e-8
-"""Relative size of the QR diagonal below which a column depends on the earlier ones."""
+"""Length, relative to the longest column, of a column's part orthogonal to the columns before
+it below which it depends on them (the shipped arms have 1e-16 or above 1e-3)."""
 
 
 @dataclass(frozen=True)
 class _Columns:
     independent: np.ndarray
     dependent: np.ndarray
-    combination: np.ndarray  # R11^-1 R12
+    combination: np.ndarray  # C: W_dependent = W_independent C
     gram: np.ndarray  # W_b^T W_b / rows over the reference states
 
 
@@ -158,7 +161,7 @@ class BaseRegressor:
         return self.base_parameters(np.where(self.rigid_body_mask(), full, 0.0) * scale)
 
     def base_parameters(self, full_parameters: np.ndarray) -> np.ndarray:
-        """``beta = psi_independent + R11^-1 R12 psi_dependent``: the base parameters of a full
+        """``beta = psi_independent + C psi_dependent``: the base parameters of a full
         parameter vector."""
         c = self._columns
         p = np.asarray(full_parameters, dtype=float)
@@ -181,28 +184,54 @@ class BaseRegressor:
         """The base regressor ``Y_b`` at one state, joints x base parameters."""
         return self.full(q, qd, qdd)[:, self._columns.independent]
 
-    def _reduce(self) -> _Columns:
-        from scipy.linalg import qr
+    def reference_rows(self) -> np.ndarray:
+        """The full regressor stacked over the reference states, (states x joints) x full
+        parameters: angles over +-pi/2 about zero, speeds to 3 rad/s and accelerations to 30
+        rad/s^2 at :data:`_STATES` fixed low-discrepancy points, wide enough that only
+        structural dependences are left."""
         from scipy.stats import qmc
 
         n = self.n
-        # angles over +-pi/2 about zero, speeds 3 rad/s and accelerations 30 rad/s^2: wide
-        # enough that only structural dependences are left (deterministic points)
         points = qmc.Halton(d=3 * n, scramble=False).random(_STATES + 1)[1:] * 2.0 - 1.0
         scale = np.concatenate([np.full(n, np.pi / 2), np.full(n, 3.0), np.full(n, 30.0)])
-        # (from Pinocchio whatever full uses: columns of equal norm tie in the pivoting, and
-        # which one the QR keeps must not turn on the last bits of two implementations)
-        rows = [self._pinocchio_full(*np.split(p * scale, 3)) for p in points]
-        w = np.vstack(rows)
-        _, r, piv = qr(w, mode="economic", pivoting=True)
-        diag = np.abs(np.diag(r))
-        rank = int(np.sum(diag > _RANK_TOL * diag[0]))
-        independent, dependent = np.sort(piv[:rank]), piv[rank:]
-        # express the dependent columns through the independent ones, in their sorted order
+        return np.vstack([self.full(*np.split(p * scale, 3)) for p in points])
+
+    def _reduce(self) -> _Columns:
+
+        w = self.reference_rows()
+        independent = _independent_columns(w, _RANK_TOL)
+        dependent = np.setdiff1d(np.arange(w.shape[1]), independent)
+        # express the dependent columns through the independent ones
         a = w[:, independent]
         combination, *_ = np.linalg.lstsq(a, w[:, dependent], rcond=None)
         combination[np.abs(combination) < 1e-12] = 0.0
         return _Columns(independent, dependent, combination, a.T @ a / a.shape[0])
+
+
+def _independent_columns(w: np.ndarray, tolerance: float) -> np.ndarray:
+    """The columns of ``w`` taken in their order, each kept if its part orthogonal to the ones
+    kept before is longer than ``tolerance`` times the longest column (Gram-Schmidt, twice).
+
+    A column-pivoted QR would pick the longest remaining column at each step, and where several
+    columns of one group are equally long (a body's first moment and its neighbour's along one
+    axis), which of them it picks turns on rounding: a perturbation of 1e-14 of the stacked
+    regressor changes the PHANTOM's pick. Taken in order, each decision is a distance from the
+    span of the columns before it, which is either about 1e-16 or above 1e-3 of the longest
+    column for the shipped arms: the first column of each group stands for it, whatever the
+    machine.
+    """
+    scale = float(np.linalg.norm(w, axis=0).max())
+    basis = np.zeros((w.shape[0], 0))
+    kept = []
+    for j in range(w.shape[1]):
+        v = w[:, j].copy()
+        for _ in range(2):
+            v -= basis @ (basis.T @ v)
+        norm = float(np.linalg.norm(v))
+        if norm > tolerance * scale:
+            kept.append(j)
+            basis = np.column_stack([basis, v / norm])
+    return np.array(kept, dtype=np.intp)
 
 
 @kernel

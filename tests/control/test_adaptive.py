@@ -87,6 +87,21 @@ def test_the_stages_kernel_is_its_python_path() -> None:
                                atol=1e-7 * np.abs(stage.estimate).max())
 
 
+@pytest.mark.parametrize("model", ["phantom_premium", "virtuose_6d_positioning",
+                                   "redundant_7dof"])
+def test_the_base_parameters_do_not_turn_on_the_last_bits(model) -> None:
+    """The stacked reference regressor perturbed by 1e-12 of itself, ten times: the same
+    independent columns (a column-pivoted QR changed its pick for every arm under 1e-14)."""
+    from study.control.regressor import _RANK_TOL, _independent_columns
+
+    reg = BaseRegressor(ArmDevice.from_file(shipped_models_dir() / f"{model}.yaml", None))
+    w = reg.reference_rows()
+    rng = np.random.default_rng(10)
+    for _ in range(10):
+        noisy = w * (1.0 + 1e-12 * rng.standard_normal(w.shape))
+        np.testing.assert_array_equal(_independent_columns(noisy, _RANK_TOL), reg.independent)
+
+
 def test_recursive_least_squares_without_forgetting_is_the_regularised_batch_solution() -> None:
     rng = np.random.default_rng(7)
     r, n = 6, 400
