@@ -3,7 +3,7 @@
 # the stylus held by a passive hand. Conditions: no compensation (gravity only), the model-based
 # compensation of the friction study (004 Eq. 4, inertia and viscous friction) and 001's adaptive
 # cancellation (least squares online, Eq. 7-13). `study report` writes bandwidth.csv, the table
-# beside 001's 7 -> 35 Hz and the Bode figure; `study transparency RUN` prints each trial's.
+# beside 001's 7 -> 35 Hz and the Bode figure; `study lab transparency RUN` prints each trial's.
 study: transparency
 description: Compensation (none / model-based / adaptive) on the PHANTOM model, 001's chirp test
 seed: 20261220

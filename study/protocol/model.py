@@ -90,7 +90,7 @@ class Participants(_Strict):
         default_factory=dict, description="Trait -> distribution; missing traits take the "
                                           "model's literature defaults.")
     population_file: str | None = Field(None, min_length=1, description=(
-        "A population file (study fit-participants writes one), relative to the protocol: its "
+        "A population file (study logs fit writes one), relative to the protocol: its "
         "'population' gives the traits population does not."))
     logged: LoggedParticipants | None = Field(None, description=(
         "Participants replayed from logs: the first participants of the study (sub-01, ...), "

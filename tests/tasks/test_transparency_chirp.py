@@ -1,5 +1,5 @@
 """001's transparency test on the PHANTOM model (task ``transparency_chirp``), its protocol,
-``study transparency`` and the bad inputs they refuse.
+``study lab transparency`` and the bad inputs they refuse.
 
 References: the closed-form frequency response of the arm linearised at its start posture (its
 task-space inertia ``(J M^-1 J^T)^-1``, joint damping and stiffness through the Jacobian, the grip
@@ -147,7 +147,7 @@ def test_study_transparency_refuses_a_recording_without_forces(tmp_path, capsys)
 
 @pytest.mark.long
 def test_a_transparency_run_reports_bandwidth_per_condition(small_runs, tmp_path, capsys) -> None:
-    """On the session's small run (one grip, 6 s chirps to 20 Hz): ``study transparency``
+    """On the session's small run (one grip, 6 s chirps to 20 Hz): ``study lab transparency``
     reads each trial's bandwidth back from its recording, and the report compares the
     conditions with 001's published bandwidths."""
     out = small_runs.copy("transparency", tmp_path / "run")  # the report writes into it
