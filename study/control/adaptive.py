@@ -297,7 +297,8 @@ def _adaptive_tick(parent, rotation0, translation0, axis, gravity, s, independen
     least squares (:meth:`RecursiveLeastSquares.update`, the normal equations by Cholesky) and
     the feed-forward added to ``tau``, with the regressor of
     :func:`~study.control.regressor.device_regressor`. Arrays are updated in place; ``full``
-    to ``y`` are work space."""
+    (its constant columns set), ``held``, ``scratch``, ``phi``, ``target``, ``chol`` and ``y`` are
+    work space, ``zero`` zeros."""
     n = q.shape[0]
     r = independent.shape[0]
     if ticks == 2:

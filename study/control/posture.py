@@ -150,7 +150,6 @@ class OptimalPosture(BatchedStage):
         if tree is None:
             raise ValueError(f"optimal_posture: {device.config.model} has a joint the posture's "
                              "kernels do not implement (revolute joints about an axis only)")
-        self._tree = tree.arrays
         self._s = np.ascontiguousarray(device.joint_map, dtype=float)
         self._mass = np.zeros((len(configs), model.n, model.n))
 
@@ -172,6 +171,7 @@ class OptimalPosture(BatchedStage):
         if self._map is not None:
             _map_targets(MAP_ELEVATIONS, MAP_AZIMUTHS, self._map, self._centre, w.x_h,
                          self.target)
-        mapped_mass_matrices(*self._tree, w.q, self._s, self._mass)
+        # (the device's tree of this tick: a hand mass added since the stage was built counts)
+        mapped_mass_matrices(*self._m.device.rigid_tree.arrays, w.q, self._s, self._mass)
         _null_space_torques(self._mass, w.jac, w.q, w.qd, self._r, self.target, self._k,
                             self._b, w.tau)

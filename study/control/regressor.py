@@ -197,7 +197,6 @@ class BaseRegressor:
         return np.vstack([self.full(*np.split(p * scale, 3)) for p in points])
 
     def _reduce(self) -> _Columns:
-
         w = self.reference_rows()
         independent = _independent_columns(w, _RANK_TOL)
         dependent = np.setdiff1d(np.arange(w.shape[1]), independent)

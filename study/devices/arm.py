@@ -341,6 +341,8 @@ class ArmDevice:
             ``True`` while the state is finite (as :meth:`step`).
         """
         tau = self._checked_torque(tau_motor, period)
+        if isinstance(grips, bool) or not isinstance(grips, int) or grips < 1:
+            raise ValueError(f"grips must be a positive integer, found {grips!r}")
         if self.diverged:
             return False
         return bool(self._batch.step_in_grip(tau, anchor, stiffness, damping, period / grips,

@@ -365,14 +365,16 @@ def test_added_handle_mass_is_simulated_from_the_current_state(name):
     assert np.abs(energy - energy[0]).max() < 1e-5 * kinetic.max()
 
 
+@pytest.mark.parametrize("substeps", [1, 3])
 @pytest.mark.parametrize("name", MODELS)
-def test_a_step_in_a_grip_is_its_parts_through_step(name):
+def test_a_step_in_a_grip_is_its_parts_through_step(name, substeps):
     """Reference: the grip written out with the checked public methods on a twin device, part by
     part: the handle's motion, the spring-damper force at the part's midpoint, ``step`` over the
     part. ``step_in_grip`` (one kernel on a closed chain, the same loop through ``step`` on a
-    serial arm) gives the same state, bit for bit, through a divergence too (a torque of 1e300
-    N m): both stop there, at the same last finite state."""
-    fused, parts = _device(name, 50.0), _device(name, 50.0)
+    serial arm) gives the same state, bit for bit, with one RK4 sub-step to a part and three,
+    through a divergence too (a torque of 1e300 N m): both stop there, at the same last finite
+    state."""
+    fused, parts = (_device(name, 50.0, substeps=substeps) for _ in range(2))
     for device in (fused, parts):
         _start(device, 5)
     anchor = fused.handle_position() + np.array([0.01, -0.005, 0.0])
