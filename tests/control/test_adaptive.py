@@ -60,14 +60,16 @@ def test_the_phantoms_base_parameters_group_as_001s() -> None:
 def test_the_stages_kernel_is_its_python_path() -> None:
     """The adaptive stage's compiled tick against the same stage computed in Python with
     Pinocchio's regressor and scipy's Cholesky (the path of an arm the kernels do not
-    implement), 600 ticks of a wandering posture and handle force: the same torques and
-    estimates to rounding (the normal equations amplify the regressors' 1e-15 differences)."""
+    implement), on a batch of three trials (two gains, one not adapting), 600 ticks of a
+    wandering posture and handle force: the same torques and estimates to rounding (the normal
+    equations amplify the regressors' 1e-15 differences)."""
     from study.control.chain import ControllerChain
     from study.control.chain_config import ControllerChainConfig
 
-    config = ControllerChainConfig.model_validate({"rate_hz": 1000.0, "chain": [
-        {"stage": "adaptive_cancellation", "gain": 0.7, "memory_s": 0.5}]})
-    compiled, python = (ControllerChain(config, _phantom()) for _ in range(2))
+    configs = [ControllerChainConfig.model_validate({"rate_hz": 1000.0, "chain": [
+        {"stage": "adaptive_cancellation", "gain": gain, "memory_s": 0.5, "adapt": adapt}]})
+        for gain, adapt in ((0.7, True), (0.4, True), (0.7, False))]  # a batch of three trials
+    compiled, python = (ControllerChain(configs, _phantom()) for _ in range(2))
     stage = python.stages[0]
     stage._kernel = None
     stage.regressor.kernel_arguments = None
@@ -75,16 +77,20 @@ def test_the_stages_kernel_is_its_python_path() -> None:
     rng = np.random.default_rng(9)
     home = np.asarray(_phantom().config.home, float)
     omega = 2 * np.pi * np.array([1.3, 2.1, 3.4])  # rad/s
-    tau = np.zeros(3)
+    prior = compiled.stages[0].estimate
+    tau = np.zeros((3, 3))
     for k in range(600):
-        q, qd = home + 0.3 * np.sin(omega * k * 1e-3), 0.3 * omega * np.cos(omega * k * 1e-3)
-        force = rng.normal(0.0, 0.5, 3)
+        phase = omega * k * 1e-3 + np.arange(3)[:, None]  # (each trial its own motion)
+        q, qd = home + 0.3 * np.sin(phase), 0.3 * omega * np.cos(phase)
+        force = rng.normal(0.0, 0.5, (3, 3))
         out = [chain.compute(q, qd, sensed_force=force, applied_torque=tau).tau.copy()
                for chain in (compiled, python)]
         np.testing.assert_allclose(out[0], out[1], rtol=0, atol=1e-9 * np.abs(out[1]).max())
         tau = out[1]
     np.testing.assert_allclose(compiled.stages[0].estimate, stage.estimate, rtol=0,
                                atol=1e-7 * np.abs(stage.estimate).max())
+    np.testing.assert_array_equal(compiled.stages[0].estimate[2], prior[2])  # (adapt: false)
+    assert np.abs(compiled.stages[0].estimate[0] - prior[0]).max() > 1e-6  # the others adapt
 
 
 @pytest.mark.parametrize("model", ["phantom_premium", "virtuose_6d_positioning",

@@ -86,6 +86,23 @@ def test_the_self_motion_keeps_the_handle_and_its_branch(arm):
     np.testing.assert_allclose(jacobian, arm.handle_jacobian(q), rtol=0, atol=1e-12)
 
 
+def test_where_the_branch_ends_the_postures_beyond_are_refused(arm):
+    """A point the home posture's branch reaches only while the redundant joint stays within
+    about 1.05 rad (found by a search; the positioning joints run out of reach beyond): the
+    angles up to there have postures, those beyond none, whichever way they are asked, and the
+    postures are the same bit for bit; a point beyond the arm's reach has none at all."""
+    p = np.array([-0.0212, 0.1268, -0.1509])
+    ahead, behind = SelfMotion(arm, p, "joint3"), SelfMotion(arm, p, "joint3")
+    assert behind.posture(1.5) is None and behind.posture(-1.5) is None
+    for angle in (0.0, 0.5, -0.5, 1.0, -1.0):
+        np.testing.assert_array_equal(ahead.posture(angle)[0], behind.posture(angle)[0])
+    assert ahead.posture(1.1) is None and ahead.posture(-1.1) is None
+    with pytest.raises(StudyError, match="out of reach with joint3 at 1.500 rad"):
+        posture_at(arm, p, "joint3", 1.5)
+    far = arm.handle_position(np.asarray(arm.config.home, float)) + np.array([0.3, 0.0, 0.0])
+    assert SelfMotion(arm, far, "joint3").posture(0.0) is None
+
+
 def test_the_map_does_not_hang_on_the_steps_or_the_last_bits(arm, monkeypatch):
     """The map of the protocol's grid (every other point) with the self-motion's steps halved
     and with the sphere moved by 1 nm along each axis: the same angles to the search's tolerance
