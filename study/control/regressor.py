@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from study.devices.rigid_tree import joint_torque_regressor
+from study.devices.rigid_tree import joint_torque_regressor, to_tree
 from study.kernels import kernel
 
 __all__ = ["BaseRegressor", "device_regressor"]
@@ -240,18 +240,10 @@ def device_regressor(parent, rotation0, translation0, axis, gravity, s, q, qd, q
     :func:`~study.devices.rigid_tree.joint_torque_regressor`, then the armature, damping and
     stiffness columns ``diag(qdd)``, ``diag(qd)``, ``diag(q)``."""
     nb, n = s.shape
-    theta = np.empty(nb)
-    theta_d = np.empty(nb)
-    theta_dd = np.empty(nb)
-    for r in range(nb):
-        a = 0.0
-        b = 0.0
-        c = 0.0
-        for k in range(n):
-            a += s[r, k] * q[k]
-            b += s[r, k] * qd[k]
-            c += s[r, k] * qdd[k]
-        theta[r], theta_d[r], theta_dd[r] = a, b, c
+    theta, theta_d, theta_dd = np.empty(nb), np.empty(nb), np.empty(nb)
+    to_tree(s, q, theta)
+    to_tree(s, qd, theta_d)
+    to_tree(s, qdd, theta_dd)
     y = np.empty((nb, 10 * nb))
     joint_torque_regressor(parent, rotation0, translation0, axis, gravity, theta, theta_d,
                            theta_dd, y)

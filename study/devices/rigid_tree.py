@@ -41,7 +41,7 @@ from study.kernels import kernel
 
 __all__ = ["RigidTree", "cholesky_solve", "follow_frame_path", "joint_torque_regressor",
            "mapped_dynamics", "mapped_handle_motion", "mapped_mass_matrices",
-           "solve_frame_position", "tree_terms", "turn_holding_frame"]
+           "solve_frame_position", "to_tree", "tree_terms", "turn_holding_frame"]
 
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
          "JointModelRZ": (0.0, 0.0, 1.0)}
@@ -344,17 +344,22 @@ def _frame(R, p, z, support, frame_body, frame_translation, jacobian, position, 
 
 
 @kernel
-def _device_to_tree(s, q, qd, i, theta, theta_d):
-    """Arm ``i``'s tree coordinates ``theta = S q`` and ``theta_d = S qd`` (rad, rad/s)."""
+def to_tree(s, v, out):
+    """Tree coordinates ``out = S v`` of device coordinates ``v`` (angles, rates or
+    accelerations)."""
     nb, dof = s.shape
     for r in range(nb):
         t = 0.0
-        v = 0.0
         for k in range(dof):
-            t += s[r, k] * q[i, k]
-            v += s[r, k] * qd[i, k]
-        theta[r] = t
-        theta_d[r] = v
+            t += s[r, k] * v[k]
+        out[r] = t
+
+
+@kernel
+def _device_to_tree(s, q, qd, i, theta, theta_d):
+    """Arm ``i``'s tree coordinates ``theta = S q`` and ``theta_d = S qd`` (rad, rad/s)."""
+    to_tree(s, q[i], theta)
+    to_tree(s, qd[i], theta_d)
 
 
 @kernel
@@ -545,11 +550,7 @@ def solve_frame_position(parent, rotation0, translation0, axis, support, frame_b
     free = np.zeros(dof, dtype=np.bool_)
     distance = np.inf
     for step in range(iterations + 1):
-        for r in range(nb):
-            t = 0.0
-            for k in range(dof):
-                t += s[r, k] * q[k]
-            theta[r] = t
+        to_tree(s, q, theta)
         _kinematics(parent, rotation0, translation0, axis, theta, R, p, z, scratch)
         _frame(R, p, z, support, frame_body, frame_translation, True, position, J, scratch[18:])
         _device_jacobian(J, s, jacobian)
@@ -622,7 +623,7 @@ def mapped_mass_matrices(parent, rotation0, translation0, axis, mass, lever, ine
     ``theta = S q`` seen through ``S`` (``ArmDevice.mass_matrix``)."""
     nb, dof = s.shape
     theta = np.empty(nb)
-    rest = np.zeros(nb)
+    rest = np.zeros(nb)  # (theta_d: the bias torques are not used)
     M = np.empty((nb, nb))
     MS = np.empty((nb, dof))
     bias = np.empty(nb)
@@ -630,8 +631,7 @@ def mapped_mass_matrices(parent, rotation0, translation0, axis, mass, lever, ine
     J = np.empty((3, nb))
     scratch = np.empty(scratch_size(nb))
     for i in range(q.shape[0]):
-        _device_to_tree(s, q, q, i, theta, rest)
-        rest[:] = 0.0  # (the bias torques at rest are not used)
+        to_tree(s, q[i], theta)
         _tree_terms(parent, rotation0, translation0, axis, mass, lever, inertia, armature,
                     gravity, support, frame_body, frame_translation, theta, rest, False, M, bias,
                     position, J, scratch)

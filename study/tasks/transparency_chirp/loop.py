@@ -36,11 +36,6 @@ _GRIP_STEPS = 2
 torque held; :meth:`~study.devices.arm.ArmDevice.step_in_grip`)."""
 
 
-def _handle_motion(device: ArmDevice) -> tuple[np.ndarray, np.ndarray]:
-    """The handle's true position (m) and velocity (m/s), world axes."""
-    return device.handle_motion()
-
-
 def _adaptive(chain: ControllerChain):
     return next((s for s in chain.stages if hasattr(s, "regressor") and hasattr(s, "estimate")),
                 None)
@@ -86,7 +81,7 @@ def simulate(params: TransparencyChirpParams, participant, rng: np.random.Genera
                          if f"{kind}.{joint}" in names]
         estimate_error = out["estimate_error_1"]
     status = "ok"
-    x, v = _handle_motion(device)  # then the motion after each period's steps, for the next
+    x, v = device.handle_motion()  # then the motion after each period's steps, for the next
     for k in range(n):
         q_m, qd_m = device.sample()
         f_true = grip_k * (x - x0) + grip_b * v  # the grip's force on the hand
@@ -114,7 +109,7 @@ def simulate(params: TransparencyChirpParams, participant, rng: np.random.Genera
                 column[k] = beta[i]
         device.step_in_grip(tau, x0, grip_k, grip_b, period, _GRIP_STEPS)
         tau_applied = tau
-        x, v = _handle_motion(device)
+        x, v = device.handle_motion()
         if device.diverged or not np.linalg.norm(x - x0) < _ESCAPE_M:
             status, n = "unstable", k + 1
             out = {name: a[:n] for name, a in out.items()}
