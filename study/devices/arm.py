@@ -418,8 +418,9 @@ class ArmDevice:
     @cached_property
     def rigid_tree(self) -> RigidTree | None:
         """The model's constants for the compiled rigid-body kernels
-        (:class:`~study.devices.rigid_tree.RigidTree`: the posture search's and the posture
-        stage's), or None where a joint is one they do not implement."""
+        (:class:`~study.devices.rigid_tree.RigidTree`: the posture search's, the posture
+        stage's and the dynamics regressor's), or None where a joint is one they do not
+        implement."""
         return RigidTree.of(self.model, self._frame)
 
     def kinetic_energy(self, q: Any = None, qd: Any = None) -> float:
