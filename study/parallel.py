@@ -14,13 +14,34 @@ from typing import Any, TypeVar
 
 from study.errors import StudyError
 
-__all__ = ["map_in_order", "dask_client", "check_workers", "DASK_TIMEOUT_S"]
+__all__ = ["map_in_order", "dask_client", "check_workers", "worker_context", "DASK_TIMEOUT_S"]
 
 T = TypeVar("T")
 R = TypeVar("R")
 
 DASK_TIMEOUT_S = 30.0
 """Seconds to wait for a dask scheduler to answer before giving up."""
+
+
+def worker_context(*preload: str) -> multiprocessing.context.BaseContext:
+    """How the platform starts its local worker processes.
+
+    A fork server where the system has one (Linux, macOS): a clean interpreter, started once per
+    process, imports ``preload`` (module names: what the workers will run) and forks each worker
+    from that state, so that a worker starts in milliseconds instead of importing the simulation
+    again. Elsewhere (Windows), each worker is a spawned interpreter. Either way a worker starts
+    from a clean interpreter, not from whatever the caller has loaded, and receives the caller's
+    ``sys.path`` and working folder; its parent is the fork server, which ends when the process
+    that started it ends.
+
+    The modules to preload take effect when the process first starts workers (the fork server
+    then lives as long as the process); later calls only add to what their workers import.
+    """
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(list(preload))
+    return context
 
 
 def check_workers(jobs: int, dask: str | None) -> None:
@@ -67,8 +88,8 @@ def map_in_order(fn: Callable[[T], R], items: Sequence[T], *, jobs: int = 1,
                  dask: str | None = None) -> list[R]:
     """``[fn(item) for item in items]``, in this process, in ``jobs`` processes or on dask.
 
-    ``fn`` and the items must be picklable; local processes are spawned (not forked) so that
-    they start from a clean interpreter whatever libraries the caller has loaded.
+    ``fn`` and the items must be picklable; local processes start from a clean interpreter
+    whatever libraries the caller has loaded (:func:`worker_context`).
     """
     check_workers(jobs, dask)
     if dask is not None:
@@ -76,6 +97,6 @@ def map_in_order(fn: Callable[[T], R], items: Sequence[T], *, jobs: int = 1,
             return list(client.gather(client.map(fn, list(items), pure=False)))
     if jobs == 1 or len(items) <= 1:
         return [fn(item) for item in items]
-    context = multiprocessing.get_context("spawn")
+    context = worker_context(fn.__module__)
     with ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=context) as pool:
         return list(pool.map(fn, items))

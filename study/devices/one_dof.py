@@ -14,6 +14,7 @@ module discretises exactly for inputs held over a sample.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -44,6 +45,7 @@ class DiscretePlant(NamedTuple):
     """Velocity from held force, m/(N s)."""
 
 
+@lru_cache(maxsize=256)  # a participant's trials share one plant: expm once, not per trial
 def discretise(mass_kg: float, damping_n_s_per_m: float, stiffness_n_per_m: float,
                period_s: float) -> DiscretePlant:
     """Discretise a mass-damper-spring plant exactly for a force held over one period.

@@ -7,6 +7,7 @@ force the hand exchanged with the handle and the handle's motion, as a person se
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -21,6 +22,16 @@ VIBRATION_BAND_HZ = 20.0
 vibrotactile sensitivity rises above ~20 Hz (Bolanowski et al. 1988)."""
 
 _MIN_CONTACT_SAMPLES = 20
+
+
+@lru_cache(maxsize=8)
+def _vibration_filter(rate_hz: float) -> np.ndarray:
+    """Second-order sections of the second-order Butterworth high-pass at ``VIBRATION_BAND_HZ``
+    for samples at ``rate_hz`` (designed once per rate: a trial only filters; callers must
+    not write into it)."""
+    from scipy.signal import butter
+
+    return butter(2, VIBRATION_BAND_HZ, btype="highpass", fs=rate_hz, output="sos")
 
 
 class WallFeatures(NamedTuple):
@@ -74,10 +85,9 @@ def wall_features(push_force_n: np.ndarray, penetration_m: np.ndarray, velocity_
         coef, *_ = np.linalg.lstsq(design, push_force_n[fit], rcond=None)
         stiffness = max(float(coef[0]), 0.0)
     if n_contact >= _MIN_CONTACT_SAMPLES and push_force_n.size > 30:
-        from scipy.signal import butter, sosfiltfilt  # slow to import; needed per trial only
+        from scipy.signal import sosfiltfilt  # slow to import; needed per trial only
 
-        sos = butter(2, VIBRATION_BAND_HZ, btype="highpass", fs=1.0 / period_s, output="sos")
-        high = sosfiltfilt(sos, push_force_n)
+        high = sosfiltfilt(_vibration_filter(1.0 / period_s), push_force_n)
         vibration = float(np.sqrt(np.mean(high[contact] ** 2)))
     return WallFeatures(
         felt_stiffness_n_per_m=stiffness,

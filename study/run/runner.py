@@ -16,7 +16,6 @@ trial's recording is on disk. When the run ends the file is rewritten in plan or
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import platform
 import queue as queue_module
@@ -38,7 +37,7 @@ from study.recording import EVENTS_TOPIC, is_complete, read_topics
 from study.run.folder import (LOCK_FILE, MANIFEST_FILE, PLAN_FILE, PROTOCOL_FILE, REPLACED_FOLDER,
                               TRIALS_FILE, RunLock, csv_line, read_trial_rows, recording_path,
                               trial_columns)
-from study.parallel import check_workers, dask_client
+from study.parallel import check_workers, dask_client, worker_context
 from study.run.session import SessionJob, run_session
 
 __all__ = ["RunSummary", "RunTerminated", "run_study"]
@@ -409,35 +408,58 @@ def _run_locked(protocol: Protocol, plan: Plan, folder: Path, resume: bool, forc
     return RunSummary(folder, total, already, finished - already, unstable, judged)
 
 
-def _die_with_parent(parent_pid: int) -> None:
-    """In a worker process: end it as soon as ``parent_pid`` is no longer its parent (a killed
-    runner leaves no worker writing into the run folder). A daemon thread polls the parent."""
+def _die_with_runner(runner_pid: int) -> None:
+    """In a worker process: end it as soon as the runner ``runner_pid`` has ended (a killed
+    runner leaves no worker writing into the run folder). A daemon thread polls the runner.
+
+    The worker's parent is the runner itself or the runner's fork server
+    (:func:`study.parallel.worker_context`); a fork server outlives the runner for as long as
+    the workers it forked run, so it is the runner that is watched."""
     import threading
     import time
 
+    parent_pid = os.getppid()
+
     def watch() -> None:
-        while os.getppid() == parent_pid:
-            time.sleep(_PARENT_POLL_S)
+        while os.getppid() == parent_pid and _alive(runner_pid):
+            time.sleep(_RUNNER_POLL_S)
         os._exit(1)
 
-    threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
+    threading.Thread(target=watch, name="die-with-runner", daemon=True).start()
 
 
-_PARENT_POLL_S = 0.2
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a killed process that its parent has not yet reaped, a
+    zombie, has ended)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as stat:
+            state = stat.read().rpartition(b")")[2].split()[0]
+    except (OSError, IndexError):
+        return True  # a system without /proc: the process exists
+    return state not in (b"Z", b"X")
+
+
+_RUNNER_POLL_S = 0.2
 """How often a worker checks that its runner is alive, s (it ends within this after a kill)."""
 
 
 def _run_parallel(work: list[SessionJob], jobs: int, record: Callable[[dict[str, str]], None]) -> None:
     from multiprocessing.managers import SyncManager
 
-    ctx = multiprocessing.get_context("spawn")
-    me = os.getpid()
+    task = work[0].protocol.task
+    ctx = worker_context(__name__, (task.simulate_batch or task.simulate).partition(":")[0])
     manager = SyncManager(ctx=ctx)
-    manager.start(_die_with_parent, (me,))
+    manager.start(_die_with_runner, (os.getpid(),))
     try:
         rows = manager.Queue()
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_die_with_parent,
-                                 initargs=(me,)) as pool:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx,
+                                 initializer=_die_with_runner, initargs=(os.getpid(),)) as pool:
             pending = {pool.submit(_session_worker, job, rows) for job in work}
             try:
                 while pending:

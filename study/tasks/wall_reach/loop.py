@@ -8,6 +8,8 @@ holding it) advances one period with the motor force and the hand's equilibrium 
 from __future__ import annotations
 
 import numpy as np
+import scipy.signal  # noqa: F401  the trial's vibration feature filters with it: loaded with the
+# loop, so that worker processes forked from a fork server that preloads the loop have it
 
 from study.devices.one_dof import OneDofDevice
 from study.environments.registry import environment_spec
