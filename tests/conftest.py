@@ -26,15 +26,46 @@ settings.register_profile("fast", max_examples=15)
 settings.load_profile("full")
 
 
-@pytest.fixture(scope="session")
+class _DaskCluster:
+    """A dask.distributed LocalCluster of two worker processes (one thread each), started when a
+    test first asks for it and closed after the last test of this process that uses it: an idle
+    cluster's heartbeats cost about 0.15 of a core for as long as it lives."""
+
+    def __init__(self) -> None:
+        self._cluster = None
+
+    def address(self) -> str:
+        if self._cluster is None:
+            distributed = pytest.importorskip("dask.distributed")
+            self._cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1,
+                                                     processes=True, dashboard_address=None)
+        return self._cluster.scheduler_address
+
+    def close(self) -> None:
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+
+_DASK = _DaskCluster()
+
+
+@pytest.fixture
 def dask_scheduler() -> str:
-    """The address of a dask.distributed LocalCluster of two worker processes (one thread each),
-    started once per test process for the tests of distributed runs (mark them
-    ``xdist_group("dask")`` so that they share it)."""
-    distributed = pytest.importorskip("dask.distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
-        yield cluster.scheduler_address
+    """The address of the test process's dask.distributed LocalCluster, for the tests of
+    distributed runs (mark them ``xdist_group("dask")``: they run one after another on one
+    worker, first, and share one cluster)."""
+    return _DASK.address()
+
+
+def pytest_runtest_teardown(item, nextitem) -> None:
+    if "dask_scheduler" in item.fixturenames and (
+            nextitem is None or "dask_scheduler" not in nextitem.fixturenames):
+        _DASK.close()
+
+
+def pytest_sessionfinish(session) -> None:
+    _DASK.close()
 
 
 @pytest.fixture(scope="session")
@@ -81,10 +112,12 @@ def device_config() -> OneDofDeviceConfig:
 
 
 def pytest_collection_modifyitems(config, items):
-    """The longest tests first (the full-size reproductions, the notebooks, then the tests
-    marked ``long``): on pytest-xdist workers that take tests in order, the short ones then fill
-    the end evenly."""
+    """The tests of distributed runs first, then the longest (the full-size reproductions, the
+    notebooks, then the tests marked ``long``): on pytest-xdist workers that take tests in order,
+    the short ones then fill the end evenly."""
     def weight(item) -> int:
+        if "dask_scheduler" in item.fixturenames:
+            return -1  # together, so that their cluster closes after them
         for rank, marker in enumerate(("reproduction", "notebook", "long")):
             if item.get_closest_marker(marker):
                 return rank

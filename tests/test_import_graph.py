@@ -11,6 +11,7 @@ it, and a module looks a record up in a registry above it, both inside a functio
 from __future__ import annotations
 
 import ast
+import functools
 import re
 import sys
 from pathlib import Path
@@ -45,10 +46,16 @@ def _modules() -> dict[str, Path]:
     return out
 
 
+@functools.lru_cache(maxsize=None)
+def _tree(path: Path) -> ast.Module:
+    """The module's syntax tree (parsed once for all the tests of this module: read only)."""
+    return ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+
+
 def _imports(name: str, path: Path, known: set[str]) -> list[tuple[str, int, bool]]:
     """(module imported, line, whether inside a function) of every import of ``study`` in the
     module, resolved to the deepest module that exists."""
-    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    tree = _tree(path)
     local: set[int] = set()
     for node in ast.walk(tree):
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
@@ -81,6 +88,7 @@ def _room(module: str) -> str:
     return "base" if len(parts) == 2 and parts[1] in BASE else parts[1]
 
 
+@functools.lru_cache(maxsize=None)
 def _graph() -> dict[str, list[tuple[str, int, bool]]]:
     modules = _modules()
     known = set(modules)
@@ -179,7 +187,7 @@ def _top_level_imports() -> tuple[dict[str, set[str]], dict[str, set[str]]]:
     ours: dict[str, set[str]] = {}
     theirs: dict[str, set[str]] = {}
     for name, path in modules.items():
-        tree = ast.parse(path.read_text(encoding="utf-8"))
+        tree = _tree(path)
         skip: set[int] = set()
         for node in ast.walk(tree):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) or (

@@ -1,7 +1,7 @@
 """A lab's plug-in package (``tests/plugins/toy_lab``: a task with its participant model, a
-controller stage, an environment, a report and an analysis method) installed into a folder of its own and used through the
-entry points alone: ``study validate``, ``run``, ``analyze`` and ``report`` in a fresh process,
-and the contract checkers over every registered plug-in."""
+controller stage, an environment, a report and an analysis method) installed into a folder of
+its own and used through the entry points alone: ``study validate``, ``run``, ``analyze`` and
+``report`` and the contract checkers over every registered plug-in, in one fresh process."""
 
 from __future__ import annotations
 
@@ -17,6 +17,8 @@ import pytest
 import yaml
 
 from tests.helpers import in_fresh_process
+
+pytestmark = pytest.mark.xdist_group("toy_lab")  # one worker installs the package, once
 
 REPO = Path(__file__).resolve().parents[1]
 TOY = REPO / "tests" / "plugins" / "toy_lab"
@@ -37,26 +39,80 @@ def plugin_env(tmp_path_factory) -> dict[str, str]:
     return env
 
 
+_CONTRACTS = """
+from study.control.registry import stage_specs
+from study.participants.registry import participant_specs
+from study.protocol import load_protocol
+from study.control.check import check_stage
+from study.participants.check import check_participant
+from study.tasks.check import check_task
+from study.tasks.registry import task_specs
+from study.stats.check import check_analysis
+from study.stats.registry import analysis_spec
+toy = task_specs()["toy_reach"]
+protocol = load_protocol("{toy}/toy_reach.yaml")
+print("task", check_task(toy, params=protocol.trial_params(protocol.conditions[1])))
+print("stage", check_stage(stage_specs()["toy_constant_force"]))
+print("analysis", check_analysis(analysis_spec("friedman")))
+for spec in participant_specs():
+    if spec.task == "toy_reach":
+        print("participant", check_participant(spec))
+""".format(toy=TOY)
+"""The contract checkers over every record the toy package registers."""
+
+
+def _friction_with_the_toy_stage(folder: Path) -> Path:
+    """The friction protocol with the toy stage appended to its chain, cut to one factor and
+    short movements."""
+    data = yaml.safe_load((REPO / "protocols" / "friction_compensation.yaml").read_text())
+    data["controller"]["chain"].append({"stage": "toy_constant_force", "force_n": [0.0, 0.0, 0.5]})
+    data["task"].update({"hold_s": 0.1, "movement_time_range_s": [0.8, 0.8]})
+    data["factors"] = {"mu1": data["factors"]["mu1"]}
+    data.pop("conditions", None)
+    data["repetitions"] = 1
+    data["analysis"]["within"] = ["mu1"]
+    protocol = folder / "friction_toy_stage.yaml"
+    protocol.write_text(yaml.safe_dump(data, sort_keys=False))
+    return protocol
+
+
+@pytest.fixture(scope="module")
+def toy_process(plugin_env, tmp_path_factory
+                ) -> tuple[Path, dict[str, subprocess.CompletedProcess]]:
+    """What the tests of this module ask of the installed package, in one fresh process (it pays
+    the interpreter's and the libraries' start-up once): the folder the steps wrote into, and
+    each step's outcome by name."""
+    folder = tmp_path_factory.mktemp("toy")
+    protocol = folder / "toy_reach.yaml"
+    protocol.write_text((TOY / "toy_reach.yaml").read_text())
+    cushion = folder / "toy_cushion.yaml"  # the platform's wall_reach in the lab's environment
+    cushion.write_text((TOY / "toy_cushion.yaml").read_text())
+    steps = {"validated": ["validate", protocol], "listed": ["plugins", "--json"],
+             "checked": ["check", protocol], "ran": ["run", protocol, "--out", folder / "run"],
+             "analysed": ["analyze", folder / "run", "--json"],
+             "reported": ["report", folder / "run", "--json"],
+             "cushion_ran": ["run", cushion, "--out", folder / "cushion"],
+             "cushion_analysed": ["analyze", folder / "cushion", "--json"],
+             "contracts": _CONTRACTS,
+             "friction_ran": ["run", _friction_with_the_toy_stage(folder), "--out",
+                              folder / "friction", "--participants", "1"]}
+    done = in_fresh_process(*steps.values(), env=plugin_env)
+    return folder, {name: subprocess.CompletedProcess(None, d["code"], d["stdout"], d["stderr"])
+                    for name, d in zip(steps, done)}
+
+
 def _study(env: dict[str, str], *args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "study.cli", *args], env=env,
                           capture_output=True, text=True)
 
 
 @pytest.mark.long
-def test_toy_study_runs_through_the_command_line(plugin_env, tmp_path) -> None:
-    protocol = tmp_path / "toy_reach.yaml"
-    protocol.write_text((TOY / "toy_reach.yaml").read_text())
-    out = tmp_path / "run"
-    cushion = tmp_path / "toy_cushion.yaml"  # the platform's wall_reach in the lab's environment
-    cushion.write_text((TOY / "toy_cushion.yaml").read_text())
+def test_toy_study_runs_through_the_command_line(toy_process) -> None:
+    folder, steps = toy_process
+    out = folder / "run"
     validated, listed, checked, ran, analysed, reported, cushion_ran, cushion_analysed = (
-        subprocess.CompletedProcess(None, d["code"], d["stdout"], d["stderr"])
-        for d in in_fresh_process(["validate", protocol], ["plugins", "--json"],
-                                  ["check", protocol], ["run", protocol, "--out", out],
-                                  ["analyze", out, "--json"], ["report", out, "--json"],
-                                  ["run", cushion, "--out", tmp_path / "cushion"],
-                                  ["analyze", tmp_path / "cushion", "--json"],
-                                  env=plugin_env))
+        steps[name] for name in ("validated", "listed", "checked", "ran", "analysed", "reported",
+                                 "cushion_ran", "cushion_analysed"))
     done = validated
     assert done.returncode == 0, done.stderr
     assert "2 conditions x 2 repetitions, 4 participants, 16 trials" in done.stdout
@@ -112,7 +168,7 @@ def test_toy_study_runs_through_the_command_line(plugin_env, tmp_path) -> None:
     # an environment from outside study/: the wall-reach task renders it, as it serves the kind
     # of task wall_reach is, with no edit to the task or the environment registry
     assert cushion_ran.returncode == 0, cushion_ran.stderr
-    rows = list(csv.DictReader((tmp_path / "cushion" / "trials.csv").open()))
+    rows = list(csv.DictReader((folder / "cushion" / "trials.csv").open()))
     assert len(rows) == 4 and {r["cushion"] for r in rows} == {"soft", "hard"}
     assert all(r["status"] == "ok" for r in rows)
     felt = {r["cushion"]: float(r["felt_stiffness_n_per_m"]) for r in rows}
@@ -133,28 +189,8 @@ def test_without_the_plugin_the_task_is_unknown(tmp_path) -> None:
     assert "Traceback" not in done.stderr
 
 
-def test_the_plugin_records_keep_their_contracts(plugin_env) -> None:
-    script = """
-from study.control.registry import stage_specs
-from study.participants.registry import participant_specs
-from study.protocol import load_protocol
-from study.control.check import check_stage
-from study.participants.check import check_participant
-from study.tasks.check import check_task
-from study.tasks.registry import task_specs
-from study.stats.check import check_analysis
-from study.stats.registry import analysis_spec
-toy = task_specs()["toy_reach"]
-protocol = load_protocol("{toy}/toy_reach.yaml")
-print("task", check_task(toy, params=protocol.trial_params(protocol.conditions[1])))
-print("stage", check_stage(stage_specs()["toy_constant_force"]))
-print("analysis", check_analysis(analysis_spec("friedman")))
-for spec in participant_specs():
-    if spec.task == "toy_reach":
-        print("participant", check_participant(spec))
-""".format(toy=TOY)
-    done = subprocess.run([sys.executable, "-c", script], env=plugin_env, capture_output=True,
-                          text=True)
+def test_the_plugin_records_keep_their_contracts(toy_process) -> None:
+    done = toy_process[1]["contracts"]
     assert done.returncode == 0, done.stderr
     assert "task ['declarations', 'imports', 'short trial', 'determinism', 'answers']" in done.stdout
     assert "stage ['declarations', 'imports', 'ticks', 'determinism']" in done.stdout
@@ -163,20 +199,11 @@ for spec in participant_specs():
     assert "participant ['declarations', 'draw', 'determinism']" in done.stdout
 
 
-def test_plugin_stage_in_the_friction_chain(plugin_env, tmp_path) -> None:
-    data = yaml.safe_load((REPO / "protocols" / "friction_compensation.yaml").read_text())
-    data["controller"]["chain"].append({"stage": "toy_constant_force", "force_n": [0.0, 0.0, 0.5]})
-    data["task"].update({"hold_s": 0.1, "movement_time_range_s": [0.8, 0.8]})
-    data["factors"] = {"mu1": data["factors"]["mu1"]}
-    data.pop("conditions", None)
-    data["repetitions"] = 1
-    data["analysis"]["within"] = ["mu1"]
-    protocol = tmp_path / "friction_toy_stage.yaml"
-    protocol.write_text(yaml.safe_dump(data, sort_keys=False))
-    done = _study(plugin_env, "run", str(protocol), "--out", str(tmp_path / "run"),
-                  "--participants", "1")
+def test_plugin_stage_in_the_friction_chain(toy_process) -> None:
+    folder, steps = toy_process
+    done = steps["friction_ran"]
     assert done.returncode == 0, done.stderr
-    rows = (tmp_path / "run" / "trials.csv").read_text().splitlines()
+    rows = (folder / "friction" / "trials.csv").read_text().splitlines()
     assert len(rows) == 1 + 4 and all(",ok," in row for row in rows[1:])
 
 
