@@ -16,7 +16,11 @@ import re
 import sys
 from pathlib import Path
 
+import pytest
+
 from tests.helpers import REPO
+
+pytestmark = pytest.mark.xdist_group("import_graph")  # one worker parses the package, once
 
 PACKAGE = REPO / "study"
 
