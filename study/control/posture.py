@@ -140,16 +140,16 @@ class OptimalPosture(BatchedStage):
         self._home = float(device.config.home[self._r])
         self._centre = np.asarray(config.sphere_centre, dtype=float)
         self._map = None
+        if config.strategy == "optimal" and device.rigid_tree is None:
+            raise ValueError(f"optimal_posture: {device.config.model} has a joint the posture "
+                             "search does not implement (revolute joints about an axis only); "
+                             "strategy fixed holds the posture at home on any arm")
         if config.strategy == "optimal":
             self._map = _smoothed_map(device, tuple(config.sphere_centre),
                                       float(config.sphere_radius), config.redundant_joint,
                                       config.critical_joint)
         self.target = np.full(len(configs), self._home)
         """This tick's target angle of the redundant joint per trial, rad."""
-        tree = device.rigid_tree
-        if tree is None:
-            raise ValueError(f"optimal_posture: {device.config.model} has a joint the posture's "
-                             "kernels do not implement (revolute joints about an axis only)")
         self._s = np.ascontiguousarray(device.joint_map, dtype=float)
         self._mass = np.zeros((len(configs), model.n, model.n))
 
@@ -167,11 +167,18 @@ class OptimalPosture(BatchedStage):
 
     def apply(self, w: Any) -> None:
         """Add the null-space posture torque of this tick to the command (every trial's mass
-        matrix and projection in compiled kernels)."""
+        matrix and projection in compiled kernels; on an arm without a
+        :attr:`~study.devices.arm.ArmDevice.rigid_tree`, the mass matrices from Pinocchio)."""
         if self._map is not None:
             _map_targets(MAP_ELEVATIONS, MAP_AZIMUTHS, self._map, self._centre, w.x_h,
                          self.target)
-        # (the device's tree of this tick: a hand mass added since the stage was built counts)
-        mapped_mass_matrices(*self._m.device.rigid_tree.arrays, w.q, self._s, self._mass)
+        # (the device's model of this tick: a hand mass added since the stage was built counts)
+        device = self._m.device
+        tree = device.rigid_tree
+        if tree is not None:
+            mapped_mass_matrices(*tree.arrays, w.q, self._s, self._mass)
+        else:  # a joint the kernels do not implement: Pinocchio's mass matrix, trial by trial
+            for i, q in enumerate(w.q):
+                self._mass[i] = device.mass_matrix(q)
         _null_space_torques(self._mass, w.jac, w.q, w.qd, self._r, self.target, self._k,
                             self._b, w.tau)

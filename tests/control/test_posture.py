@@ -39,6 +39,25 @@ def test_the_posture_torque_moves_no_handle(arm):
     assert np.linalg.norm(arm.handle_jacobian(q) @ accel) < 1e-9 * np.linalg.norm(accel)
 
 
+def test_on_an_arm_without_the_kernels_tree_the_fixed_posture_gives_the_same_torque():
+    """Reference: the compiled mass matrices (the shipped arm's tree). The same arm with its
+    tree withheld, as an arm with a joint the kernels do not implement has none, takes its
+    mass matrices from Pinocchio: the same torque to rounding; the posture search, which needs
+    the kernels, is refused on it with one message."""
+    device = ArmDevice(load_arm_config(shipped_models_dir() / "redundant_7dof.yaml"), 100.0)
+    home = device.handle_position(np.asarray(device.config.home))
+    q = np.stack([posture_at(device, home, "joint3", angle) for angle in (-0.4, 0.3, 0.6)])
+    qd = np.array([[0.1, -0.2, 0.3, 0.0, 0.05, -0.1, 0.2]] * 3)
+    fixed = {"stage": "optimal_posture", "strategy": "fixed"}
+    compiled = [_chain(device, fixed).compute(qi, qdi).tau.copy() for qi, qdi in zip(q, qd)]
+    device.__dict__["rigid_tree"] = None  # the cached property, withheld
+    fallback = [_chain(device, fixed).compute(qi, qdi).tau.copy() for qi, qdi in zip(q, qd)]
+    assert np.abs(compiled).max() > 0.1  # the postures are away from home: it pushes back
+    np.testing.assert_allclose(fallback, compiled, rtol=1e-12, atol=1e-14)
+    with pytest.raises(ValueError, match="strategy fixed holds the posture at home on any arm"):
+        _chain(device, {"stage": "optimal_posture", "strategy": "optimal"})
+
+
 def _held(arm, q, torque, seconds=3.0):
     """Simulate the arm held at its handle by the population's mean hand (400 N/m, 10 N s/m):
     the final redundant angle and the handle's largest excursion, m."""
