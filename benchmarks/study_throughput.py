@@ -6,7 +6,8 @@ over ``trials.csv``) per wall second of the whole ``study run`` command (start-u
 recording and parallel workers included) at ``--jobs 1`` and ``--jobs 2``, and, measured in this
 process, the real-time factor of one trial of its first condition alone (warm). Then the growth
 table: the friction study at 1, 2, 4, 8 and 16 participants with ``--jobs 2``, wall time and the
-peak memory of its largest process (time should grow linearly, memory stay flat).
+peak memory of its largest process and of all its processes together (time should grow
+linearly, memory stay flat).
 
 Each figure is one run on a shared machine: quote ratios taken in one run, and medians of
 several runs (``farm-bench``) for absolute times.
@@ -34,16 +35,27 @@ PROTOCOLS = sorted((REPO / "protocols").glob("*.yaml"))
 GROWTH = REPO / "protocols" / "friction_compensation.yaml"
 
 _MEASURE = """
-import json, resource, subprocess, sys, time
+import json, subprocess, sys, time
+import psutil
 t = time.perf_counter()
-done = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+done = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+largest = total = 0
+root = psutil.Process(done.pid)
+while done.poll() is None:
+    try:
+        rss = [p.memory_info().rss for p in [root, *root.children(recursive=True)]]
+    except psutil.Error:  # a process ended while it was read
+        continue
+    largest, total = max(largest, max(rss)), max(total, sum(rss))
+    time.sleep(0.05)
 wall = time.perf_counter() - t
-peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
-print(json.dumps({"code": done.returncode, "wall_s": wall, "peak_mib": peak,
-                  "stderr": done.stderr[-500:]}))
+stderr = done.stderr.read()
+print(json.dumps({"code": done.returncode, "wall_s": wall, "peak_mib": largest / 2**20,
+                  "peak_all_mib": total / 2**20, "stderr": stderr[-500:]}))
 """
 """Runs a command and reports its wall time and the peak resident memory of its largest
-process (RUSAGE_CHILDREN of a fresh process that ran only it), MiB."""
+process and of all its processes together (the command, its fork server and workers, sampled
+every 50 ms), MiB."""
 
 
 def run_study(protocol: Path, out: Path, participants: int | None, jobs: int,
@@ -97,11 +109,12 @@ def main() -> None:
         counts = sized((1, 2, 4, 8, 16), (1, 2))
         growth = sized(GROWTH, REPO / "protocols" / "virtual_wall.yaml")
         print(f"\ngrowth: {growth.stem} with --jobs 2")
-        print(f"{'participants':>12s} {'wall s':>8s} {'s / participant':>16s} {'peak MiB':>9s}")
+        print(f"{'participants':>12s} {'wall s':>8s} {'s / participant':>16s} {'peak MiB':>9s} "
+              f"{'all MiB':>8s}   (largest process; all processes together)")
         for n in counts:
             figures = run_study(growth, Path(scratch) / f"g{n}", n, 2)
             print(f"{n:12d} {figures['wall_s']:8.2f} {figures['wall_s'] / n:16.2f} "
-                  f"{figures['peak_mib']:9.1f}")
+                  f"{figures['peak_mib']:9.1f} {figures['peak_all_mib']:8.1f}")
 
 
 if __name__ == "__main__":

@@ -125,3 +125,44 @@ def test_twin_pairs_each_virtual_trial_with_its_real_one(seen, write_protocol, t
             mine.felt_stiffness_n_per_m)
     power = twin_power(pool, [4], 20)
     assert set(power) == set(protocol.spec.analysis.dvs)
+
+
+def test_a_run_resumed_after_a_real_trial_on_two_workers_equals_the_whole_run(tmp_path,
+                                                                             monkeypatch):
+    """Reference: the uninterrupted run in one process. The run stopped after a real trial and
+    resumed with two worker processes simulates the session in pieces (of two or three trials
+    here): the first rated against the real trial recorded before the stop, the others each
+    starting with a real trial."""
+    import yaml
+
+    from study.run import session
+    from tests.helpers import REPO
+
+    data = yaml.safe_load((REPO / "protocols" / "friction_compensation.yaml").read_text())
+    data["task"].update({"hold_s": 0.1, "movement_time_range_s": [0.8, 0.8]})
+    data["factors"] = {"mu1": data["factors"]["mu1"]}
+    data.pop("conditions", None)
+    data["analysis"]["within"] = ["mu1"]
+    path = tmp_path / "friction_cut.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    protocol = load_protocol(path, participants=1)
+    plan = make_plan(protocol)
+    assert [t.kind for t in plan.trials][:2] == ["real", "virtual"] and len(plan.trials) >= 6
+    run_study(protocol, plan, tmp_path / "whole")
+
+    def stop_after_the_first(done, total):
+        if done == 1:  # a real trial
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_study(protocol, plan, tmp_path / "cut", progress=stop_after_the_first)
+    monkeypatch.setattr(session, "BATCH_TRIALS", 2)  # the runner's pieces (the workers batch
+    # as they always do: a trial's result does not depend on its batch)
+    job = session.SessionJob(protocol, tuple(plan.trials), 1, 0, tmp_path)
+    assert len(session.session_pieces(job)) >= 2
+    summary = run_study(protocol, plan, tmp_path / "cut", resume=True, jobs=2)
+    assert summary.already_done == 1
+    cut, whole = tmp_path / "cut", tmp_path / "whole"
+    assert (cut / "trials.csv").read_bytes() == (whole / "trials.csv").read_bytes()
+    for recording in sorted(whole.glob("sub-*/*.mcap")):
+        assert (cut / recording.relative_to(whole)).read_bytes() == recording.read_bytes()

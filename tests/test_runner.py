@@ -109,7 +109,14 @@ def test_different_seed_differs(reference_run, tmp_path):
 
 
 @pytest.mark.long
-def test_parallel_participants_identical(reference_run, tmp_path):
+@pytest.mark.parametrize("piece", [None, 3], ids=["sessions", "parts_of_sessions"])
+def test_parallel_participants_identical(reference_run, tmp_path, monkeypatch, piece):
+    """Two worker processes simulate the pieces (whole sessions of the tiny protocol, or three
+    trials of one); this process records them: the files of the run in one process."""
+    from study.run import session
+
+    if piece is not None:
+        monkeypatch.setattr(session, "BATCH_TRIALS", piece)
     protocol, out, _ = reference_run
     par = tmp_path / "par"
     _run(protocol, par, jobs=2)
@@ -275,7 +282,7 @@ def test_workers_die_with_a_killed_runner(tiny_protocol, tmp_path):
     try:
         deadline = time.monotonic() + 60
         children: list = []
-        while time.monotonic() < deadline and len(children) < 3:  # the manager and two workers
+        while time.monotonic() < deadline and len(children) < 3:  # the fork server, two workers
             children = psutil.Process(runner.pid).children(recursive=True)
             time.sleep(0.2)
         trials = tmp_path / "run" / "trials.csv"

@@ -70,3 +70,34 @@ def test_a_chunk_boundary_after_a_real_trial_keeps_its_reference(friction, monke
     pairs = list(simulate_trials(protocol, participant, trials))
     assert [p for p, _ in pairs] == trials
     _assert_same([r for _, r in pairs], alone)
+
+
+def test_pieces_cover_the_session_and_keep_each_real_trial_with_its_virtual_one():
+    """The pieces worker processes simulate (session_pieces): contiguous from the first
+    unfinished trial to the last, at most one trial longer than asked, and none but the first
+    starting just after a real trial (its virtual trial is rated against it)."""
+    protocol = load_protocol(PROTOCOLS / "friction_compensation.yaml", participants=1)
+    trials = tuple(make_plan(protocol).for_participant(0))  # real, virtual, real, ...
+    assert [t.kind for t in trials[:2]] == ["real", "virtual"]
+    for done in (0, 1, 5, len(trials) - 1):
+        for size in (1, 2, 3, 7, session.BATCH_TRIALS, 100):
+            job = session.SessionJob(protocol, trials, done, 0, Path("."))
+            pieces = session.session_pieces(job, size)
+            assert pieces[0][0] == done and pieces[-1][1] == len(trials)
+            assert all(a[1] == b[0] for a, b in zip(pieces, pieces[1:]))
+            assert all(trials[start - 1].kind != "real" for start, _ in pieces[1:])
+            assert all(stop - start <= min(size, session.BATCH_TRIALS) + 1
+                       for start, stop in pieces)
+
+
+def test_each_piece_gives_the_results_of_the_session_run_whole(friction):
+    """Reference: the trials run one by one (the fixture). The same trials simulated piece by
+    piece, as worker processes do, starting after the first real trial (the session's
+    reference passed to the first piece only)."""
+    protocol, _, trials, alone = friction
+    reference = dict(alone[0].measures)
+    job = session.SessionJob(protocol, tuple(trials), 1, 0, Path("."), reference=reference)
+    pieces = session.session_pieces(job, 2)
+    assert len(pieces) >= 2
+    results = [r for start, stop in pieces for r in session.simulate_piece(job, start, stop)]
+    _assert_same(results, alone[1:])

@@ -113,7 +113,7 @@ def _run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="run folder")
     p.add_argument("--resume", action="store_true", help="finish an interrupted run in DIR")
     p.add_argument("--force", action="store_true", help="replace the run in DIR")
-    jobs_option(p, "participants simulated in parallel (results do not depend on it)")
+    jobs_option(p, "worker processes that simulate the trials (results do not depend on it)")
     dask_option(p, "simulate on a dask cluster (tcp://host:port)")
 
 

@@ -1,4 +1,4 @@
-"""Work through a plan: the run folder, its sessions, resume and parallel participants.
+"""Work through a plan: the run folder, its sessions, resume and parallel simulation.
 
 Run folder (created only after the protocol and the plan validated)::
 
@@ -10,7 +10,9 @@ Run folder (created only after the protocol and the plan validated)::
 
 ``trials.csv`` only ever grows while a run goes on: a row is appended (and synced to disk) once the
 trial's recording is on disk. When the run ends the file is rewritten in plan order, so a run with
-``jobs > 1``, a resumed run and an uninterrupted run leave byte-identical files.
+``jobs > 1``, a resumed run and an uninterrupted run leave byte-identical files. With ``jobs > 1``
+worker processes simulate the trials and this process records them (one writer, as with one
+job); with ``--dask`` each session is simulated and recorded on the cluster.
 """
 
 from __future__ import annotations
@@ -18,14 +20,15 @@ from __future__ import annotations
 import json
 import os
 import platform
-import queue as queue_module
 import shutil
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from collections import deque
+from concurrent.futures import ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from importlib.metadata import PackageNotFoundError, version
+from itertools import islice
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 from study import __version__
 from study.errors import RecordingError, RunFolderError
@@ -38,7 +41,9 @@ from study.run.folder import (LOCK_FILE, MANIFEST_FILE, PLAN_FILE, PROTOCOL_FILE
                               TRIALS_FILE, RunLock, csv_line, read_trial_rows, recording_path,
                               trial_columns)
 from study.parallel import check_workers, dask_client, worker_context
-from study.run.session import SessionJob, run_session
+from study.run.session import (BATCH_TRIALS, SessionJob, run_session, session_pieces,
+                               simulate_piece)
+from study.tasks.result import TrialResult
 
 __all__ = ["RunSummary", "RunTerminated", "run_study"]
 
@@ -290,10 +295,6 @@ def _rebuild(folder: Path, path: Path, problem: str, finished: int) -> str:
             f"trial(s) again, which must give their trials.csv rows again{note}")
 
 
-def _session_worker(job: SessionJob, rows: Any) -> None:
-    run_session(job, rows.put)
-
-
 def run_study(protocol: Protocol, plan: Plan, folder: str | Path, *, resume: bool = False,
               force: bool = False, jobs: int = 1, dask: str | None = None,
               progress: Callable[[int, int], None] | None = None,
@@ -311,7 +312,8 @@ def run_study(protocol: Protocol, plan: Plan, folder: str | Path, *, resume: boo
     force : bool
         Replace the run in ``folder``.
     jobs : int
-        Participants simulated in parallel processes (results do not depend on it).
+        Worker processes that simulate the trials, pieces of a session at a time (results do
+        not depend on it); this process records them.
     dask : str, optional
         Address of a dask scheduler whose workers simulate the sessions instead (they must
         see ``folder``). Rows of a session reach ``trials.csv`` when the session ends, so an
@@ -371,7 +373,7 @@ def _run_locked(protocol: Protocol, plan: Plan, folder: Path, resume: bool, forc
     try:
         if dask is not None:
             _run_dask(work, dask, record)
-        elif jobs == 1 or len(work) <= 1:
+        elif jobs == 1:
             for job in work:
                 run_session(job, record)
         else:
@@ -410,7 +412,7 @@ def _run_locked(protocol: Protocol, plan: Plan, folder: Path, resume: bool, forc
 
 def _die_with_runner(runner_pid: int) -> None:
     """In a worker process: end it as soon as the runner ``runner_pid`` has ended (a killed
-    runner leaves no worker writing into the run folder). A daemon thread polls the runner.
+    runner leaves no worker simulating for nobody). A daemon thread polls the runner.
 
     The worker's parent is the runner itself or the runner's fork server
     (:func:`study.parallel.worker_context`); a fork server outlives the runner for as long as
@@ -450,30 +452,49 @@ _RUNNER_POLL_S = 0.2
 
 
 def _run_parallel(work: list[SessionJob], jobs: int, record: Callable[[dict[str, str]], None]) -> None:
-    from multiprocessing.managers import SyncManager
+    """Run the sessions with their trials simulated in ``jobs`` worker processes and recorded
+    here, session after session, as :func:`run_session` records them in one process.
 
+    The work is cut finer than a session, at the grain a session simulates its trials in
+    lockstep (:func:`~study.run.session.session_pieces`, :data:`BATCH_TRIALS` trials): a study
+    of one participant uses every worker, and no trial runs in a smaller batch than with one
+    job. (Smaller pieces balance the workers' last pieces better, but each trial then shares
+    its batch's per-tick cost with fewer others: the friction study of 1 to 8 participants took
+    about a second longer with pieces of a quarter of a session.) Pieces go to the workers
+    in the order they are recorded, at most a few per worker ahead of the one being recorded
+    (which bounds the results held in memory); only this process writes into the run folder."""
+    pieces = [(job, start, stop) for job in work for start, stop in session_pieces(job)]
+    if len(pieces) <= 1:
+        for job in work:
+            run_session(job, record)
+        return
     task = work[0].protocol.task
     ctx = worker_context(__name__, (task.simulate_batch or task.simulate).partition(":")[0])
-    manager = SyncManager(ctx=ctx)
-    manager.start(_die_with_runner, (os.getpid(),))
-    try:
-        rows = manager.Queue()
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx,
-                                 initializer=_die_with_runner, initargs=(os.getpid(),)) as pool:
-            pending = {pool.submit(_session_worker, job, rows) for job in work}
-            try:
-                while pending:
-                    done, pending = wait(pending, timeout=0.05, return_when=FIRST_COMPLETED)
-                    _drain(rows, record)
-                    for future in done:
-                        future.result()
-            except BaseException:
-                for future in pending:
-                    future.cancel()
-                raise
-            _drain(rows, record)
-    finally:
-        manager.shutdown()
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx,
+                             initializer=_die_with_runner, initargs=(os.getpid(),)) as pool:
+        ahead: deque = deque()
+        todo = iter(pieces)
+
+        def results(job: SessionJob) -> Iterator[TrialResult]:
+            for start, stop in session_pieces(job):
+                for piece in islice(todo, max(0, 2 * jobs + 1 - len(ahead))):
+                    ahead.append(pool.submit(simulate_piece, *piece))
+                future = ahead.popleft()
+                while not wait([future], timeout=0.05).done:  # (signals stay responsive)
+                    pass
+                chunk = future.result()
+                if len(chunk) != stop - start:
+                    raise RuntimeError(f"a worker returned {len(chunk)} results for "
+                                       f"{stop - start} trials")
+                yield from chunk
+
+        try:
+            for job in work:
+                run_session(job, record, results(job))
+        except BaseException:
+            for future in ahead:
+                future.cancel()
+            raise
 
 
 def _session_rows(job: SessionJob) -> list[dict[str, str]]:
@@ -490,11 +511,3 @@ def _run_dask(work: list[SessionJob], address: str,
         for future in as_completed(client.map(_session_rows, work, pure=False)):
             for row in future.result():
                 record(row)
-
-
-def _drain(rows: Any, record: Callable[[dict[str, str]], None]) -> None:
-    while True:
-        try:
-            record(rows.get_nowait())
-        except queue_module.Empty:
-            return

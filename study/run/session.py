@@ -13,7 +13,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any, Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 
@@ -28,7 +28,7 @@ from study.tasks.result import TrialRecord, TrialResult, answer_trial
 __all__ = ["SessionJob", "trial_row", "draw_participant", "participant_kind", "performer",
            "answer", "run_planned_trial",
            "run_real_trials", "run_planned_trials", "simulate_trials", "run_session",
-           "BATCH_TRIALS"]
+           "session_pieces", "simulate_piece", "BATCH_TRIALS"]
 
 
 @dataclass(frozen=True)
@@ -301,7 +301,37 @@ def simulate_trials(protocol: Protocol, participant: Any, trials: Sequence[Plann
         reference = dict(results[-1].measures) if chunk[-1].kind == "real" else None
 
 
-def run_session(job: SessionJob, report: Callable[[dict[str, str]], None]) -> None:
+def session_pieces(job: SessionJob, size: int | None = None) -> list[tuple[int, int]]:
+    """The session's unfinished trials cut into pieces that can be simulated apart, each
+    ``(start, stop)`` in ``job.trials``, in order.
+
+    A piece holds ``size`` trials (default and at most :data:`BATCH_TRIALS`, the grain of
+    :func:`simulate_trials`) or one more: no piece but the first starts just after a real
+    reference trial, whose measures the next trial is rated against. A trial's result does not
+    depend on the piece it is simulated in (each has its own generator, device and scene)."""
+    size = BATCH_TRIALS if size is None else max(1, min(int(size), BATCH_TRIALS))
+    pieces, start, end = [], job.done, len(job.trials)
+    while start < end:
+        stop = min(start + size, end)
+        if stop < end and job.trials[stop - 1].kind == "real":
+            stop += 1  # the real trial's virtual one goes with it
+        pieces.append((start, stop))
+        start = stop
+    return pieces
+
+
+def simulate_piece(job: SessionJob, start: int, stop: int) -> list[TrialResult]:
+    """The results of ``job.trials[start:stop]``, a piece of :func:`session_pieces`, as the
+    session simulates them (in a worker process: the participant is drawn here, as the
+    session draws it)."""
+    participant = draw_participant(job.protocol, job.trials[0].participant_index)
+    reference = job.reference if start == job.done else None
+    return [result for _, result in simulate_trials(job.protocol, participant,
+                                                    job.trials[start:stop], reference)]
+
+
+def run_session(job: SessionJob, report: Callable[[dict[str, str]], None],
+                results: Iterable[TrialResult] | None = None) -> None:
     """Run the unfinished trials of one session.
 
     Parameters
@@ -310,15 +340,20 @@ def run_session(job: SessionJob, report: Callable[[dict[str, str]], None]) -> No
         The session and how far it got.
     report : callable
         Called with each finished trial's ``trials.csv`` row, after the trial is on disk.
+    results : iterable of TrialResult, optional
+        The unfinished trials' results in order, simulated elsewhere (worker processes:
+        :func:`simulate_piece`); by default they are simulated here, as they are recorded.
     """
     protocol = job.protocol
     task = protocol.task
     participant = draw_participant(protocol, job.trials[0].participant_index)
     offset_ns = job.done_ns
     trials = job.trials[job.done:]
+    if results is None:
+        results = (result for _, result in simulate_trials(protocol, participant, trials,
+                                                           job.reference))
     with _open_recording(job, participant) as writer:
-        for i, (planned, result) in enumerate(simulate_trials(protocol, participant, trials,
-                                                              job.reference)):
+        for i, (planned, result) in enumerate(zip(trials, results, strict=True)):
             period = result.period_ns
             writer.write_event(offset_ns, _event(planned, "trial_start", protocol, None))
             writer.write_samples(task.state_topic, planned.trial, offset_ns, period, result.samples)
