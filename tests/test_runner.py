@@ -164,6 +164,33 @@ def test_resume_refuses_another_protocol_or_plan(reference_run, tmp_path):
         _run(changed, folder, resume=True)
 
 
+@pytest.mark.long
+def test_a_parallel_run_killed_and_resumed_in_parallel_equals_the_uninterrupted_run(
+        reference_run, tmp_path):
+    """``--jobs 2``: the workers simulate, the killed process recorded; what it recorded is kept,
+    the rest is simulated again on resume (with two workers again)."""
+    protocol, out, _ = reference_run
+    folder = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "study.cli", "run", str(protocol), "--out",
+                             str(folder), "--jobs", "2"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    trials = folder / "trials.csv"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if trials.exists() and trials.read_text().count("\n") >= 4:  # header + 3 trials
+            break
+        time.sleep(0.005)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    rows = trials.read_text().count("\n") - 1
+    assert 3 <= rows < 24, "the run must be killed mid-way"
+    summary = _run(protocol, folder, resume=True, jobs=2)
+    assert summary.already_done == rows and summary.already_done + summary.ran == 24
+    assert trials.read_bytes() == (out / "trials.csv").read_bytes()
+    assert all(is_complete(p) for p in folder.glob("sub-*/*.mcap"))
+    _assert_same_recordings(out, folder)
+
+
 def test_sigkill_then_resume_equals_uninterrupted(reference_run, tmp_path):
     """A run killed with SIGKILL mid-session and resumed equals the uninterrupted run."""
     protocol, out, _ = reference_run
