@@ -409,19 +409,31 @@ def test_a_rebuilt_trial_must_give_its_row_again(tiny_protocol, tmp_path):
 
 
 @pytest.mark.long
-def test_sigterm_leaves_an_interrupted_run_that_resumes(tiny_protocol, tmp_path, reference_run):
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_sigterm_leaves_an_interrupted_run_that_resumes(tiny_protocol, tmp_path, reference_run,
+                                                         jobs):
+    """With workers, SIGTERM ends them at once (they only simulate) instead of waiting for
+    their pieces: a signal that landed while the pool waited for them once left the process
+    hanging at its exit."""
+    import psutil
+
     folder = tmp_path / "run"
     runner = subprocess.Popen([sys.executable, "-m", "study.cli", "run", str(tiny_protocol),
-                               "--out", str(folder)], cwd=REPO, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.PIPE, text=True)
+                               "--out", str(folder), "--jobs", str(jobs)], cwd=REPO,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     trials = folder / "trials.csv"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and (not trials.exists()
                                            or len(trials.read_text().splitlines()) < 4):
         time.sleep(0.05)
+    children = psutil.Process(runner.pid).children(recursive=True)
     runner.send_signal(signal.SIGTERM)
+    sent = time.monotonic()
     _, err = runner.communicate(timeout=30)
+    assert time.monotonic() - sent < 10.0
     assert runner.returncode == 143, err
+    gone, alive = psutil.wait_procs(children, timeout=5.0)
+    assert alive == []
     assert "terminated; finish the run with --resume" in err and "Traceback" not in err
     import json
 

@@ -470,31 +470,48 @@ def _run_parallel(work: list[SessionJob], jobs: int, record: Callable[[dict[str,
         return
     task = work[0].protocol.task
     ctx = worker_context(__name__, (task.simulate_batch or task.simulate).partition(":")[0])
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx,
-                             initializer=_die_with_runner, initargs=(os.getpid(),)) as pool:
-        ahead: deque = deque()
-        todo = iter(pieces)
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_die_with_runner,
+                               initargs=(os.getpid(),))
+    ahead: deque = deque()
+    todo = iter(pieces)
 
-        def results(job: SessionJob) -> Iterator[TrialResult]:
-            for start, stop in session_pieces(job):
-                for piece in islice(todo, max(0, 2 * jobs + 1 - len(ahead))):
-                    ahead.append(pool.submit(simulate_piece, *piece))
-                future = ahead.popleft()
-                while not wait([future], timeout=0.05).done:  # (signals stay responsive)
-                    pass
-                chunk = future.result()
-                if len(chunk) != stop - start:
-                    raise RuntimeError(f"a worker returned {len(chunk)} results for "
-                                       f"{stop - start} trials")
-                yield from chunk
+    def results(job: SessionJob) -> Iterator[TrialResult]:
+        for start, stop in session_pieces(job):
+            for piece in islice(todo, max(0, 2 * jobs + 1 - len(ahead))):
+                ahead.append(pool.submit(simulate_piece, *piece))
+            future = ahead.popleft()
+            while not wait([future], timeout=0.05).done:  # (signals stay responsive)
+                pass
+            chunk = future.result()
+            if len(chunk) != stop - start:
+                raise RuntimeError(f"a worker returned {len(chunk)} results for "
+                                   f"{stop - start} trials")
+            yield from chunk
 
-        try:
-            for job in work:
-                run_session(job, record, results(job))
-        except BaseException:
-            for future in ahead:
-                future.cancel()
-            raise
+    try:
+        for job in work:
+            run_session(job, record, results(job))
+        pool.shutdown(wait=True)
+    except BaseException:
+        _stop_workers(pool)
+        raise
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """End a pool's workers now, their pieces unfinished: they only simulate, so nothing they
+    hold is lost (a stopped run resumes from what this process recorded). Waiting for them
+    instead (``shutdown(wait=True)``) takes a piece's time, and a SIGTERM that lands inside that
+    wait left the pool's workers waiting for work that never came, and the process with them."""
+    terminate = getattr(pool, "terminate_workers", None)  # Python 3.14
+    if terminate is not None:
+        terminate()
+        return
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(timeout=5.0)
 
 
 def _session_rows(job: SessionJob) -> list[dict[str, str]]:
