@@ -7,6 +7,8 @@ back in the order the pieces were given.
 from __future__ import annotations
 
 import multiprocessing
+import os
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
@@ -14,7 +16,8 @@ from typing import Any, TypeVar
 
 from study.errors import StudyError
 
-__all__ = ["map_in_order", "dask_client", "check_workers", "worker_context", "DASK_TIMEOUT_S"]
+__all__ = ["map_in_order", "dask_client", "check_workers", "worker_context", "adopt_environment",
+           "DASK_TIMEOUT_S"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -26,22 +29,33 @@ DASK_TIMEOUT_S = 30.0
 def worker_context(*preload: str) -> multiprocessing.context.BaseContext:
     """How the platform starts its local worker processes.
 
-    A fork server where the system has one (Linux, macOS): a clean interpreter, started once per
-    process, imports ``preload`` (module names: what the workers will run) and forks each worker
-    from that state, so that a worker starts in milliseconds instead of importing the simulation
-    again. Elsewhere (Windows), each worker is a spawned interpreter. Either way a worker starts
-    from a clean interpreter, not from whatever the caller has loaded, and receives the caller's
-    ``sys.path`` and working folder; its parent is the fork server, which ends when the process
-    that started it ends.
+    On Linux, a fork server: a clean interpreter, started once per process, imports ``preload``
+    (module names: what the workers will run) and forks each worker from that state, so that a
+    worker starts in milliseconds instead of importing the simulation again. Elsewhere each
+    worker is a spawned interpreter (on macOS forking after the system's numerical libraries
+    have loaded is unsafe, which is why Python spawns there by default). Either way a worker
+    starts from a clean interpreter, not from whatever the caller has loaded, and receives the
+    caller's ``sys.path`` and working folder; give it the caller's environment variables with
+    :func:`adopt_environment` (a fork server has those of when it started).
 
-    The modules to preload take effect when the process first starts workers (the fork server
-    then lives as long as the process); later calls only add to what their workers import.
+    ``preload`` takes effect when the process first starts workers: the fork server then lives
+    as long as the process, and the workers of later calls import what else they need
+    themselves.
     """
-    if "forkserver" not in multiprocessing.get_all_start_methods():
+    if not sys.platform.startswith("linux"):
         return multiprocessing.get_context("spawn")
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(list(preload))
     return context
+
+
+def adopt_environment(environment: dict[str, str]) -> None:
+    """In a worker process: take ``environment`` (the caller's ``os.environ``) as its own.
+    Variables that a library reads when it is imported (``NUMBA_*``, ``OMP_*``) keep the values
+    the fork server had when the process first started workers."""
+    if os.environ != environment:
+        os.environ.clear()
+        os.environ.update(environment)
 
 
 def check_workers(jobs: int, dask: str | None) -> None:
@@ -98,5 +112,6 @@ def map_in_order(fn: Callable[[T], R], items: Sequence[T], *, jobs: int = 1,
     if jobs == 1 or len(items) <= 1:
         return [fn(item) for item in items]
     context = worker_context(fn.__module__)
-    with ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=context) as pool:
+    with ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=context,
+                             initializer=adopt_environment, initargs=(dict(os.environ),)) as pool:
         return list(pool.map(fn, items))

@@ -422,3 +422,11 @@ def mean_grip() -> Any:
     from study.participants.passive_grip import DEFAULT_POPULATION, PassiveGrip
 
     return PassiveGrip(traits={k: d.mean for k, d in DEFAULT_POPULATION.items()}, biases={})
+
+
+def environment_variable(name: str) -> str | None:
+    """``os.environ.get(name)`` in whatever process runs it (for the tests of worker
+    processes)."""
+    import os
+
+    return os.environ.get(name)

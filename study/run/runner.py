@@ -40,7 +40,7 @@ from study.recording import EVENTS_TOPIC, is_complete, read_topics
 from study.run.folder import (LOCK_FILE, MANIFEST_FILE, PLAN_FILE, PROTOCOL_FILE, REPLACED_FOLDER,
                               TRIALS_FILE, RunLock, csv_line, read_trial_rows, recording_path,
                               trial_columns)
-from study.parallel import check_workers, dask_client, worker_context
+from study.parallel import adopt_environment, check_workers, dask_client, worker_context
 from study.run.session import (BATCH_TRIALS, SessionJob, run_session, session_pieces,
                                simulate_piece)
 from study.tasks.result import TrialResult
@@ -410,15 +410,19 @@ def _run_locked(protocol: Protocol, plan: Plan, folder: Path, resume: bool, forc
     return RunSummary(folder, total, already, finished - already, unstable, judged)
 
 
-def _die_with_runner(runner_pid: int) -> None:
-    """In a worker process: end it as soon as the runner ``runner_pid`` has ended (a killed
-    runner leaves no worker simulating for nobody). A daemon thread polls the runner.
+def _start_worker(runner_pid: int, environment: dict[str, str]) -> None:
+    """In a worker process: the runner's environment variables
+    (:func:`~study.parallel.adopt_environment`), and an end as soon as the runner
+    ``runner_pid`` has ended (a killed runner leaves no worker simulating for nobody). A daemon
+    thread polls the runner.
 
     The worker's parent is the runner itself or the runner's fork server
-    (:func:`study.parallel.worker_context`); a fork server outlives the runner for as long as
-    the workers it forked run, so it is the runner that is watched."""
+    (:func:`study.parallel.worker_context`), which may outlive the runner while the workers it
+    forked run: so the runner is watched, and the parent too."""
     import threading
     import time
+
+    adopt_environment(environment)
 
     parent_pid = os.getppid()
 
@@ -432,7 +436,10 @@ def _die_with_runner(runner_pid: int) -> None:
 
 def _alive(pid: int) -> bool:
     """Whether process ``pid`` runs (a killed process that its parent has not yet reaped, a
-    zombie, has ended)."""
+    zombie, has ended). On Windows, where ``os.kill(pid, 0)`` would send a Ctrl-C, the worker's
+    parent (the runner: workers are spawned there) is all that is watched."""
+    if os.name == "nt":
+        return True
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -461,8 +468,9 @@ def _run_parallel(work: list[SessionJob], jobs: int, record: Callable[[dict[str,
     job. (Smaller pieces balance the workers' last pieces better, but each trial then shares
     its batch's per-tick cost with fewer others: the friction study of 1 to 8 participants took
     about a second longer with pieces of a quarter of a session.) Pieces go to the workers
-    in the order they are recorded, at most a few per worker ahead of the one being recorded
-    (which bounds the results held in memory); only this process writes into the run folder."""
+    in the order they are recorded, at most ``jobs + 1`` ahead of the one being recorded (which
+    bounds the results held in memory: a piece of the friction study is about 19 MB); only this
+    process writes into the run folder."""
     pieces = [(job, start, stop) for job in work for start, stop in session_pieces(job)]
     if len(pieces) <= 1:
         for job in work:
@@ -470,14 +478,14 @@ def _run_parallel(work: list[SessionJob], jobs: int, record: Callable[[dict[str,
         return
     task = work[0].protocol.task
     ctx = worker_context(__name__, (task.simulate_batch or task.simulate).partition(":")[0])
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_die_with_runner,
-                               initargs=(os.getpid(),))
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_start_worker,
+                               initargs=(os.getpid(), dict(os.environ)))
     ahead: deque = deque()
     todo = iter(pieces)
 
     def results(job: SessionJob) -> Iterator[TrialResult]:
         for start, stop in session_pieces(job):
-            for piece in islice(todo, max(0, 2 * jobs + 1 - len(ahead))):
+            for piece in islice(todo, max(0, jobs + 1 - len(ahead))):
                 ahead.append(pool.submit(simulate_piece, *piece))
             future = ahead.popleft()
             while not wait([future], timeout=0.05).done:  # (signals stay responsive)
