@@ -164,6 +164,23 @@ def test_resume_refuses_another_protocol_or_plan(reference_run, tmp_path):
         _run(changed, folder, resume=True)
 
 
+def _killed_after(protocol: Path, folder: Path, rows: int, *options: str) -> int:
+    """``study run`` killed with SIGKILL once ``trials.csv`` has ``rows`` rows; the rows it
+    then has."""
+    proc = subprocess.Popen([sys.executable, "-m", "study.cli", "run", str(protocol), "--out",
+                             str(folder), *options],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    trials = folder / "trials.csv"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if trials.exists() and trials.read_text().count("\n") >= rows + 1:  # with the header
+            break
+        time.sleep(0.005)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    return trials.read_text().count("\n") - 1
+
+
 @pytest.mark.long
 def test_a_parallel_run_killed_and_resumed_in_parallel_equals_the_uninterrupted_run(
         reference_run, tmp_path):
@@ -171,18 +188,8 @@ def test_a_parallel_run_killed_and_resumed_in_parallel_equals_the_uninterrupted_
     the rest is simulated again on resume (with two workers again)."""
     protocol, out, _ = reference_run
     folder = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "study.cli", "run", str(protocol), "--out",
-                             str(folder), "--jobs", "2"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     trials = folder / "trials.csv"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        if trials.exists() and trials.read_text().count("\n") >= 4:  # header + 3 trials
-            break
-        time.sleep(0.005)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    rows = trials.read_text().count("\n") - 1
+    rows = _killed_after(protocol, folder, 3, "--jobs", "2")
     assert 3 <= rows < 24, "the run must be killed mid-way"
     summary = _run(protocol, folder, resume=True, jobs=2)
     assert summary.already_done == rows and summary.already_done + summary.ran == 24
@@ -195,17 +202,8 @@ def test_sigkill_then_resume_equals_uninterrupted(reference_run, tmp_path):
     """A run killed with SIGKILL mid-session and resumed equals the uninterrupted run."""
     protocol, out, _ = reference_run
     folder = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "study.cli", "run", str(protocol), "--out", str(folder)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     trials = folder / "trials.csv"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        if trials.exists() and trials.read_text().count("\n") >= 6:  # header + 5 trials
-            break
-        time.sleep(0.005)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    rows = trials.read_text().count("\n") - 1
+    rows = _killed_after(protocol, folder, 5)
     assert 5 <= rows < 24, "the run must be killed mid-way"
     first = folder / "sub-01/sub-01_ses-01.mcap"
     assert not is_complete(first)

@@ -11,8 +11,8 @@ Run folder (created only after the protocol and the plan validated)::
 ``trials.csv`` only ever grows while a run goes on: a row is appended (and synced to disk) once the
 trial's recording is on disk. When the run ends the file is rewritten in plan order, so a run with
 ``jobs > 1``, a resumed run and an uninterrupted run leave byte-identical files. With ``jobs > 1``
-worker processes simulate the trials and this process records them (one writer, as with one
-job); with ``--dask`` each session is simulated and recorded on the cluster.
+or ``--dask`` worker processes simulate the trials and this process records them (one writer,
+as with one job).
 """
 
 from __future__ import annotations
@@ -21,8 +21,9 @@ import json
 import os
 import platform
 import shutil
+import time
 from collections import deque
-from concurrent.futures import ProcessPoolExecutor, wait
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from importlib.metadata import PackageNotFoundError, version
@@ -315,9 +316,8 @@ def run_study(protocol: Protocol, plan: Plan, folder: str | Path, *, resume: boo
         Worker processes that simulate the trials, pieces of a session at a time (results do
         not depend on it); this process records them.
     dask : str, optional
-        Address of a dask scheduler whose workers simulate the sessions instead (they must
-        see ``folder``). Rows of a session reach ``trials.csv`` when the session ends, so an
-        interrupted cluster run loses its sessions in flight (``--resume`` reruns them).
+        Address of a dask scheduler whose workers simulate the trials instead, in the same
+        pieces (they need this package, not ``folder``); this process records them.
     progress : callable, optional
         Called as ``progress(finished, planned)`` after each trial.
     notice : callable, optional
@@ -420,7 +420,6 @@ def _start_worker(runner_pid: int, environment: dict[str, str]) -> None:
     (:func:`study.parallel.worker_context`), which may outlive the runner while the workers it
     forked run: so the runner is watched, and the parent too."""
     import threading
-    import time
 
     adopt_environment(environment)
 
@@ -460,19 +459,8 @@ _RUNNER_POLL_S = 0.2
 
 def _run_parallel(work: list[SessionJob], jobs: int, record: Callable[[dict[str, str]], None]) -> None:
     """Run the sessions with their trials simulated in ``jobs`` worker processes and recorded
-    here, session after session, as :func:`run_session` records them in one process.
-
-    The work is cut finer than a session, at the grain a session simulates its trials in
-    lockstep (:func:`~study.run.session.session_pieces`, :data:`BATCH_TRIALS` trials): a study
-    of one participant uses every worker, and no trial runs in a smaller batch than with one
-    job. (Smaller pieces balance the workers' last pieces better, but each trial then shares
-    its batch's per-tick cost with fewer others: the friction study of 1 to 8 participants took
-    about a second longer with pieces of a quarter of a session.) Pieces go to the workers
-    in the order they are recorded, at most ``jobs + 1`` ahead of the one being recorded (which
-    bounds the results held in memory: a piece of the friction study is about 19 MB); only this
-    process writes into the run folder."""
-    pieces = [(job, start, stop) for job in work for start, stop in session_pieces(job)]
-    if len(pieces) <= 1:
+    here (:func:`_record_pieces`)."""
+    if len(_pieces(work)) <= 1:
         for job in work:
             run_session(job, record)
         return
@@ -480,16 +468,54 @@ def _run_parallel(work: list[SessionJob], jobs: int, record: Callable[[dict[str,
     ctx = worker_context(__name__, (task.simulate_batch or task.simulate).partition(":")[0])
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_start_worker,
                                initargs=(os.getpid(), dict(os.environ)))
+    try:
+        _record_pieces(work, lambda piece: pool.submit(simulate_piece, *piece), jobs + 1, record)
+        pool.shutdown(wait=True)
+    except BaseException:
+        _stop_workers(pool)
+        raise
+
+
+def _run_dask(work: list[SessionJob], address: str,
+              record: Callable[[dict[str, str]], None]) -> None:
+    """Run the sessions with their trials simulated on the dask cluster at ``address`` and
+    recorded here (:func:`_record_pieces`): the cluster's workers need the package, not the
+    run folder."""
+    with dask_client(address) as client:
+        window = sum(client.nthreads().values()) + 1
+        _record_pieces(work, lambda piece: client.submit(simulate_piece, *piece, pure=False),
+                       window, record)
+
+
+def _pieces(work: list[SessionJob]) -> list[tuple[SessionJob, int, int]]:
+    return [(job, start, stop) for job in work for start, stop in session_pieces(job)]
+
+
+def _record_pieces(work: list[SessionJob], submit: Callable[[tuple], Any], window: int,
+                   record: Callable[[dict[str, str]], None]) -> None:
+    """Record the sessions here, session after session, as :func:`run_session` records them in
+    one process, their trials simulated elsewhere: ``submit(piece)`` starts
+    :func:`~study.run.session.simulate_piece` on a piece and returns its future.
+
+    The work is cut finer than a session, at the grain a session simulates its trials in
+    lockstep (:func:`~study.run.session.session_pieces`, :data:`BATCH_TRIALS` trials): a study
+    of one participant uses every worker, and no trial runs in a smaller batch than with one
+    job. (Smaller pieces balance the workers' last pieces better, but each trial then shares
+    its batch's per-tick cost with fewer others: the friction study of 1 to 8 participants took
+    about a second longer with pieces of a quarter of a session.) Pieces are submitted in the
+    order they are recorded, at most ``window`` ahead of the one being recorded (which bounds
+    the results held in memory: a piece of the friction study is about 19 MB); only this
+    process writes into the run folder."""
     ahead: deque = deque()
-    todo = iter(pieces)
+    todo = iter(_pieces(work))
 
     def results(job: SessionJob) -> Iterator[TrialResult]:
         for start, stop in session_pieces(job):
-            for piece in islice(todo, max(0, jobs + 1 - len(ahead))):
-                ahead.append(pool.submit(simulate_piece, *piece))
+            for piece in islice(todo, max(0, window - len(ahead))):
+                ahead.append(submit(piece))
             future = ahead.popleft()
-            while not wait([future], timeout=0.05).done:  # (signals stay responsive)
-                pass
+            while not future.done():  # (polled: signals stay responsive)
+                time.sleep(0.01)
             chunk = future.result()
             if len(chunk) != stop - start:
                 raise RuntimeError(f"a worker returned {len(chunk)} results for "
@@ -499,9 +525,9 @@ def _run_parallel(work: list[SessionJob], jobs: int, record: Callable[[dict[str,
     try:
         for job in work:
             run_session(job, record, results(job))
-        pool.shutdown(wait=True)
     except BaseException:
-        _stop_workers(pool)
+        for future in ahead:
+            future.cancel()
         raise
 
 
@@ -520,19 +546,3 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
         process.terminate()
     for process in processes:
         process.join(timeout=5.0)
-
-
-def _session_rows(job: SessionJob) -> list[dict[str, str]]:
-    rows: list[dict[str, str]] = []
-    run_session(job, rows.append)
-    return rows
-
-
-def _run_dask(work: list[SessionJob], address: str,
-              record: Callable[[dict[str, str]], None]) -> None:
-    from dask.distributed import as_completed
-
-    with dask_client(address) as client:
-        for future in as_completed(client.map(_session_rows, work, pure=False)):
-            for row in future.result():
-                record(row)
