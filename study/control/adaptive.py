@@ -184,7 +184,8 @@ class AdaptiveCancellation(BatchedStage):
             full = reg.full(self._zero, self._zero, self._zero)  # (its constant columns)
             self._kernel = (reg.kernel_arguments, reg.independent.astype(np.int64),
                             (full, np.zeros(n), np.zeros(n), np.zeros((3, n)), np.zeros((n, r)),
-                             np.zeros(n), np.zeros((r, r)), np.zeros(r)))
+                             np.zeros(n), np.zeros((r, r)), np.zeros(r), np.zeros(r),
+                             np.zeros(n), np.zeros(n)))
         self.reset()
 
     def reset(self) -> None:
@@ -274,15 +275,13 @@ def _filter_step(a, b, state, value, scratch):
 
 
 @kernel
-def _base_torque(full, independent, beta):
-    """``Y_b beta`` of the full regressor ``full``'s independent columns, N m, a new array."""
-    out = np.zeros(full.shape[0])
+def _base_torque(full, independent, beta, out):
+    """``Y_b beta`` of the full regressor ``full``'s independent columns into ``out``, N m."""
     for j in range(full.shape[0]):
         t = 0.0
         for c in range(independent.shape[0]):
             t += full[j, independent[c]] * beta[c]
         out[j] = t
-    return out
 
 
 @kernel
@@ -291,14 +290,15 @@ def _adaptive_tick(parent, rotation0, translation0, axis, gravity, s, independen
                    tau_applied, last_q, last_sensed, last_tau, previous_qd, qdd, a_angles,
                    b_angles, angles, a_torques, b_torques, torques, information, vector,
                    prior_information, prior_vector, forgetting, estimate, tau, full, zero, held,
-                   scratch, phi, target, chol, y):
+                   scratch, phi, target, chol, y, beta, static, dynamic):
     """One trial's :meth:`AdaptiveCancellation.apply` (the Python of
     :meth:`AdaptiveCancellation._apply_in_python`, step for step): the filters, the recursive
     least squares (:meth:`RecursiveLeastSquares.update`, the normal equations by Cholesky) and
     the feed-forward added to ``tau``, with the regressor of
     :func:`~study.control.regressor.device_regressor`. Arrays are updated in place; ``full``
-    (its constant columns set), ``held``, ``scratch``, ``phi``, ``target``, ``chol`` and ``y`` are
-    work space, ``zero`` zeros."""
+    (its constant columns set), ``held``, ``scratch``, ``phi``, ``target``, ``chol``, ``y``,
+    ``beta``, ``static`` and ``dynamic`` are work space (nothing is allocated per tick),
+    ``zero`` zeros."""
     n = q.shape[0]
     r = independent.shape[0]
     if ticks == 2:
@@ -344,10 +344,12 @@ def _adaptive_tick(parent, rotation0, translation0, axis, gravity, s, independen
         raw = 0.0 if first else (qd[j] - previous_qd[j]) / period
         previous_qd[j] = qd[j]
         qdd[j] = keep * qdd[j] + (1.0 - keep) * raw
-    beta = estimate / scale
+    for c in range(r):
+        beta[c] = estimate[c] / scale[c]
     device_regressor(parent, rotation0, translation0, axis, gravity, s, q, zero, zero, full)
-    static = _base_torque(full, independent, beta)
+    _base_torque(full, independent, beta, static)
     device_regressor(parent, rotation0, translation0, axis, gravity, s, q, qd, qdd, full)
-    dynamic = _base_torque(full, independent, beta) - static
+    _base_torque(full, independent, beta, dynamic)
     for j in range(n):
+        dynamic[j] -= static[j]
         tau[j] += gain * dynamic[j] + static_gain * static[j]

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from study.devices.rigid_tree import joint_torque_regressor, to_tree
+from study.devices.rigid_tree import joint_torque_regressor, to_tree, transposed_times
 from study.kernels import kernel
 
 __all__ = ["BaseRegressor", "device_regressor"]
@@ -248,12 +248,8 @@ def device_regressor(parent, rotation0, translation0, axis, gravity, s, q, qd, q
     joint_torque_regressor(parent, rotation0, translation0, axis, gravity, theta, theta_d,
                            theta_dd, y)
     rigid = 10 * nb
+    transposed_times(s, y, out[:, :rigid])
     for j in range(n):
-        for c in range(rigid):
-            t = 0.0
-            for r in range(nb):
-                t += s[r, j] * y[r, c]
-            out[j, c] = t
         out[j, rigid + j] = qdd[j]
         out[j, rigid + n + j] = qd[j]
         out[j, rigid + 2 * n + j] = q[j]

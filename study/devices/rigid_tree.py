@@ -41,7 +41,8 @@ from study.kernels import kernel
 
 __all__ = ["RigidTree", "cholesky_solve", "follow_frame_path", "joint_torque_regressor",
            "mapped_dynamics", "mapped_handle_motion", "mapped_mass_matrices",
-           "solve_frame_position", "to_tree", "tree_terms", "turn_holding_frame"]
+           "solve_frame_position", "times", "to_tree", "transposed_times", "tree_terms",
+           "turn_holding_frame"]
 
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
          "JointModelRZ": (0.0, 0.0, 1.0)}
@@ -363,32 +364,32 @@ def _device_to_tree(s, q, qd, i, theta, theta_d):
 
 
 @kernel
-def _project_mass(M, s, MS, out):
-    """``S^T M S`` into ``out`` (dof, dof), ``M S`` into the work space ``MS`` (nb, dof)."""
-    nb, dof = s.shape
-    for r in range(nb):
-        for k in range(dof):
+def times(a, b, out):
+    """``out = a @ b`` (2-D), each element summed over the inner index in order."""
+    for r in range(a.shape[0]):
+        for k in range(b.shape[1]):
             t = 0.0
-            for m in range(nb):
-                t += M[r, m] * s[m, k]
-            MS[r, k] = t
-    for a in range(dof):
-        for k in range(dof):
-            t = 0.0
-            for r in range(nb):
-                t += s[r, a] * MS[r, k]
-            out[a, k] = t
+            for m in range(a.shape[1]):
+                t += a[r, m] * b[m, k]
+            out[r, k] = t
 
 
 @kernel
-def _device_jacobian(J, s, out):
-    """``J S`` into ``out`` (3, dof): a frame's Jacobian in device coordinates."""
-    for r in range(3):
-        for k in range(s.shape[1]):
+def transposed_times(a, b, out):
+    """``out = a.T @ b`` (2-D), each element summed over the shared first index in order."""
+    for r in range(a.shape[1]):
+        for k in range(b.shape[1]):
             t = 0.0
-            for b in range(s.shape[0]):
-                t += J[r, b] * s[b, k]
+            for m in range(a.shape[0]):
+                t += a[m, r] * b[m, k]
             out[r, k] = t
+
+
+@kernel
+def _project_mass(M, s, MS, out):
+    """``S^T M S`` into ``out`` (dof, dof), ``M S`` into the work space ``MS`` (nb, dof)."""
+    times(M, s, MS)
+    transposed_times(s, MS, out)
 
 
 @kernel
@@ -524,7 +525,7 @@ def mapped_frame_jacobian(parent, rotation0, translation0, axis, support, frame_
         _kinematics(parent, rotation0, translation0, axis, theta[i], R, p, z, scratch)
         _frame(R, p, z, support, frame_body, frame_translation, True, position[i], J,
                scratch[18:])
-        _device_jacobian(J, s, jacobian[i])
+        times(J, s, jacobian[i])
 
 
 @kernel
@@ -553,7 +554,7 @@ def solve_frame_position(parent, rotation0, translation0, axis, support, frame_b
         to_tree(s, q, theta)
         _kinematics(parent, rotation0, translation0, axis, theta, R, p, z, scratch)
         _frame(R, p, z, support, frame_body, frame_translation, True, position, J, scratch[18:])
-        _device_jacobian(J, s, jacobian)
+        times(J, s, jacobian)
         if step == 0:
             for k in range(dof):
                 norm = np.sqrt(jacobian[0, k] ** 2 + jacobian[1, k] ** 2 + jacobian[2, k] ** 2)
