@@ -541,8 +541,15 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
         terminate()
         return
     processes = list((getattr(pool, "_processes", None) or {}).values())
+    results = getattr(pool, "_result_queue", None)
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         process.terminate()
     for process in processes:
         process.join(timeout=5.0)
+    # A worker ended while it sent a result leaves half a message in the result pipe, and the
+    # pool's thread waits for the rest (the process with it, at its exit): with the workers gone
+    # this end is the pipe's last writer, so closing it gives that thread an end of file.
+    writer = getattr(results, "_writer", None)
+    if writer is not None:
+        writer.close()
