@@ -29,7 +29,8 @@ settings.load_profile("full")
 class _DaskCluster:
     """A dask.distributed LocalCluster of two worker processes (one thread each), started when a
     test first asks for it and closed after the last test of this process that uses it: an idle
-    cluster's heartbeats cost about 0.15 of a core for as long as it lives."""
+    cluster's heartbeats cost about 0.15 of a core for as long as it lives (measured once,
+    over 30 s, on a 2-core machine)."""
 
     def __init__(self) -> None:
         self._cluster = None

@@ -502,10 +502,11 @@ def _record_pieces(work: list[SessionJob], submit: Callable[[tuple], Any], windo
     of one participant uses every worker, and no trial runs in a smaller batch than with one
     job. (Smaller pieces balance the workers' last pieces better, but each trial then shares
     its batch's per-tick cost with fewer others: the friction study of 1 to 8 participants took
-    about a second longer with pieces of a quarter of a session.) Pieces are submitted in the
+    about a second longer with pieces of a quarter of a session, in one run of
+    ``benchmarks/study_throughput.py``'s growth table.) Pieces are submitted in the
     order they are recorded, at most ``window`` ahead of the one being recorded (which bounds
-    the results held in memory: a piece of the friction study is about 19 MB); only this
-    process writes into the run folder."""
+    the results held in memory: a piece of the friction study pickled to 19 MB, measured once);
+    only this process writes into the run folder."""
     ahead: deque = deque()
     todo = iter(_pieces(work))
 
