@@ -82,6 +82,20 @@ def small_runs(tmp_path_factory) -> SmallRuns:
         pytest.fail("a test wrote into a shared run (copy it first): " + ", ".join(changed))
 
 
+@pytest.fixture(scope="session")
+def shipped_runs(tmp_path_factory):
+    """Full runs of the shipped protocols, each run once per worker when a test first asks for
+    it (:class:`~study.fidelity.runs.ShippedRuns`); the tests that use it share the
+    ``xdist_group("shipped_runs")``, so that one worker runs each protocol once. A test may
+    write a report into a run, not change its trials."""
+    from study.fidelity import ShippedRuns
+
+    runs = ShippedRuns(Path(__file__).resolve().parents[1] / "protocols",
+                       tmp_path_factory.mktemp("shipped"))
+    yield runs
+    runs.close()
+
+
 @pytest.fixture
 def tiny_protocol(tmp_path: Path) -> Path:
     """Path of the tiny protocol written into a temporary folder."""

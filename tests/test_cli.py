@@ -244,7 +244,7 @@ def test_help_lists_the_workflow_then_the_groups():
     code, out, _ = _study("--help")
     assert code == 0
     assert _listed(out) == ["validate", "plan", "run", "analyze", "report", "power", "check",
-                            "lab", "logs", "table", "recording", "protocol"]
+                            "lab", "logs", "table", "recording", "protocol", "fidelity"]
     assert out.index("the study's workflow:") < out.index("groups") < out.index("options:")
     listing = out[:out.index("options:")]
     assert not set(OLD_NAMES) & set(_listed(listing))  # the old names only in the closing line

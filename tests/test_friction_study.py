@@ -63,12 +63,11 @@ def test_the_friction_report_and_analysis_on_a_small_run(small_runs, tmp_path, c
 
 
 @pytest.mark.reproduction
-def test_friction_study_runs_with_the_papers_design(tmp_path, capsys):
+@pytest.mark.xdist_group("shipped_runs")
+def test_friction_study_runs_with_the_papers_design(shipped_runs, capsys):
     """The whole protocol, 10 participants and 320 trials: none goes unstable at the default
     parameters, and its report and analysis have the paper's degrees of freedom."""
-    protocol = load_protocol(PROTOCOLS / "friction_compensation.yaml")
-    out = tmp_path / "run"
-    run_study(protocol, make_plan(protocol), out)
+    out = shipped_runs.folder("friction_compensation")
     trials = pd.read_csv(out / "trials.csv")
     assert set(trials.status) == {"ok"}  # no trial goes unstable at the default parameters
     assert (trials.kind == "real").sum() == (trials.kind == "virtual").sum() == 160

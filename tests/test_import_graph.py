@@ -24,7 +24,7 @@ pytestmark = pytest.mark.xdist_group("import_graph")  # one worker parses the pa
 
 PACKAGE = REPO / "study"
 
-ROOMS = ("cli", "studies", "reports", "run", "protocol", "tasks", "participants", "people_logs",
+ROOMS = ("cli", "fidelity", "studies", "reports", "run", "protocol", "tasks", "participants", "people_logs",
          "control", "environments", "devices", "stability", "stats", "recording", "base")
 """The rooms, top to bottom: a module may import from its own room and the rooms below it."""
 

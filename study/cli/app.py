@@ -13,6 +13,7 @@ from typing import Sequence
 
 from study.cli.command import Group, add_commands
 from study.cli.console import _err, _one_line
+from study.cli.fidelity import FIDELITY
 from study.cli.lab import LAB
 from study.cli.logs import LOGS
 from study.cli.protocol import PROTOCOL
@@ -41,7 +42,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"study {__version__}")
     add_commands(parser, "Pilot haptics user studies in simulation: protocols, sessions, "
                          "recordings, ANOVA.",
-                 [("the study's workflow", WORKFLOW), ("groups (study GROUP --help)", GROUPS)],
+                 [("the study's workflow", WORKFLOW), ("groups (study GROUP --help)", GROUPS),
+                  ("the platform against its papers", (FIDELITY,))],
                  dest="command", options="[-h] [--version]",
                  epilog=f"The old names ({', '.join(OLD_NAMES)}) still work until the next "
                         "release, each with a note of its new one.")

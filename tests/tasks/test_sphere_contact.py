@@ -75,7 +75,8 @@ def _verdict(record) -> str:
 
 
 @pytest.mark.reproduction
-def test_the_shipped_grid_gives_the_readme_table_and_survives_a_nanometre(tmp_path):
+@pytest.mark.xdist_group("shipped_runs")
+def test_the_shipped_grid_gives_the_readme_table_and_survives_a_nanometre(shipped_runs):
     """The whole grid of ``protocols/optimal_posture.yaml`` through ``study run`` and ``study
     report``: the README's table (pinned here: simulated values); no collision below the exact
     limit of its linearised loop is unstable (the independent reference, study posture's); and
@@ -91,8 +92,7 @@ def test_the_shipped_grid_gives_the_readme_table_and_survives_a_nanometre(tmp_pa
     from study.tasks.sphere_contact.loop import simulate_batch
 
     shipped = REPO / "protocols" / "optimal_posture.yaml"
-    out = tmp_path / "run"
-    assert main(["run", str(shipped), "--out", str(out)]) == 0
+    out = shipped_runs.folder("optimal_posture")
     assert main(["report", str(out)]) == 0
     rows = list(csv.DictReader((out / "zwidth.csv").open()))
     table = {(r["region"], r["posture"], float(r["B"])):
