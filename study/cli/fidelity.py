@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections import Counter
 from importlib import resources
 from pathlib import Path
 
@@ -95,13 +94,6 @@ def _table(rows) -> Table:
     return table
 
 
-def _summary(rows) -> str:
-    from study.fidelity import KINDS
-
-    counts = Counter(row.kind for row in rows)
-    return f"{len(rows)} entries: " + ", ".join(f"{counts[k]} {k}" for k in KINDS)
-
-
 def _update(rows) -> list[Path]:
     """Store each row's value with its entry in the package's ledger files."""
     values = {row.entry.id: row.simulated for row in rows}
@@ -122,6 +114,7 @@ def _update(rows) -> list[Path]:
 
 def _cmd_fidelity(args: argparse.Namespace) -> int:
     from study.fidelity import ShippedRuns, compute_ledger, ledger_markdown
+    from study.fidelity.ledger import summary
 
     check_workers(args.jobs, None)
     chosen = _selected(args)
@@ -139,7 +132,7 @@ def _cmd_fidelity(args: argparse.Namespace) -> int:
     else:
         emit(args.json, {"entries": [row.as_dict() for row in rows],
                          "moved": [row.entry.id for row in moved]},
-             _table(rows), Text(_summary(rows)))
+             _table(rows), Text(summary(rows)))
     if args.check and moved and not args.update:
         for row in moved:
             _err.print(f"moved: {row.entry.id}: {row.simulated!r}, stored "

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from dataclasses import dataclass
 from importlib import resources
 from typing import Any, Callable, Literal, Sequence, Union
@@ -32,7 +33,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from study.errors import DataError
 
 __all__ = ["Agreement", "Entry", "Paper", "LedgerRow", "KINDS", "papers", "evaluate",
-           "ledger_markdown"]
+           "format_value", "ledger_markdown", "summary"]
 
 KINDS = ("held-out", "by construction", "contradicted", "not comparable")
 """The kinds of an entry, in the order the ledger counts them."""
@@ -199,8 +200,7 @@ class LedgerRow:
         if stored is None:
             return True
         if isinstance(stored, bool) or isinstance(self.simulated, bool):
-            return bool(stored) != bool(self.simulated) or (
-                isinstance(stored, bool) != isinstance(self.simulated, bool))
+            return type(stored) is not type(self.simulated) or stored != self.simulated
         a, b = float(self.simulated), float(stored)
         if not (math.isfinite(a) and math.isfinite(b)):
             return not (a == b or (math.isnan(a) and math.isnan(b)))
@@ -232,8 +232,14 @@ def format_value(value: Value, unit: str = "") -> str:
     return f"{text} {unit}".strip()
 
 
+def summary(rows: Sequence[LedgerRow]) -> str:
+    """How many entries the ledger has of each kind, in a line."""
+    counts = Counter(row.kind for row in rows)
+    return f"{len(rows)} entries: " + ", ".join(f"{counts[k]} {k}" for k in KINDS)
+
+
 def ledger_markdown(rows: Sequence[LedgerRow]) -> str:
-    """The ledger as a Markdown table (the README quotes it)."""
+    """The ledger as a Markdown table and its :func:`summary` (the README quotes both)."""
     lines = ["| entry | what (where) | published | simulated | ratio | kind |",
              "|---|---|---|---|---|---|"]
     for row in rows:
@@ -241,4 +247,4 @@ def ledger_markdown(rows: Sequence[LedgerRow]) -> str:
         ratio = "" if row.ratio is None else f"{row.ratio:.2f}"
         lines.append(f"| `{e.id}` | {e.what} ({e.source}) | {e.published_text} | "
                      f"{format_value(row.simulated, e.unit)} | {ratio} | {row.kind} |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + f"\n\n{summary(rows)}.\n"

@@ -17,9 +17,8 @@ import numpy as np
 from study.devices.axes import arm_joint_limits, one_dof_axis
 from study.fidelity.runs import ShippedRuns
 from study.stability import EXAMPLE_000 as E
-from study.stability import (admittance_error, coupling_margin, passivity_margin,
-                             simulate_switched_environments, wall_impedance)
-from study.stability.coupling_design import DEFAULT_WEIGHT
+from study.stability import (admittance_error, coupling_margin, no_force_error,
+                             passivity_margin, simulate_switched_environments, wall_impedance)
 from study.stability.zwidth import parse_range, simulate_zwidth
 
 __all__ = ["MEASURES", "Context", "measure"]
@@ -59,6 +58,13 @@ class Context:
         return zwidth_rows(self.runs.folder("optimal_posture"))
 
     @cached_property
+    def posture_protocol(self) -> Any:
+        """The shipped optimal-posture protocol (for single collisions beside its grid)."""
+        from study.protocol import load_protocol
+
+        return load_protocol(self.runs.protocols / "optimal_posture.yaml")
+
+    @cached_property
     def bandwidths(self) -> dict[str, dict[str, Any]]:
         from study.studies.transparency.report import bandwidth_rows
 
@@ -89,13 +95,9 @@ def published_coupling_gamma_000(context: Context) -> float:
 
 @measure("no_force_gamma_000")
 def no_force_gamma_000(context: Context) -> float:
-    """The same error for a coupling that renders no force at all (``H_c = 0``): ``max |W H|``
-    on the unit circle, N/m."""
-    theta = np.concatenate([np.geomspace(1e-6, 1e-2, 512), np.linspace(1e-2, 1.0, 4096)]) * math.pi
-    z = np.exp(1j * theta)
-    h = E.K + E.B * (z - 1.0) / (E.T * z)
-    w = np.polyval(DEFAULT_WEIGHT[0], z) / np.polyval(DEFAULT_WEIGHT[1], z)
-    return float(np.max(np.abs(w * h)))
+    """The same error for a coupling that renders no force at all
+    (:func:`~study.stability.no_force_error`), N/m."""
+    return no_force_error(E.K, E.B, E.T)
 
 
 # -- 001: transparency ---------------------------------------------------------------------------
@@ -106,14 +108,6 @@ def bandwidth_001(context: Context, condition: str, evaluation: str = "closed_lo
     offline evaluation of the recordings (``offline``)."""
     row = context.bandwidths[condition]
     return float(row["bandwidth_hz" if evaluation == "closed_loop" else "offline_bandwidth_hz"])
-
-
-@measure("bandwidth_ratio_001")
-def bandwidth_ratio_001(context: Context, condition: str, evaluation: str = "closed_loop",
-                        reference: str = "none") -> float:
-    """A condition's mean bandwidth over the uncompensated one's closed-loop bandwidth."""
-    return (bandwidth_001(context, condition, evaluation)
-            / bandwidth_001(context, reference, "closed_loop"))
 
 
 # -- 002: switched environments ------------------------------------------------------------------
@@ -175,13 +169,6 @@ def optimal_beats_fixed_003(context: Context, region: str, B: float = 0.0) -> bo
                                                                           "fixed", B)
 
 
-@measure("posture_gain_003")
-def posture_gain_003(context: Context, region: str, B: float = 0.0) -> float:
-    """The optimal posture's stable K_max over the fixed posture's in a region of the run."""
-    return _posture_k_max(context, region, "optimal", B) / _posture_k_max(context, region,
-                                                                          "fixed", B)
-
-
 @measure("largest_stable_k_003")
 def largest_stable_k_003(context: Context, posture: str) -> float:
     """The largest stable K_max of a posture over the run's regions and dampings, N/m."""
@@ -195,10 +182,9 @@ def collision_unstable_003(context: Context, region: str, posture: str, K: float
     """Whether one collision of the shipped optimal-posture protocol's arm with the sphere
     (``K`` N/m, ``B`` N s/m) in ``region`` with ``posture`` is judged unstable
     (:func:`~study.stability.verdict.collision_verdict`; marginal counts as not unstable)."""
-    from study.protocol import load_protocol
     from study.run.session import draw_participant
 
-    protocol = load_protocol(context.runs.protocols / "optimal_posture.yaml")
+    protocol = context.posture_protocol
     condition = next(c for c in protocol.conditions
                      if c.level("region") == region and c.level("posture") == posture)
     params = protocol.trial_params(condition)

@@ -8,6 +8,7 @@ import tempfile
 from pathlib import Path
 
 from study.errors import RunFolderError, StudyError
+from study.files import MANIFEST_FILE
 
 __all__ = ["ShippedRuns"]
 
@@ -61,7 +62,7 @@ class ShippedRuns:
             raise StudyError(f"{path}: no such protocol (the ledger names protocols/{name}.yaml)")
         protocol = load_protocol(path)
         out = self.base / name
-        manifest = out / "manifest.json"
+        manifest = out / MANIFEST_FILE
         if manifest.is_file():
             try:
                 record = json.loads(manifest.read_text(encoding="utf-8"))

@@ -6,7 +6,7 @@ of a run's recordings is :mod:`study.run.recorded`."""
 
 from study.stability.coupling_design import (DEFAULT_WEIGHT, EXAMPLE_000, CouplingDesign,
                                              PublishedCoupling, admittance_error, design_coupling,
-                                             evaluate_coupling)
+                                             evaluate_coupling, no_force_error)
 from study.stability.passivity import (coupling_margin, max_passive_stiffness, passivity_margin,
                                        wall_impedance)
 from study.stability.switching import SwitchedRun, simulate_switched_environments
@@ -19,6 +19,7 @@ __all__ = [
     "coupling_margin",
     "wall_impedance",
     "admittance_error",
+    "no_force_error",
     "design_coupling",
     "evaluate_coupling",
     "CouplingDesign",

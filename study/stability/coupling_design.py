@@ -39,7 +39,7 @@ from study.stability.passivity import (_check_damping, check_period, coupling_ma
                                        max_passive_stiffness, proper_coupling)
 
 __all__ = ["EXAMPLE_000", "PublishedCoupling", "CouplingDesign", "admittance_error",
-           "design_coupling", "evaluate_coupling", "DEFAULT_WEIGHT"]
+           "no_force_error", "design_coupling", "evaluate_coupling", "DEFAULT_WEIGHT"]
 
 DEFAULT_WEIGHT: tuple[tuple[float, ...], tuple[float, ...]] = ((0.1, 0.03), (1.0, 0.0))
 """``W(z) = (0.1 z + 0.03) / z``: the numerator of 000's example weight over ``z`` (estimate:
@@ -125,6 +125,30 @@ def admittance_error(num: Sequence[float], den: Sequence[float], K: float, B: fl
     return gamma
 
 
+def no_force_error(K: float, B: float, T: float,
+                   weight: tuple[Sequence[float], Sequence[float]] | None = None,
+                   *, points: int = 4096) -> float:
+    """The weighted error of :func:`admittance_error` for a coupling that renders no force at
+    all (``H_c = 0``, the limit of an ever more compliant coupling): ``max |W H|`` on the same
+    grid, N/m. What a coupling's gamma is to be read against.
+
+    Parameters
+    ----------
+    K, B, T, weight, points
+        As for :func:`admittance_error`.
+    """
+    T = check_period(T)
+    _check_wall(K, B)
+    wnum, wden = _weight(weight)
+    z = np.exp(1j * _grid(points))
+    return float(np.max(np.abs(np.polyval(wnum, z) / np.polyval(wden, z) * _wall(z, K, B, T))))
+
+
+def _wall(z: np.ndarray, K: float, B: float, T: float) -> np.ndarray:
+    """The wall ``H(z) = K + B (z - 1)/(T z)`` on the points ``z``."""
+    return K + B * (z - 1.0) / (T * z)
+
+
 def _check_wall(K: float, B: float) -> None:
     for name, v in (("K", K), ("B", B)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
@@ -135,7 +159,7 @@ def _error(c_num: np.ndarray, c_den: np.ndarray, z: np.ndarray, K: float, B: flo
            w: np.ndarray) -> np.ndarray:
     """|W (H_c - H)| with ``H_c - H = -H^2 C / (1 + H C)``, written with C's numerator and
     denominator so that a pole of C (z = 1) gives its limit, ``-H``, without 0/0."""
-    h = K + B * (z - 1.0) / (T * z)
+    h = _wall(z, K, B, T)
     return np.abs(w * (-(h * h) * c_num / (c_den + h * c_num)))
 
 
