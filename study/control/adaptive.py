@@ -185,7 +185,7 @@ class AdaptiveCancellation(BatchedStage):
             self._kernel = (reg.kernel_arguments, reg.independent.astype(np.int64),
                             (full, np.zeros(n), np.zeros(n), np.zeros((3, n)), np.zeros((n, r)),
                              np.zeros(n), np.zeros((r, r)), np.zeros(r), np.zeros(r),
-                             np.zeros(n), np.zeros(n)))
+                             np.zeros(n), np.zeros(n), reg.kernel_work()))
         self.reset()
 
     def reset(self) -> None:
@@ -290,14 +290,15 @@ def _adaptive_tick(parent, rotation0, translation0, axis, gravity, s, independen
                    tau_applied, last_q, last_sensed, last_tau, previous_qd, qdd, a_angles,
                    b_angles, angles, a_torques, b_torques, torques, information, vector,
                    prior_information, prior_vector, forgetting, estimate, tau, full, zero, held,
-                   scratch, phi, target, chol, y, beta, static, dynamic):
+                   scratch, phi, target, chol, y, beta, static, dynamic, regressor_work):
     """One trial's :meth:`AdaptiveCancellation.apply` (the Python of
     :meth:`AdaptiveCancellation._apply_in_python`, step for step): the filters, the recursive
     least squares (:meth:`RecursiveLeastSquares.update`, the normal equations by Cholesky) and
     the feed-forward added to ``tau``, with the regressor of
     :func:`~study.control.regressor.device_regressor`. Arrays are updated in place; ``full``
     (its constant columns set), ``held``, ``scratch``, ``phi``, ``target``, ``chol``, ``y``,
-    ``beta``, ``static`` and ``dynamic`` are work space (nothing is allocated per tick),
+    ``beta``, ``static``, ``dynamic`` and ``regressor_work`` are work space (nothing is
+    allocated per tick),
     ``zero`` zeros."""
     n = q.shape[0]
     r = independent.shape[0]
@@ -316,7 +317,7 @@ def _adaptive_tick(parent, rotation0, translation0, axis, gravity, s, independen
         _filter_step(a_torques, b_torques, torques, held, scratch)
         if adapt:
             device_regressor(parent, rotation0, translation0, axis, gravity, s, angles[0],
-                             angles[1], angles[2], full)
+                             angles[1], angles[2], full, regressor_work)
             for j in range(n):
                 for c in range(r):
                     phi[j, c] = full[j, independent[c]] / scale[c] / noise
@@ -346,9 +347,11 @@ def _adaptive_tick(parent, rotation0, translation0, axis, gravity, s, independen
         qdd[j] = keep * qdd[j] + (1.0 - keep) * raw
     for c in range(r):
         beta[c] = estimate[c] / scale[c]
-    device_regressor(parent, rotation0, translation0, axis, gravity, s, q, zero, zero, full)
+    device_regressor(parent, rotation0, translation0, axis, gravity, s, q, zero, zero, full,
+                     regressor_work)
     _base_torque(full, independent, beta, static)
-    device_regressor(parent, rotation0, translation0, axis, gravity, s, q, qd, qdd, full)
+    device_regressor(parent, rotation0, translation0, axis, gravity, s, q, qd, qdd, full,
+                     regressor_work)
     _base_torque(full, independent, beta, dynamic)
     for j in range(n):
         dynamic[j] -= static[j]

@@ -83,6 +83,7 @@ class BaseRegressor:
             np.ascontiguousarray(self._s))
         """The arm's constants for :func:`device_regressor` (None: a joint the kernels do not
         implement; :meth:`full` then takes Pinocchio's regressor)."""
+        self._work = self.kernel_work()
         joints = tuple(device.config.joints)
         bodies = tuple(self._model.names[i] for i in range(1, self._model.njoints))
         links = [self._child_link(i) for i in range(1, self._model.njoints)]
@@ -109,6 +110,11 @@ class BaseRegressor:
         """Number of base parameters."""
         return len(self.names)
 
+    def kernel_work(self) -> np.ndarray:
+        """A work space for :func:`device_regressor` on this arm (a caller that runs it per
+        tick keeps one)."""
+        return np.empty(regressor_work_size(self._s.shape[0]))
+
     def full(self, q, qd, qdd) -> np.ndarray:
         """The full regressor at one state, joints x full parameters (N m per parameter unit).
 
@@ -120,7 +126,8 @@ class BaseRegressor:
             return self._pinocchio_full(q, qd, qdd)
         out = self._blank.copy()  # [S^T Y_pin, diag(qdd), diag(qd), diag(q), I]
         device_regressor(*self.kernel_arguments, np.asarray(q, dtype=float),
-                         np.asarray(qd, dtype=float), np.asarray(qdd, dtype=float), out)
+                         np.asarray(qd, dtype=float), np.asarray(qdd, dtype=float), out,
+                         self._work)
         return out
 
     def _pinocchio_full(self, q, qd, qdd) -> np.ndarray:
@@ -233,18 +240,26 @@ def _independent_columns(w: np.ndarray, tolerance: float) -> np.ndarray:
     return np.array(kept, dtype=np.intp)
 
 
+def regressor_work_size(nb: int) -> int:
+    """The work space :func:`device_regressor` takes for a tree of ``nb`` bodies (float64
+    values)."""
+    return 3 * nb + 10 * nb * nb
+
+
 @kernel
-def device_regressor(parent, rotation0, translation0, axis, gravity, s, q, qd, qdd, out):
+def device_regressor(parent, rotation0, translation0, axis, gravity, s, q, qd, qdd, out, work):
     """:meth:`BaseRegressor.full` at one state into ``out`` (joints x full parameters; its
     spring-offset columns, the identity, already set): ``S^T Y(S q, S qd, S qdd)`` from
     :func:`~study.devices.rigid_tree.joint_torque_regressor`, then the armature, damping and
-    stiffness columns ``diag(qdd)``, ``diag(qd)``, ``diag(q)``."""
+    stiffness columns ``diag(qdd)``, ``diag(qd)``, ``diag(q)``. ``work``: at least
+    :func:`regressor_work_size` values (its contents do not matter), so that the call
+    allocates nothing."""
     nb, n = s.shape
-    theta, theta_d, theta_dd = np.empty(nb), np.empty(nb), np.empty(nb)
+    theta, theta_d, theta_dd = work[:nb], work[nb:2 * nb], work[2 * nb:3 * nb]
     to_tree(s, q, theta)
     to_tree(s, qd, theta_d)
     to_tree(s, qdd, theta_dd)
-    y = np.empty((nb, 10 * nb))
+    y = work[3 * nb:3 * nb + 10 * nb * nb].reshape(nb, 10 * nb)
     joint_torque_regressor(parent, rotation0, translation0, axis, gravity, theta, theta_d,
                            theta_dd, y)
     rigid = 10 * nb
