@@ -296,6 +296,20 @@ def test_force_keeps_the_old_run_until_the_new_one_is_on_disk(tiny_protocol, tmp
     assert summary.ran == summary.planned and not aside.exists()
 
 
+def _pool_processes(children: list) -> list:
+    """The processes of ``children`` that are not multiprocessing's resource tracker."""
+    import psutil
+
+    out = []
+    for child in children:
+        try:
+            if "resource_tracker" not in " ".join(child.cmdline()):
+                out.append(child)
+        except psutil.Error:  # ended meanwhile
+            pass
+    return out
+
+
 @pytest.mark.long
 def test_workers_die_with_a_killed_runner(tiny_protocol, tmp_path):
     import psutil
@@ -307,7 +321,8 @@ def test_workers_die_with_a_killed_runner(tiny_protocol, tmp_path):
     try:
         deadline = time.monotonic() + 60
         children: list = []
-        while time.monotonic() < deadline and len(children) < 3:  # the fork server, two workers
+        # the fork server and two workers (beside multiprocessing's resource tracker)
+        while time.monotonic() < deadline and len(_pool_processes(children)) < 3:
             children = psutil.Process(runner.pid).children(recursive=True)
             time.sleep(0.2)
         trials = tmp_path / "run" / "trials.csv"

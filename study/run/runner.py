@@ -23,7 +23,6 @@ import platform
 import shutil
 import time
 from collections import deque
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from importlib.metadata import PackageNotFoundError, version
@@ -41,8 +40,8 @@ from study.recording import EVENTS_TOPIC, is_complete, read_topics
 from study.run.folder import (LOCK_FILE, MANIFEST_FILE, PLAN_FILE, PROTOCOL_FILE, REPLACED_FOLDER,
                               TRIALS_FILE, RunLock, csv_line, read_trial_rows, recording_path,
                               trial_columns)
-from study.parallel import adopt_environment, check_workers, dask_client, worker_context
-from study.run.session import (BATCH_TRIALS, SessionJob, run_session, session_pieces,
+from study.parallel import check_workers, dask_client, worker_pool
+from study.run.session import (SessionJob, run_session, session_pieces,
                                simulate_piece)
 from study.tasks.result import TrialResult
 
@@ -371,13 +370,14 @@ def _run_locked(protocol: Protocol, plan: Plan, folder: Path, resume: bool, forc
             progress(finished, total)
 
     try:
+        pieces = _pieces(work)
         if dask is not None:
-            _run_dask(work, dask, record)
-        elif jobs == 1:
+            _run_dask(work, pieces, dask, record)
+        elif jobs == 1 or len(pieces) <= 1:
             for job in work:
                 run_session(job, record)
         else:
-            _run_parallel(work, jobs, record)
+            _run_parallel(work, pieces, jobs, record)
     except BaseException as exc:
         trials_csv.close()
         # a failure of the machine (disk full, read-only, permission) or of the code is
@@ -410,147 +410,74 @@ def _run_locked(protocol: Protocol, plan: Plan, folder: Path, resume: bool, forc
     return RunSummary(folder, total, already, finished - already, unstable, judged)
 
 
-def _start_worker(runner_pid: int, environment: dict[str, str]) -> None:
-    """In a worker process: the runner's environment variables
-    (:func:`~study.parallel.adopt_environment`), and an end as soon as the runner
-    ``runner_pid`` has ended (a killed runner leaves no worker simulating for nobody). A daemon
-    thread polls the runner.
-
-    The worker's parent is the runner itself or the runner's fork server
-    (:func:`study.parallel.worker_context`), which may outlive the runner while the workers it
-    forked run: so the runner is watched, and the parent too."""
-    import threading
-
-    adopt_environment(environment)
-
-    parent_pid = os.getppid()
-
-    def watch() -> None:
-        while os.getppid() == parent_pid and _alive(runner_pid):
-            time.sleep(_RUNNER_POLL_S)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="die-with-runner", daemon=True).start()
-
-
-def _alive(pid: int) -> bool:
-    """Whether process ``pid`` runs (a killed process that its parent has not yet reaped, a
-    zombie, has ended). On Windows, where ``os.kill(pid, 0)`` would send a Ctrl-C, the worker's
-    parent (the runner: workers are spawned there) is all that is watched."""
-    if os.name == "nt":
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:
-        with open(f"/proc/{pid}/stat", "rb") as stat:
-            state = stat.read().rpartition(b")")[2].split()[0]
-    except (OSError, IndexError):
-        return True  # a system without /proc: the process exists
-    return state not in (b"Z", b"X")
-
-
-_RUNNER_POLL_S = 0.2
-"""How often a worker checks that its runner is alive, s (it ends within this after a kill)."""
-
-
-def _run_parallel(work: list[SessionJob], jobs: int, record: Callable[[dict[str, str]], None]) -> None:
+def _run_parallel(work: list[SessionJob], pieces: list[tuple[SessionJob, int, int]], jobs: int,
+                  record: Callable[[dict[str, str]], None]) -> None:
     """Run the sessions with their trials simulated in ``jobs`` worker processes and recorded
     here (:func:`_record_pieces`)."""
-    if len(_pieces(work)) <= 1:
-        for job in work:
-            run_session(job, record)
-        return
     task = work[0].protocol.task
-    ctx = worker_context(__name__, (task.simulate_batch or task.simulate).partition(":")[0])
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_start_worker,
-                               initargs=(os.getpid(), dict(os.environ)))
-    try:
-        _record_pieces(work, lambda piece: pool.submit(simulate_piece, *piece), jobs + 1, record)
-        pool.shutdown(wait=True)
-    except BaseException:
-        _stop_workers(pool)
-        raise
+    preload = (__name__, (task.simulate_batch or task.simulate).partition(":")[0])
+    with worker_pool(jobs, *preload) as pool:
+        _record_pieces(work, pieces, lambda piece: pool.submit(simulate_piece, *piece), jobs + 1,
+                       record)
 
 
-def _run_dask(work: list[SessionJob], address: str,
+def _run_dask(work: list[SessionJob], pieces: list[tuple[SessionJob, int, int]], address: str,
               record: Callable[[dict[str, str]], None]) -> None:
     """Run the sessions with their trials simulated on the dask cluster at ``address`` and
     recorded here (:func:`_record_pieces`): the cluster's workers need the package, not the
     run folder."""
     with dask_client(address) as client:
         window = sum(client.nthreads().values()) + 1
-        _record_pieces(work, lambda piece: client.submit(simulate_piece, *piece, pure=False),
-                       window, record)
+        _record_pieces(work, pieces,
+                       lambda piece: client.submit(simulate_piece, *piece, pure=False), window,
+                       record)
 
 
 def _pieces(work: list[SessionJob]) -> list[tuple[SessionJob, int, int]]:
+    """Every session's pieces (:func:`~study.run.session.session_pieces`), in recording order."""
     return [(job, start, stop) for job in work for start, stop in session_pieces(job)]
 
 
-def _record_pieces(work: list[SessionJob], submit: Callable[[tuple], Any], window: int,
+def _record_pieces(work: list[SessionJob], pieces: list[tuple[SessionJob, int, int]],
+                   submit: Callable[[tuple], Any], window: int,
                    record: Callable[[dict[str, str]], None]) -> None:
     """Record the sessions here, session after session, as :func:`run_session` records them in
     one process, their trials simulated elsewhere: ``submit(piece)`` starts
-    :func:`~study.run.session.simulate_piece` on a piece and returns its future.
+    :func:`~study.run.session.simulate_piece` on a piece of ``pieces`` (:func:`_pieces`) and
+    returns its future.
 
     The work is cut finer than a session, at the grain a session simulates its trials in
-    lockstep (:func:`~study.run.session.session_pieces`, :data:`BATCH_TRIALS` trials): a study
-    of one participant uses every worker, and no trial runs in a smaller batch than with one
-    job. (Smaller pieces balance the workers' last pieces better, but each trial then shares
-    its batch's per-tick cost with fewer others: the friction study of 1 to 8 participants took
-    about a second longer with pieces of a quarter of a session, in one run of
-    ``benchmarks/study_throughput.py``'s growth table.) Pieces are submitted in the
-    order they are recorded, at most ``window`` ahead of the one being recorded (which bounds
-    the results held in memory: a piece of the friction study pickled to 19 MB, measured once);
-    only this process writes into the run folder."""
-    ahead: deque = deque()
-    todo = iter(_pieces(work))
+    lockstep (:func:`~study.run.session.session_pieces`: :data:`~study.run.session.BATCH_TRIALS`
+    trials, one more
+    where a real trial would end a piece): a study of one participant uses every worker. (Smaller
+    pieces balance the workers' last pieces better, but each trial then shares its batch's
+    per-tick cost with fewer others: the friction study of 1 to 8 participants took about a
+    second longer with pieces of a quarter of a session, in one run of
+    ``benchmarks/study_throughput.py``'s growth table, measured once.) Pieces are submitted in
+    the order they are recorded, at most ``window`` of them submitted and not yet recorded, so
+    ``window - 1`` are simulated ahead of the one being recorded (which bounds the results held
+    in memory: a piece of the friction study pickled to 19 MB, measured once); only this
+    process writes into the run folder."""
+    ahead: deque = deque()  # (piece, future), in recording order
+    todo = iter(pieces)
+
+    def top_up() -> None:
+        for piece in islice(todo, max(0, window - len(ahead))):
+            ahead.append((piece, submit(piece)))
 
     def results(job: SessionJob) -> Iterator[TrialResult]:
-        for start, stop in session_pieces(job):
-            for piece in islice(todo, max(0, window - len(ahead))):
-                ahead.append(submit(piece))
-            future = ahead.popleft()
+        top_up()
+        while ahead and ahead[0][0][0] is job:
+            _, future = ahead.popleft()
             while not future.done():  # (polled: signals stay responsive)
                 time.sleep(0.01)
-            chunk = future.result()
-            if len(chunk) != stop - start:
-                raise RuntimeError(f"a worker returned {len(chunk)} results for "
-                                   f"{stop - start} trials")
-            yield from chunk
+            yield from future.result()
+            top_up()
 
     try:
         for job in work:
             run_session(job, record, results(job))
     except BaseException:
-        for future in ahead:
+        for _, future in ahead:
             future.cancel()
         raise
-
-
-def _stop_workers(pool: ProcessPoolExecutor) -> None:
-    """End a pool's workers now, their pieces unfinished: they only simulate, so nothing they
-    hold is lost (a stopped run resumes from what this process recorded). Waiting for them
-    instead (``shutdown(wait=True)``) takes a piece's time, and a SIGTERM that lands inside that
-    wait left the pool's workers waiting for work that never came, and the process with them."""
-    terminate = getattr(pool, "terminate_workers", None)  # Python 3.14
-    if terminate is not None:
-        terminate()
-        return
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    results = getattr(pool, "_result_queue", None)
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        process.terminate()
-    for process in processes:
-        process.join(timeout=5.0)
-    # A worker ended while it sent a result leaves half a message in the result pipe, and the
-    # pool's thread waits for the rest (the process with it, at its exit): with the workers gone
-    # this end is the pipe's last writer, so closing it gives that thread an end of file.
-    writer = getattr(results, "_writer", None)
-    if writer is not None:
-        writer.close()

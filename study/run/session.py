@@ -322,12 +322,12 @@ def session_pieces(job: SessionJob, size: int | None = None) -> list[tuple[int, 
 
 def simulate_piece(job: SessionJob, start: int, stop: int) -> list[TrialResult]:
     """The results of ``job.trials[start:stop]``, a piece of :func:`session_pieces`, as the
-    session simulates them (in a worker process: the participant is drawn here, as the
-    session draws it)."""
+    session simulates them, in one batch (:func:`run_planned_trials`; in a worker process: the
+    participant is drawn here, as the session draws it)."""
     participant = draw_participant(job.protocol, job.trials[0].participant_index)
     reference = job.reference if start == job.done else None
-    return [result for _, result in simulate_trials(job.protocol, participant,
-                                                    job.trials[start:stop], reference)]
+    return run_planned_trials(job.protocol, participant, list(job.protocol.questions),
+                              list(job.trials[start:stop]), reference)
 
 
 def run_session(job: SessionJob, report: Callable[[dict[str, str]], None],

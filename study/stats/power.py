@@ -616,10 +616,9 @@ def design_power(
         Non-negative seed; the studies of each ``n`` are a function of ``seed`` and ``n``
         only (see the module notes).
     jobs : int, optional
-        Local worker processes (:func:`study.parallel.worker_context`); 1 (default) runs in
-        this process. Starting the workers (numpy and scipy are imported once for them)
-        takes a second or two, so more jobs pay only for runs that take longer than that.
-        A script that uses ``jobs > 1`` must
+        Local worker processes (:func:`study.parallel.worker_pool`); 1 (default) runs in
+        this process. Starting the workers costs their imports, so more jobs pay only for
+        runs that take longer than that. A script that uses ``jobs > 1`` must
         guard its entry point with ``if __name__ == "__main__":``.
     dask : str, optional
         Address of a running ``dask.distributed`` scheduler (``"tcp://host:8786"``) to
