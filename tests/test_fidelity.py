@@ -81,11 +81,12 @@ def test_the_cheap_entries_recomputed_have_not_moved(tmp_path):
                 for p in papers()]
     runs = ShippedRuns(REPO / "protocols", tmp_path / "runs")
     rows = compute_ledger([p for p in selected if p.entries], runs)
-    assert len(rows) == 12 and not list((tmp_path / "runs").glob("*"))  # no protocol was run
+    assert len(rows) == 16 and not list((tmp_path / "runs").glob("*"))  # no protocol was run
     assert [r.entry.id for r in rows if r.moved()] == []
     kinds = {r.entry.id: r.kind for r in rows}
     assert kinds["000.gamma_published"] == "not comparable"
     assert kinds["003.joint_limit.joint4"] == "by construction"
+    assert kinds["002.guarded_switches_carried"] == "held-out"
 
 
 def test_switching_every_100_ms_is_bounded_without_the_guard():
@@ -111,7 +112,9 @@ def test_the_command_prints_json_and_refuses_unknown_names(tmp_path, capsys):
     assert main(["fidelity", "--paper", "002", "--json", "--runs", str(tmp_path)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert [e["id"] for e in out["entries"]] == [e.id for e in papers()[2].entries]
-    assert out["moved"] == [] and {e["kind"] for e in out["entries"]} == {"held-out"}
+    kinds = {e["id"]: e["kind"] for e in out["entries"]}
+    assert out["moved"] == [] and kinds.pop("002.port_switches_carried") == "contradicted"
+    assert set(kinds.values()) == {"held-out"}  # 002's storage read as each regime's Lyapunov
     assert main(["fidelity", "--paper", "009"]) == 2
     assert "--paper 009" in capsys.readouterr().err
     assert main(["fidelity", "--only", "003.nothing"]) == 2

@@ -281,6 +281,10 @@ def _switching_arguments(p: argparse.ArgumentParser) -> None:
                    help="request periods, s, or 'state' for 002's state-dependent rule "
                         "(default: state 0.04 0.1)")
     p.add_argument("--duration", type=float, default=3.0, help="simulated time, s (default 3)")
+    p.add_argument("--storage", nargs="+", default=["lyapunov"], metavar="S",
+                   help="the guard's storage: lyapunov (each regime's Lyapunov function) and/or "
+                        "port (the environment's energy at its port); 002 names none "
+                        "(default lyapunov)")
     json_flag(p)
     plot_option(p, "write the trajectories (002, Figs. 4-5)")
 
@@ -299,16 +303,20 @@ def _cmd_switching(args: argparse.Namespace) -> int:
             raise StudyError(f"--period {text!r}: a period in s or 'state'") from None
     runs = {}
     for guard in args.guard:
-        for period in periods:
-            label = f"{guard}, {'state rule' if period is None else f'every {period:g} s'}"
-            runs[label] = simulate_switched_environments(guard, args.policy, period,
-                                                         args.duration)
+        # the storage only matters to the guard; name it when several are compared
+        for storage in args.storage if guard != "none" else args.storage[:1]:
+            for period in periods:
+                label = (f"{guard}{f' ({storage})' if guard != 'none' and len(args.storage) > 1 else ''}"
+                         f", {'state rule' if period is None else f'every {period:g} s'}")
+                runs[label] = simulate_switched_environments(guard, args.policy, period,
+                                                             args.duration, storage)
     if args.plot:
         from study.reports.zwidth_figure import switching_figure
 
         switching_figure(runs, args.plot)
         _err.print(f"wrote {args.plot}", markup=False)
-    table = Table(title=f"002's switched environments, policy {args.policy}, "
+    storage = "" if len(args.storage) > 1 else f", storage {args.storage[0]}"
+    table = Table(title=f"002's switched environments, policy {args.policy}{storage}, "
                         f"{args.duration:g} s from x = (0, 1, 1)")
     for col in ("guard, requests", "max |x|", "switches", "missed", "mean delay (ms)",
                 "max delay (ms)"):

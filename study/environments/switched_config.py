@@ -54,8 +54,10 @@ class SwitchedEnvironmentConfig(BaseModel):
     coupling_damping: Positive = Field(12.0, description="Damper coupling b*, N s/m (002).")
     guard: Literal["none", "passive_hybrid"] = Field(
         "none", description="none: switch when asked; passive_hybrid: only once 002's Eq. 10 "
-                            "holds (the storage of the regime switched into is at most what it "
-                            "was at that regime's last activation).")
+                            "holds (the environment's energy in the regime switched into is at "
+                            "most what it was at that regime's last activation plus the "
+                            "handle's work on it since: the port reading of the storage, which "
+                            "002 does not name).")
     policy: Literal["queue", "skip"] = Field(
         "skip", description="A request arriving while one is pending: queue waits behind it; "
                             "skip drops the pending one (counted as missed).")

@@ -114,18 +114,21 @@ def bandwidth_001(context: Context, condition: str, evaluation: str = "closed_lo
 
 @measure("switching_bounded_002")
 def switching_bounded_002(context: Context, guard: str, policy: str = "skip",
-                          request_period_s: float | None = None, limit: float = 100.0) -> bool:
+                          request_period_s: float | None = None, limit: float = 100.0,
+                          storage: str = "lyapunov") -> bool:
     """Whether 002's example stays below ``limit`` in ``|x|`` over its 3 s (it starts at
-    ``|x| = 1.41``)."""
-    run = simulate_switched_environments(guard, policy, request_period_s)
+    ``|x| = 1.41``), with the guard's ``storage`` (:data:`study.stability.switching.STORAGES`)."""
+    run = simulate_switched_environments(guard, policy, request_period_s, storage=storage)
     return bool(math.isfinite(run.max_norm) and run.max_norm < limit)
 
 
 @measure("missed_switches_002")
 def missed_switches_002(context: Context, guard: str, policy: str,
-                        request_period_s: float) -> float:
-    """Switch requests 002's example never carries out over its 3 s."""
-    return float(simulate_switched_environments(guard, policy, request_period_s).missed_switches)
+                        request_period_s: float | None, storage: str = "lyapunov") -> float:
+    """Switch requests 002's example never carries out over its 3 s (``request_period_s``
+    None: the state-dependent rule's requests)."""
+    return float(simulate_switched_environments(guard, policy, request_period_s,
+                                                storage=storage).missed_switches)
 
 
 # -- 003: joint limits and the redundant arm -----------------------------------------------------

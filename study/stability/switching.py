@@ -14,13 +14,29 @@ solved for the algebraic loop. Each regime is then a linear autonomous system ``
 the state ``x = (x1, x2, x3)``, integrated exactly between the samples of ``T``; a switch can
 happen at a sample.
 
-The **hybrid-passivity guard** (002, Definition 1 and Eq. 10, without external input): a switch
-into regime ``i`` is carried out only once ``V_i(x) <= V_i(x(t_i))``, the regime's storage at
-its previous activation ``t_i`` (its first activation is free). The storage of each regime is
-the quadratic Lyapunov function of its closed loop, ``V_i = x' P_i x`` with
-``A_i' P_i + P_i A_i = -I`` (estimate: 002 obtains the storage from the KYP lemma and does not
-print it). Requests that arrive while one is pending follow a **policy**: ``queue`` (002's (a):
-each request waits for the ones before it) or ``skip`` (002's (b): a pending request is dropped,
+The **hybrid-passivity guard** (002, Definition 1 and Eq. 10): a switch into regime ``i`` is
+carried out only once ``V_i(x) <= V_i(x(t_i)) + int u' y dt``, the regime's storage at its
+previous activation ``t_i`` plus the energy supplied at the storage's port since (its first
+activation is free). 002 does not name its storage functions (it checks each regime's passivity
+with the KYP lemma and prints no storage), so the guard takes one of two readings
+(:data:`STORAGES`):
+
+- ``lyapunov`` (the default): the quadratic Lyapunov function of each regime's closed loop,
+  ``V_i = x' P_i x`` with ``A_i' P_i + P_i A_i = -I``, on the whole system, which has no input in
+  002's example (nothing is supplied). This reading reproduces 002's Fig. 5: the guarded rule is
+  stable with every switch carried out after a short delay, requests every 0.04 s miss some
+  switches (8 of 74) and every 0.1 s none.
+- ``port``: Eq. 10 at the environment's port, 002's Eq. 6-7: the environment's own energy
+  ``x2^2 / (2 K_i) + M_i x3^2 / 2`` (its spring and mass) and the work done on it there, the
+  coupled velocity times the environment's force ``x2 + B1 y``, integrated exactly over each
+  period. The environment with 002's negative ``B1`` is not passive at that port (002 says it
+  "lacks passivity"), so this energy is not a storage in the sense of Eq. 9; the guard then holds
+  back nearly every switch: the state rule carries out 1 switch in 3 s and misses 30 requests,
+  where 002's Fig. 5a switches with a delay; requests every 0.04 s miss 37 of 74 (002's "some
+  switches are missed" cannot tell that from 8), every 0.1 s none.
+
+Requests that arrive while one is pending follow a **policy**: ``queue`` (002's (a): each
+request waits for the ones before it) or ``skip`` (002's (b): a pending request is dropped,
 counted as missed, when a newer one arrives).
 """
 
@@ -36,12 +52,15 @@ from study.errors import StudyError
 
 __all__ = ["Environment002", "ENVIRONMENT_A", "ENVIRONMENT_B", "EXAMPLE_002", "SwitchedRun",
            "SwitchScheduler", "closed_loop", "environment_step", "check_switching", "simulate_switched_environments",
-           "GUARDS", "POLICIES"]
+           "GUARDS", "POLICIES", "STORAGES", "regime_storages"]
 
 GUARDS = ("none", "passive_hybrid")
 """What decides when a requested switch is carried out: at once, or 002's Eq. 10."""
 POLICIES = ("queue", "skip")
 """What a request arriving while another is pending does (002's (a) and (b))."""
+STORAGES = ("lyapunov", "port")
+"""The guard's storage functions in 002's example: each regime's Lyapunov function, or the
+environment's energy at its port (module docstring)."""
 
 
 @dataclass(frozen=True)
@@ -67,15 +86,56 @@ damping ``b*`` (N s/m), sampling time (s) and the initial state ``(x1, x2, x3)``
 Figs. 4 and 5."""
 
 
+def _port(env: Environment002, b_coupling: float) -> tuple[np.ndarray, np.ndarray]:
+    """The coupled velocity ``y_top`` (the environment's input) and the force on the device
+    ``u_top = -(x2 + B1 y_top)`` (minus the environment's output), as rows on ``x``."""
+    gain = 1.0 / (1.0 + env.B1 / b_coupling)
+    y_top = gain * np.array([1.0, -1.0 / b_coupling, 0.0])
+    u_top = -(np.array([0.0, 1.0, 0.0]) + env.B1 * y_top)
+    return y_top, u_top
+
+
 def closed_loop(env: Environment002, m: float = EXAMPLE_002["m"], b: float = EXAMPLE_002["b"],
                 b_coupling: float = EXAMPLE_002["b_coupling"]) -> np.ndarray:
     """The 3 x 3 matrix of ``x' = A x`` for the display in contact with ``env``."""
-    gain = 1.0 / (1.0 + env.B1 / b_coupling)
-    y_top = gain * np.array([1.0, -1.0 / b_coupling, 0.0])  # coupled velocity
-    u_top = -(np.array([0.0, 1.0, 0.0]) + env.B1 * y_top)   # force on the device
+    y_top, u_top = _port(env, b_coupling)
     return np.vstack([-(b / m) * np.array([1.0, 0.0, 0.0]) + u_top / m,
                       np.array([0.0, -env.K / env.B2, -env.K]) + env.K * y_top,
                       np.array([0.0, 1.0 / env.M, -env.B3 / env.M])])
+
+
+def regime_storages(storage: str, period_s: float = EXAMPLE_002["T"]
+                    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """The guard's storage ``V_i = x' S_i x`` of environments A and B in 002's example, and the
+    energy supplied at its port over a period from state ``x``, ``x' W_i x`` (J), under one
+    reading of :data:`STORAGES` (module docstring).
+
+    ``W_i = int_0^T e^{A_i' t} Q_i e^{A_i t} dt`` for the port's power ``x' Q_i x``, by Van
+    Loan's block exponential; zero for ``lyapunov`` (the example has no input).
+
+    Returns
+    -------
+    storages, supplies : list of numpy.ndarray
+        ``[S_A, S_B]`` and ``[W_A, W_B]``, 3 x 3 on ``x = (x1, x2, x3)``.
+    """
+    from scipy.linalg import expm, solve_continuous_lyapunov
+
+    check_switching("passive_hybrid", "skip", None, period_s, storage=storage)
+    envs = (ENVIRONMENT_A, ENVIRONMENT_B)
+    loops = [closed_loop(env) for env in envs]
+    if storage == "lyapunov":
+        return ([solve_continuous_lyapunov(a.T, -np.eye(3)) for a in loops],
+                [np.zeros((3, 3)) for _ in loops])
+    storages, supplies = [], []
+    for env, a in zip(envs, loops):
+        storages.append(np.diag([0.0, 0.5 / env.K, 0.5 * env.M]))
+        y_top, u_top = _port(env, EXAMPLE_002["b_coupling"])
+        power = -0.5 * (np.outer(u_top, y_top) + np.outer(y_top, u_top))  # force x velocity
+        block = np.zeros((6, 6))
+        block[:3, :3], block[:3, 3:], block[3:, 3:] = -a.T, power, a
+        m = expm(block * period_s)
+        supplies.append(m[3:, 3:].T @ m[:3, 3:])
+    return storages, supplies
 
 
 def environment_step(env: Environment002, period_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -119,9 +179,10 @@ class SwitchedRun:
 
 
 def check_switching(guard: str, policy: str, request_period_s: float | None,
-                    period_s: float, duration_s: float | None = None) -> None:
-    """Refuse an unknown guard or policy, or a request period shorter than a sample (or longer
-    than ``duration_s`` when given).
+                    period_s: float, duration_s: float | None = None,
+                    storage: str = STORAGES[0]) -> None:
+    """Refuse an unknown guard, policy or storage, or a request period shorter than a sample (or
+    longer than ``duration_s`` when given).
 
     Raises
     ------
@@ -132,6 +193,8 @@ def check_switching(guard: str, policy: str, request_period_s: float | None,
         raise StudyError(f"guard must be {' or '.join(GUARDS)}, found {guard!r}")
     if policy not in POLICIES:
         raise StudyError(f"policy must be {' or '.join(POLICIES)}, found {policy!r}")
+    if storage not in STORAGES:
+        raise StudyError(f"storage must be {' or '.join(STORAGES)}, found {storage!r}")
     if request_period_s is not None:
         top = duration_s if duration_s is not None else math.inf
         if not (isinstance(request_period_s, (int, float)) and period_s <= request_period_s <= top):
@@ -245,7 +308,9 @@ class SwitchScheduler:
 def simulate_switched_environments(guard: Literal["none", "passive_hybrid"] = "none",
                                    policy: Literal["queue", "skip"] = "skip",
                                    request_period_s: float | None = None,
-                                   duration_s: float = 3.0) -> SwitchedRun:
+                                   duration_s: float = 3.0,
+                                   storage: Literal["lyapunov", "port"] = "lyapunov"
+                                   ) -> SwitchedRun:
     """002's example of switching between environments A and B (module docstring).
 
     Parameters
@@ -260,29 +325,33 @@ def simulate_switched_environments(guard: Literal["none", "passive_hybrid"] = "n
         the one asked for last (A, then B, then A, ...), starting in A.
     duration_s : float
         Simulated time, s (at most 600).
+    storage : {"lyapunov", "port"}
+        The guard's storage functions (:data:`STORAGES`, module docstring); 002 names none.
 
     Raises
     ------
     StudyError
-        On an unknown guard or policy, or a period or duration out of range.
+        On an unknown guard, policy or storage, or a period or duration out of range.
     """
-    from scipy.linalg import expm, solve_continuous_lyapunov
+    from scipy.linalg import expm
 
     T = EXAMPLE_002["T"]
     if not (isinstance(duration_s, (int, float)) and T <= duration_s <= 600):
         raise StudyError(f"duration_s must be from {T} to 600 s, found {duration_s!r}")
-    check_switching(guard, policy, request_period_s, T, duration_s)
+    check_switching(guard, policy, request_period_s, T, duration_s, storage)
     A = [closed_loop(ENVIRONMENT_A), closed_loop(ENVIRONMENT_B)]
     step = [expm(a * T) for a in A]
     n = int(round(duration_s / T))
     x = np.array(EXAMPLE_002["initial_state"], dtype=float)
-    storages = [solve_continuous_lyapunov(a.T, -np.eye(3)) for a in A]
+    storages, supplies = regime_storages(storage, T)
     scheduler = SwitchScheduler(storages, guard, policy, request_period_s, T, x)
     states = np.empty((n, 3))
     regime = np.empty(n, dtype=int)
+    supplied = 0.0  # at the storage's port over the last period, J
     for k in range(n):
-        current = scheduler.tick(k, x)
+        current = scheduler.tick(k, x, supplied)
         states[k], regime[k] = x, current
+        supplied = float(x @ supplies[current] @ x)
         x = step[current] @ x
         if not np.all(np.isfinite(x)):
             states, regime = states[:k + 1], regime[:k + 1]
