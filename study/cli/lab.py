@@ -1,7 +1,7 @@
 """``study lab``: the stability and transparency labs of the papers, on a device model or a
 run's recordings: ``design-coupling`` (000), ``zwidth`` (003's walls, any device),
-``posture`` (003's redundant arm), ``switching`` (002) and ``transparency`` (001) (thin: parse,
-call :mod:`study.stability`, print)."""
+``posture`` (003's redundant arm), ``switching`` (002), ``transparency`` and ``cancellation``
+(001) (thin: parse, call :mod:`study.stability` or the study's module, print)."""
 
 from __future__ import annotations
 
@@ -404,6 +404,71 @@ TRANSPARENCY = Command(
     description="001's transparency G_T = F_M / F_D of recorded chirps: its +-3 dB bandwidth, "
                 "per trial")
 
+def _cancellation_arguments(p: argparse.ArgumentParser) -> None:
+    from study.studies.transparency.sensitivity import (BATCH_FILTERS_HZ, GAINS, LAGS,
+                                                        PRINTED_FILTERS_HZ)
+
+    def listed(values) -> str:
+        return " ".join(f"{v:g}" for v in values)
+
+    p.add_argument("run", metavar="RUN", help="a finished transparency run folder")
+    p.add_argument("--condition", help="the condition whose recordings are evaluated (default: "
+                                       "the report's reference, e.g. none)")
+    p.add_argument("--gain", nargs="+", type=float, default=list(GAINS), metavar="K_C",
+                   help=f"Eq. 13's gain (default {listed(GAINS)})")
+    p.add_argument("--lag", nargs="+", type=int, default=list(LAGS), metavar="N",
+                   help=f"samples between an estimate and its use (default {listed(LAGS)})")
+    p.add_argument("--filter", nargs="+", type=float, default=list(PRINTED_FILTERS_HZ),
+                   metavar="HZ", help="zero-phase low-pass cut-offs for Eq. 12-13 as printed, "
+                                      f"Hz (default {listed(PRINTED_FILTERS_HZ)})")
+    p.add_argument("--batch-filter", nargs="+", type=float, default=list(BATCH_FILTERS_HZ),
+                   metavar="HZ", help="cut-offs for the batch least squares, Hz (default "
+                                      f"{listed(BATCH_FILTERS_HZ)})")
+    json_flag(p)
+
+
+def _cmd_cancellation(args: argparse.Namespace) -> int:
+    from study.studies.transparency.sensitivity import offline_map
+
+    if not Path(args.run).is_dir():
+        raise StudyError(f"{args.run}: not a run folder")
+    result = offline_map(Path(args.run), args.condition, gains=args.gain, lags=args.lag,
+                         printed_filters_hz=args.filter, batch_filters_hz=args.batch_filter)
+
+    def hz(v: float) -> str:
+        return "-" if v != v else f"{v:.1f}"
+
+    tables = []
+    for f, cutoff in enumerate(result.printed_filters_hz):
+        table = Table(title=f"Eq. 12-13 as printed, low-pass {cutoff:g} Hz: bandwidth (Hz) by "
+                            f"lag (rows, samples) and K_C (columns)")
+        table.add_column("lag", justify="right")
+        for gain in result.gains:
+            table.add_column(f"{gain:g}", justify="right")
+        for j, lag in enumerate(result.lags):
+            table.add_row(str(lag), *(hz(v) for v in result.printed[f, j]))
+        tables.append(table)
+    batch = Table(title="Batch least squares (the report's 001 offline): bandwidth (Hz) by "
+                        "low-pass cut-off")
+    for cutoff in result.batch_filters_hz:
+        batch.add_column(f"{cutoff:g} Hz", justify="right")
+    batch.add_row(*(hz(v) for v in result.batch))
+    low, high = result.span("printed")
+    b_low, b_high = result.span("batch")
+    note = Text(f"{result.condition}, {result.trials} trials (means); closed loop "
+                f"{result.closed_loop_hz:.1f} Hz. 001's 35 Hz (Fig. 7, offline) names no gain, "
+                f"lag or filter: as printed the grid spans {low:.1f}-{high:.1f} Hz, the batch "
+                f"estimate {b_low:.1f}-{b_high:.1f} Hz.")
+    return emit(args.json, result.to_dict(), *tables, batch, note)
+
+
+CANCELLATION = Command(
+    "cancellation", "001's offline bandwidth over its unpublished gain, lag and filter",
+    _cancellation_arguments, _cmd_cancellation,
+    description="001's offline evaluation of a transparency run's recordings: Eq. 12-13 as "
+                "printed (per-sample pseudo-inverse, gain K_C, applied n samples late) over "
+                "K_C, lag and low-pass, and the batch least squares over the low-pass")
+
 LAB = Group("lab", "the papers' stability and transparency labs",
-            (DESIGN_COUPLING, ZWIDTH, POSTURE, SWITCHING, TRANSPARENCY))
+            (DESIGN_COUPLING, ZWIDTH, POSTURE, SWITCHING, TRANSPARENCY, CANCELLATION))
 """``study lab``."""

@@ -20,6 +20,7 @@ from study.stability import EXAMPLE_000 as E
 from study.stability import (admittance_error, coupling_margin, no_force_error,
                              passivity_margin, simulate_switched_environments, wall_impedance)
 from study.stability.zwidth import parse_range, simulate_zwidth
+from study.studies.transparency.sensitivity import offline_map
 
 __all__ = ["MEASURES", "Context", "measure"]
 
@@ -65,6 +66,12 @@ class Context:
         return load_protocol(self.runs.protocols / "optimal_posture.yaml")
 
     @cached_property
+    def offline_map(self) -> Any:
+        """001's offline bandwidth of the transparency run's reference condition over the
+        default grid (:func:`study.studies.transparency.sensitivity.offline_map`)."""
+        return offline_map(self.runs.folder("transparency"))
+
+    @cached_property
     def bandwidths(self) -> dict[str, dict[str, Any]]:
         from study.studies.transparency.report import bandwidth_rows
 
@@ -108,6 +115,15 @@ def bandwidth_001(context: Context, condition: str, evaluation: str = "closed_lo
     offline evaluation of the recordings (``offline``)."""
     row = context.bandwidths[condition]
     return float(row["bandwidth_hz" if evaluation == "closed_loop" else "offline_bandwidth_hz"])
+
+
+@measure("offline_span_001")
+def offline_span_001(context: Context, evaluation: str, end: str) -> float:
+    """The ``lowest`` or ``highest`` of 001's offline bandwidths of the uncompensated recordings
+    over the default grid, Eq. 12-13 as printed (``printed``: gain, lag and filter) or the batch
+    least squares (``batch``: filter), Hz."""
+    low, high = context.offline_map.span(evaluation)
+    return low if end == "lowest" else high
 
 
 # -- 002: switched environments ------------------------------------------------------------------

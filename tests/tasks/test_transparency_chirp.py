@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from study.cli import main
+from study.errors import StudyError
 from study.devices.arm import ArmDevice
 from study.stability.transparency import estimate_transparency
 from study.tasks.transparency_chirp.loop import simulate
@@ -192,3 +193,55 @@ def test_001s_offline_bandwidth_follows_the_filters_cut_off() -> None:
                                           band_hz=(0.0, 66.0)).bandwidth_hz
         ratios.append(bandwidth / cutoff)
     assert all(0.8 < r < 0.95 for r in ratios), ratios
+
+
+def test_eq_12_as_printed_returns_each_samples_torque_and_lags_it() -> None:
+    """001's Eq. 12-13 as printed (study.control.offline_cancellation.printed_cancellation)
+    against a second implementation, ``numpy.linalg.pinv`` of each sample's regressor: at no lag
+    ``Y_k psi_k`` is the sample's own torque (the right pseudo-inverse's identity), ``n`` samples
+    late it is ``Y_k pinv(Y_(k-n)) tau_P,(k-n)``."""
+    from study.control.offline_cancellation import filter_chirp, printed_cancellation
+
+    params, record = _run("none")
+    device = ArmDevice(params.device, None)
+    chirp = filter_chirp(record.samples, 1000.0, device, 50.0)
+    u = np.asarray(params.task.unit_direction)
+    forces = printed_cancellation(chirp, u, [0, 3])
+    tau_p = chirp.target - chirp.stage
+    for k in (0, 2, 1500, 9000, len(tau_p) - 1):
+        jt = chirp.jacobian[k].T
+        assert forces[0][k] == pytest.approx(np.linalg.solve(jt, tau_p[k]) @ u, rel=1e-9,
+                                             abs=1e-12)
+        if k >= 3:
+            late = chirp.rows[k] @ np.linalg.pinv(chirp.rows[k - 3]) @ tau_p[k - 3]
+            assert forces[3][k] == pytest.approx(np.linalg.solve(jt, late) @ u, rel=1e-7,
+                                                 abs=1e-9)
+        else:
+            assert forces[3][k] == 0.0  # no estimate yet
+    with pytest.raises(StudyError, match="lag -1"):
+        printed_cancellation(chirp, u, [-1])
+
+
+@pytest.mark.long
+def test_study_lab_cancellation_maps_the_offline_bandwidth(small_runs, capsys) -> None:
+    """On the session's small run (one 6 s chirp to 20 Hz per condition; the uncompensated grip
+    resonates near 7 Hz): the map's shape; Eq. 13 at gain 1 and no lag equal to the batch
+    estimate at the same cut-off, both returning the desired force up to the filter; a cut-off
+    below the resonance leaves the closed-loop bandwidth; bad input refused."""
+    run = str(small_runs.path("transparency"))
+    assert main(["lab", "cancellation", run, "--gain", "0.5", "1", "--lag", "0", "2",
+                 "--filter", "3", "10", "--batch-filter", "3", "10", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["condition"] == "none" and out["trials"] == 1
+    printed, batch = np.array(out["printed_hz"], dtype=float), np.array(out["batch_hz"])
+    assert printed.shape == (2, 2, 2) and batch.shape == (2,)
+    assert printed[1, 0, 1] == pytest.approx(batch[1], rel=0.05)
+    assert printed[0] == pytest.approx(out["closed_loop_hz"], rel=0.05)
+    assert batch[0] == pytest.approx(out["closed_loop_hz"], rel=0.05)
+    assert batch[1] > 1.5 * out["closed_loop_hz"]  # the resonance filtered away
+    assert out["printed_span_hz"] == [printed.min(), printed.max()]
+    assert main(["lab", "cancellation", run, "--condition", "fast"]) == 2
+    assert "no condition 'fast'" in capsys.readouterr().err
+    assert main(["lab", "cancellation", run, "--gain", "0"]) == 2
+    assert main(["lab", "cancellation", run, "--filter", "600"]) == 2
+    assert "Nyquist" in capsys.readouterr().err

@@ -31,9 +31,10 @@ from study.errors import DataError
 from study.files import atomic_write
 from study.protocol.load import load_spec
 from study.reports.transparency_figure import bode_figure
-from study.run.folder import PROTOCOL_FILE, load_run_protocol, load_trials
+from study.run.folder import PROTOCOL_FILE, load_trials
 from study.run.recorded import RecordedTrial, condition_means, recorded_transparency
 from study.stability.transparency import PUBLISHED_BANDWIDTH_HZ, estimate_transparency
+from study.studies.transparency.recordings import chirp_samples, reference_condition
 
 __all__ = ["TransparencyReport", "bandwidth_rows", "write"]
 
@@ -59,13 +60,7 @@ def bandwidth_rows(folder: Path) -> tuple[list[dict[str, Any]], str]:
         raise DataError(f"{folder}: trials.csv has no bandwidth_hz column (task "
                         "transparency_chirp)")
     conditions = list(dict.fromkeys(trials["condition"]))
-    first_factor = next(iter(spec.factors), None)
-    reference = conditions[0]
-    if first_factor is not None:
-        first_level = next(iter(spec.factors[first_factor].levels))
-        column = trials[first_factor] if first_factor in trials else None
-        if column is not None and (column == first_level).any():
-            reference = str(trials.loc[column == first_level, "condition"].iloc[0])
+    reference = reference_condition(spec, trials)
     rows = []
     ref_bw, _ = _mean_sd(trials.loc[trials["condition"] == reference, "bandwidth_hz"])
     for condition in sorted(conditions, key=lambda c: (c != reference, conditions.index(c))):
@@ -162,21 +157,8 @@ def _figure(folder: Path, reference: str, path: Path) -> None:
 def _offline_curves(folder: Path, trials) -> list:
     """001's offline compensated ``G_T`` of each of ``trials`` (recomputed from the recording
     with the trial's device and chirp direction)."""
-    from study.devices.arm import ArmDevice
-    from study.recording import read_topics
-
-    if not trials:
-        return []
-    protocol = load_run_protocol(folder)
-    condition = next(c for c in protocol.conditions if c.name == trials[0].condition)
-    params = protocol.trial_params(condition)
-    device = ArmDevice(params.device, None)
     out = []
-    for t in trials:
-        frames = read_topics(t.recording, topics=[protocol.task.state_topic])
-        state = frames[protocol.task.state_topic]
-        rows = state[state["trial"] == t.trial]
-        samples = {c: rows[c].to_numpy(dtype=float) for c in rows.columns}
+    for t, samples, params, device in chirp_samples(folder, trials):
         result = offline_cancellation(samples, t.rate_hz, device, params.task.unit_direction,
                                       filter_hz=params.task.offline_filter_hz)
         estimate = estimate_transparency(samples["desired_force_n"], result.compensated_force,
