@@ -57,3 +57,10 @@ substeps: 2                  # RK4 steps per controller period; the light wrist 
                              #   part. Undamped arm falling from joint speeds up to 2 rad/s: energy
                              #   error ~6e-7 of its initial kinetic energy over 3 s at 1 kHz
                              #   (1 sub-step: ~1e-5; semi-implicit Euler, 16 sub-steps: ~3e-2)
+command_delay_samples: 1     # estimate: 003's loop (MATLAB Real-Time Windows Target, MF-624 I/O
+                             #   card, 1 kHz) writes the torque computed from one sample's
+                             #   encoder reading at the next; 003 names computation delay among
+                             #   what makes a device active but gives no figure
+amplifier_bandwidth_hz: 1000.0   # estimate: the current loops of 003's Maxon DES 50/5 and LSC
+                             #   30/2 servoamplifiers, corner taken at the 1 kHz servo rate (no
+                             #   figure of the maker's was at hand)

@@ -49,6 +49,14 @@ Sensing (:meth:`ArmBatch.sample`, :meth:`ArmDevice.sample`): what a controller r
 encoder-quantised joint angles and a first-order low-pass of their backward difference over the
 simulated time since the previous reading.
 
+Actuation: what reaches the joints of the torque a controller commands. Ideal by default (the
+command, held over the period). A device model may delay it by whole periods
+(``command_delay_samples``: computation and I/O between reading the encoders and writing the
+amplifiers' inputs) and pass it through its current amplifiers' first-order lag
+(``amplifier_bandwidth_hz``), exactly over each sub-step, which then holds the lagged torque's
+mean over it. A batch's period starts at each :meth:`~ArmBatch.sample` (or
+:meth:`~ArmBatch.next_period`), an :class:`ArmDevice`'s at each of its steps.
+
 Batches and devices. The integrator and the sensing are implemented once, in :class:`ArmBatch`:
 ``n`` copies of one device stepped in lockstep, one trial each, on ``(n, joints)`` arrays, one RK4
 sub-step per :meth:`ArmBatch.step`. A stage of a serial arm is one ``pin.abaInParallel`` over
@@ -314,6 +322,7 @@ class ArmDevice:
                 force = None
         h = period / self._substeps
         step = self._batch.step
+        self._batch.next_period()  # one step is one period: its command is the period's
         for _ in range(self._substeps):
             if not step(tau, force, h)[0]:
                 return False
@@ -345,6 +354,7 @@ class ArmDevice:
             raise ValueError(f"grips must be a positive integer, found {grips!r}")
         if self.diverged:
             return False
+        self._batch.next_period()
         return bool(self._batch.step_in_grip(tau, anchor, stiffness, damping, period / grips,
                                              grips, self._substeps)[0])
 

@@ -65,7 +65,8 @@ class ArmBatch:
     device : ArmDevice
         The arm to copy, as it is now: its Pinocchio model (armature, gravity and any mass added
         with :meth:`ArmDevice.add_handle_mass`; later changes to the device do not reach the
-        batch), viscous friction, damping, springs, encoders, velocity filter and handle frame.
+        batch), viscous friction, damping, springs, encoders, velocity filter, actuators (command
+        delay and amplifier lag, :meth:`_actuated`) and handle frame.
         Its ``substeps`` are not used: the caller passes the sub-step to :meth:`step`.
     n : int
         Number of arms.
@@ -170,6 +171,20 @@ class ArmBatch:
         self._tableau_h = math.nan
         self._tableau: list[tuple[int, np.ndarray, np.ndarray]] = []
         self._final = np.zeros((2, 6))
+        # The actuators (_actuated): commands waiting out the delay, the command the amplifiers
+        # follow this period, and their output.
+        config = device.config
+        self._delay = config.command_delay_samples
+        f_amp = config.amplifier_bandwidth_hz
+        self._amplifier_s = 0.0 if f_amp is None else 1.0 / (2.0 * math.pi * f_amp)
+        self._ideal = self._delay == 0 and self._amplifier_s == 0.0
+        self._waiting = np.zeros((self._delay, n, dof))
+        self._command = np.zeros((n, dof))
+        self._motor = np.zeros((n, dof))
+        self._motor_mean = np.zeros((n, dof))
+        self._gap = np.zeros((n, dof))
+        self._lag_h = math.nan
+        self._lag = (0.0, 0.0)
         self.reset()
 
     def _bind_model(self, model: pin.Model) -> None:
@@ -258,6 +273,11 @@ class ArmBatch:
             self._quantise(rows[0], self._q_measured)
         self._qd_estimated.fill(0.0)
         self._jacobian_at_state = False
+        self._waiting.fill(0.0)
+        self._head = 0
+        self._command.fill(0.0)
+        self._motor.fill(0.0)
+        self._new_period = False
 
     def _quantise(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Encoder angles of ``q`` (rad; joints last): whole counts of the encoder resolution,
@@ -290,7 +310,52 @@ class ArmBatch:
         _sample(self._rows[0], self._resolution, self._since_sample,
                 -1.0 if self._filter_rad_s is None else self._filter_rad_s,
                 self._q_measured, self._qd_estimated)
+        self.next_period()
         return self._q_measured_out, self._qd_estimated_out
+
+    def next_period(self) -> None:
+        """Start a controller period: the next command the arms are stepped with is this
+        period's (the actuators, :meth:`_actuated`, take it in; the sub-steps after it hold it).
+        :meth:`sample` calls it: a controller reads the encoders once a period."""
+        self._new_period = True
+
+    def _actuated(self, tau: Any, h: float) -> Any:
+        """The motor torques held over the next sub-step of ``h`` s, given the controller's
+        command ``tau`` (N m, (n, dof)).
+
+        With ideal actuators (no ``command_delay_samples``, no ``amplifier_bandwidth_hz``) the
+        command itself. Otherwise the first command after a :meth:`sample`
+        (:meth:`next_period`) is this period's:
+        it waits ``command_delay_samples`` periods (the command of that many periods ago, zero
+        at first, goes to the amplifiers now and stays for the period), and the amplifiers'
+        output follows it through a first-order lag of time constant ``1 / (2 pi f)``, exactly
+        over each sub-step; the sub-step holds that output's mean over it.
+        """
+        if self._ideal:
+            return tau
+        if self._new_period:
+            self._new_period = False
+            if self._delay:
+                waiting = self._waiting[self._head]
+                np.copyto(self._command, waiting)
+                np.copyto(waiting, np.broadcast_to(tau, waiting.shape))
+                self._head = (self._head + 1) % self._delay
+            else:
+                np.copyto(self._command, np.broadcast_to(tau, self._command.shape))
+        if self._amplifier_s == 0.0:
+            return self._command
+        if h != self._lag_h:
+            decay = math.exp(-h / self._amplifier_s)
+            self._lag = (decay, (1.0 - decay) * self._amplifier_s / h)
+            self._lag_h = h
+        decay, mean = self._lag
+        gap, motor = self._gap, self._motor
+        np.subtract(motor, self._command, out=gap)            # output - command, at the start
+        np.multiply(gap, mean, out=self._motor_mean)
+        self._motor_mean += self._command                     # its mean over the sub-step
+        np.multiply(gap, decay, out=motor)
+        motor += self._command                                # and at the end
+        return self._motor_mean
 
     def handle_motion(self) -> tuple[np.ndarray, np.ndarray]:
         """Position (m) and velocity (m/s) of every arm's handle at its true state, world axes.
@@ -366,7 +431,7 @@ class ArmBatch:
             if not live_arms:  # nothing to integrate
                 return self._alive_out
             every = live_arms == self.n
-        push = self._hold_inputs(tau, f_hand)
+        push = self._hold_inputs(self._actuated(tau, h), f_hand)
         at_state, at_stage = self._at_state, self._at_stage
         if not every:  # the Jacobians and, arm by arm, the dynamics of the live arms only
             arms = np.flatnonzero(live).tolist()
@@ -437,9 +502,11 @@ class ArmBatch:
         b = np.asarray(damping, dtype=float).reshape(self.n)
         h_sub = h / substeps
         done = 0
-        if self._tree is not None and not self._any_diverged:
+        if self._tree is not None and not self._any_diverged and self._amplifier_s == 0.0:
+            # (the kernel holds one torque over the whole advance: not with an amplifier's lag)
             if h_sub != self._tableau_h:
                 self._set_tableau(h_sub)
+            tau = self._actuated(tau, h_sub)
             self._hold_inputs(tau, None)
             (_, c1, _), (_, c2, _), (_, c3, _) = self._tableau
             done = _grip_rk4_steps(*self._tree.arrays, self._rows, self._stage, self._new, c1,

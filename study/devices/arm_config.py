@@ -58,6 +58,14 @@ class ArmDeviceConfig(BaseModel):
     home: tuple[Real, ...] = Field(description="Posture the device is reset to, rad.")
     substeps: StrictInt = Field(ge=1, le=1000, description="Integration sub-steps per controller "
                                                      "period.")
+    command_delay_samples: StrictInt = Field(
+        0, ge=0, le=100, description="Controller periods between reading the encoders and the "
+                                     "motors receiving the torque computed from them "
+                                     "(computation and I/O); 0: within the period they were "
+                                     "read in, an ideal zero-order hold.")
+    amplifier_bandwidth_hz: Positive | None = Field(
+        None, description="Corner frequency of the current amplifiers, Hz: the motor torque "
+                          "follows the command through a first-order lag; null: at once.")
 
     @model_validator(mode="after")
     def _consistent(self) -> ArmDeviceConfig:

@@ -17,6 +17,7 @@ through the handle Jacobian's column, ``|J_i|^2``).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -25,7 +26,7 @@ from study.errors import StudyError
 from study.stability.joint_limits import cartesian_stiffness_limit, joint_stiffness_limits
 from study.stability.zwidth import Axis, high_frequency_damping
 
-__all__ = ["Hand", "one_dof_axis", "arm_joint_axis", "arm_handle_axis", "arm_joint_limits",
+__all__ = ["Hand", "actuators", "one_dof_axis", "arm_joint_axis", "arm_handle_axis", "arm_joint_limits",
            "WORLD_DIRECTIONS"]
 
 WORLD_DIRECTIONS = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
@@ -44,6 +45,14 @@ def one_dof_axis(config, hand: Hand | None = None) -> Axis:
     h = hand or Hand(0.0, 0.0, 0.0)
     return Axis(config.model, config.mass + h.mass, config.damping + h.damping, h.stiffness,
                 config.encoder_resolution, config.force_limit, "m")
+
+
+def actuators(config) -> dict:
+    """An arm's actuators (:class:`~study.devices.arm_config.ArmDeviceConfig`) as an axis's
+    ``delay_samples`` and ``amplifier_s`` (the lag's time constant, s)."""
+    f = config.amplifier_bandwidth_hz
+    return {"delay_samples": config.command_delay_samples,
+            "amplifier_s": 0.0 if f is None else 1.0 / (2.0 * math.pi * f)}
 
 
 def _arm(config, model_dir):
@@ -66,7 +75,7 @@ def arm_joint_axis(config, joint: str, hand: Hand | None = None, model_dir=None)
     return Axis(f"{config.model} {joint}", float(M[i, i]) + h.mass * lever,
                 config.damping[i] + config.viscous_friction[i] + h.damping * lever,
                 config.stiffness[i] + h.stiffness * lever, config.encoder_resolution[i],
-                config.torque_limit[i], "rad")
+                config.torque_limit[i], "rad", **actuators(config))
 
 
 def arm_handle_axis(config, direction: str, hand: Hand | None = None, model_dir=None) -> Axis:
@@ -83,7 +92,7 @@ def arm_handle_axis(config, direction: str, hand: Hand | None = None, model_dir=
     force = float(np.min(np.asarray(config.torque_limit)[moving] / np.abs(reach[moving])))
     h = hand or Hand(0.0, 0.0, 0.0)
     return Axis(f"{config.model} handle {direction}", mass + h.mass, damping + h.damping,
-                h.stiffness, resolution, force, "m")
+                h.stiffness, resolution, force, "m", **actuators(config))
 
 
 def arm_joint_limits(config, period_s: float, model_dir=None) -> dict:

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from study.errors import StudyError
+from study.devices.axes import actuators
 from study.stability.zwidth import ArmAxis, simulate_zwidth
 
 __all__ = ["Sphere", "SPHERE", "REGIONS", "SelfMotion", "compare_postures", "golden_section",
@@ -270,7 +271,7 @@ def posture_axis(device, q, normal, redundant: str = "joint3", period_s: float =
     force = float(np.min(np.asarray(config.torque_limit)[free][moving] / np.abs(lever[moving])))
     return ArmAxis(f"{config.model} at q = {np.round(q, 3).tolist()} along "
                    f"{np.round(n, 3).tolist()}", M, np.diag(damping), np.diag(stiffness), lever,
-                   resolution, force)
+                   resolution, force, **actuators(config))
 
 
 def compare_postures(device, K, B, sphere: Sphere = SPHERE, regions=None, period_s: float = 1e-3,

@@ -174,9 +174,12 @@ def elbow_zwidth_003(context: Context) -> float:
 
 
 def _posture_k_max(context: Context, region: str, posture: str, B: float) -> float:
+    """The run's stable K_max of ``(region, posture, B)``, N/m: 0 where no stiffness of the grid
+    was stable (the report's NaN, "none stable", lies below any stable one)."""
     for row in context.posture_rows:
         if row["region"] == region and row["posture"] == posture and row["B"] == B:
-            return float(row["K_max"])
+            k_max = float(row["K_max"])
+            return 0.0 if math.isnan(k_max) else k_max
     raise KeyError(f"no Z-width row of region {region}, posture {posture}, B {B}")
 
 

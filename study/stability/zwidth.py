@@ -74,6 +74,11 @@ class Axis:
     encoder_resolution: float
     force_limit: float
     unit: str = "m"
+    delay_samples: int = 0
+    """Controller periods between the encoder reading and the force computed from it reaching
+    the amplifier (the device's ``command_delay_samples``)."""
+    amplifier_s: float = 0.0
+    """Time constant of the amplifier's first-order lag, s (0: none)."""
 
     @property
     def force_unit(self) -> str:
@@ -114,6 +119,10 @@ class ArmAxis:
     """Largest force along ``n`` every free joint can give, N."""
     unit: str = "m"
     force_unit: str = "N"
+    delay_samples: int = 0
+    """As :attr:`Axis.delay_samples`."""
+    amplifier_s: float = 0.0
+    """As :attr:`Axis.amplifier_s` (every joint's amplifier alike)."""
 
     @property
     def inertia(self) -> float:
@@ -226,16 +235,25 @@ def parse_range(text: str, name: str) -> np.ndarray:
     return values
 
 
-def _discrete(axis, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretisation ``(A_d, b_d, c)`` of the axis's linear plant."""
+def _discrete(axis, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation ``(A_d, b_d, c, b_direct)`` of the axis's linear
+    plant and, with an amplifier lag, of the plant driven through it (the lag's output appended
+    to the state: ``u_m' = (u - u_m) / tau``): ``b_d`` takes the motor's command, ``b_direct`` a
+    force on the plant itself (a hand's push)."""
     from scipy.linalg import expm
 
     A, b, c = axis.state_space()
     n = len(b)
-    augmented = np.zeros((n + 1, n + 1))
-    augmented[:n, :n], augmented[:n, n] = A * T, b * T
+    if axis.amplifier_s == 0.0:  # the push and the motor act alike
+        augmented = np.zeros((n + 1, n + 1))
+        augmented[:n, :n], augmented[:n, n] = A * T, b * T
+        E = expm(augmented)
+        return E[:n, :n], E[:n, n], c, E[:n, n]
+    augmented = np.zeros((n + 3, n + 3))  # plant, lag output; command, push
+    augmented[:n, :n], augmented[:n, n], augmented[n, n] = A * T, b * T, -T / axis.amplifier_s
+    augmented[n, n + 1], augmented[:n, n + 2] = T / axis.amplifier_s, b * T
     E = expm(augmented)
-    return E[:n, :n], E[:n, n], c
+    return E[:n + 1, :n + 1], E[:n + 1, n + 1], np.concatenate([c, [0.0]]), E[:n + 1, n + 2]
 
 
 def _check_axis(axis: Axis) -> None:
@@ -243,10 +261,14 @@ def _check_axis(axis: Axis) -> None:
         v = getattr(axis, name)
         if not (math.isfinite(v) and v > 0):
             raise StudyError(f"{axis.name}: {name} must be a finite number > 0, found {v!r}")
-    for name in ("damping", "stiffness"):
+    for name in ("damping", "stiffness", "amplifier_s"):
         v = getattr(axis, name)
         if not (math.isfinite(v) and v >= 0):
             raise StudyError(f"{axis.name}: {name} must be a finite number >= 0, found {v!r}")
+    d = axis.delay_samples
+    if isinstance(d, bool) or not isinstance(d, int) or not 0 <= d <= 100:
+        raise StudyError(f"{axis.name}: delay_samples must be a whole number from 0 to 100, "
+                         f"found {d!r}")
 
 
 def stability_boundary(axis: Axis, T: float, B: np.ndarray, K_high: float | None = None,
@@ -254,25 +276,32 @@ def stability_boundary(axis: Axis, T: float, B: np.ndarray, K_high: float | None
     """The largest K for which the sampled loop of ``axis`` and the wall ``(K, B)`` is stable,
     per B, without quantisation or saturation (the wall held in contact: linear).
 
-    The loop's state ``(x, v, x_{k-1})`` advances by a 3 x 3 matrix; K is stable while its
-    spectral radius is below 1. The limit is found by a log-spaced scan and bisection (NaN when
-    no K > 0 is stable, e.g. a damping B beyond what the sample rate resolves).
+    The loop's state ``(x, v, x_{k-1})`` (with an amplifier lag its output, with a delay of
+    ``d`` samples the ``d`` commands on their way) advances by a square matrix; K is stable while
+    its spectral radius is below 1. The limit is found by a log-spaced scan and bisection (NaN
+    when no K > 0 is stable, e.g. a damping B beyond what the sample rate resolves).
     """
     T = check_period(T)
     _check_axis(axis)
-    Ad, bd, c = _discrete(axis, T)
-    s = len(bd)
-    A = np.zeros((s + 1, s + 1))  # state (plant, position one sample before)
+    Ad, bd, c, _ = _discrete(axis, T)
+    s, d = len(bd), axis.delay_samples
+    A = np.zeros((s + 1 + d, s + 1 + d))  # state (plant, position one sample before, commands)
     A[:s, :s], A[s, :s] = Ad, c
-    u = np.concatenate([bd, [0.0]])
+    u = np.zeros(s + 1 + d)  # where the command computed now enters
+    if d:
+        A[:s, s + d] = bd  # the oldest command drives the plant
+        A[s + 2:, s + 1:s + d] = np.eye(d - 1)  # the others move up the queue
+        u[s + 1] = 1.0
+    else:
+        u[:s] = bd
     top = K_high or 100.0 * (2.0 * (axis.damping + np.max(B)) / T + axis.inertia / T**2)
 
-    output = np.concatenate([c, [0.0]])
+    output = np.concatenate([c, np.zeros(1 + d)])
 
     def radius(K: float, b: float) -> float:
         """Spectral radius, less the modes the wall neither sees nor moves: an arm's free
         motion along the surface (eigenvalue 1, eigenvector of no displacement along n)."""
-        gain = np.concatenate([-(K + b / T) * c, [b / T]])
+        gain = np.concatenate([-(K + b / T) * c, [b / T], np.zeros(d)])
         values, vectors = np.linalg.eig(A + np.outer(u, gain))
         drift = (np.abs(values - 1.0) < 1e-9) & (
             np.abs(output @ vectors) < 1e-8 * np.linalg.norm(vectors, axis=0))
@@ -348,12 +377,16 @@ def simulate_zwidth(axis: Axis, T: float, K: np.ndarray, B: np.ndarray, *,
     noise = quantisation_noise([res])  # one encoder along the axis
     speed = approach_speed if approach_speed is not None else max(200.0 * res, 0.01)
     force = push if push is not None else 0.1 * axis.force_limit
-    Ad, bd, c = _discrete(axis, T)
+    Ad, bd, c, pushed = _discrete(axis, T)
     KK, BB = np.meshgrid(K, B)  # shape (B, K)
     # start at the surface, moving in at `speed`: the state with position 0 and c . s' = speed
+    # (the plant's (position, velocity) halves; an amplifier's output, last, at rest)
+    half = len(axis.state_space()[1]) // 2
     start = np.zeros(len(bd))
-    start[len(bd) // 2:] = speed * c[: len(bd) // 2] / float(c[: len(bd) // 2] @ c[: len(bd) // 2])
+    start[half:2 * half] = speed * c[:half] / float(c[:half] @ c[:half])
     S = np.broadcast_to(start, (*KK.shape, len(bd))).copy()
+    waiting = [np.zeros(KK.shape) for _ in range(axis.delay_samples)]  # commands on their way
+    ideal = not waiting and axis.amplifier_s == 0.0
     x = np.zeros(KK.shape)
     previous = np.zeros(KK.shape)  # measured penetration one sample before (the surface)
     quarter = max(steps // 4, 1)
@@ -367,8 +400,14 @@ def simulate_zwidth(axis: Axis, T: float, K: np.ndarray, B: np.ndarray, *,
             depth = np.maximum(measured, 0.0)
             wall = -(KK * depth + BB * (depth - np.maximum(previous, 0.0)) / T)
             wall = np.where(measured > 0.0, np.minimum(wall, 0.0), 0.0)
-            u = np.clip(wall, -axis.force_limit, axis.force_limit) + force
-            S = S @ Ad.T + u[..., None] * bd
+            u = np.clip(wall, -axis.force_limit, axis.force_limit)
+            if ideal:
+                S = S @ Ad.T + (u + force)[..., None] * bd
+            else:
+                if waiting:
+                    waiting.append(u)
+                    u = waiting.pop(0)
+                S = S @ Ad.T + u[..., None] * bd + force * pushed
             x = S @ c
             previous = measured
             window = ("late" if k >= steps - quarter else

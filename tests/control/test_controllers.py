@@ -42,12 +42,16 @@ from tests.helpers import REPO
 
 MODELS = ("phantom_premium", "virtuose_6d_positioning", "redundant_7dof")
 PERIOD = 1e-3
+IDEAL_ACTUATORS = {"command_delay_samples": 0, "amplifier_bandwidth_hz": None}
 L1 = L2 = 0.35  # Virtuose link lengths, m (virtuose_6d_positioning.urdf)
 
 
 def _device(name: str = "virtuose_6d_positioning", velocity_filter_hz: float | None = 100.0,
             **overrides) -> ArmDevice:
-    return ArmDevice.from_file(shipped_models_dir() / f"{name}.yaml", velocity_filter_hz, **overrides)
+    """The shipped model with ideal actuators unless ``overrides`` say otherwise (the
+    actuators are tested in tests/devices/test_actuators.py)."""
+    return ArmDevice.from_file(shipped_models_dir() / f"{name}.yaml", velocity_filter_hz,
+                               **{**IDEAL_ACTUATORS, **overrides})
 
 
 def _chain(device: ArmDevice, *stages: dict,

@@ -20,10 +20,14 @@ from study.devices.models import shipped_models_dir
 
 MODELS = ("phantom_premium", "virtuose_6d_positioning", "redundant_7dof")
 PERIOD = 1e-3
+IDEAL_ACTUATORS = {"command_delay_samples": 0, "amplifier_bandwidth_hz": None}
 
 
 def _device(name: str, velocity_filter_hz: float | None = None, **overrides) -> ArmDevice:
-    return ArmDevice.from_file(shipped_models_dir() / f"{name}.yaml", velocity_filter_hz, **overrides)
+    """The shipped model with ideal actuators unless ``overrides`` say otherwise (the
+    actuators are tested in tests/devices/test_actuators.py)."""
+    return ArmDevice.from_file(shipped_models_dir() / f"{name}.yaml", velocity_filter_hz,
+                               **{**IDEAL_ACTUATORS, **overrides})
 
 
 def _frictionless(name: str, **overrides) -> ArmDevice:

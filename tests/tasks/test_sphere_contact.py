@@ -1,11 +1,12 @@
 """Tests of the sphere-contact task and the optimal-posture study (003, Sect. 4 and Fig. 12).
 
-References: the linearised Z-width of study.devices.redundancy (regions (a) and (b): the fixed
-posture's exact limit is 298 N/m, the optimal's 2989 N/m), which the full, non-linear collisions
-run through ``study run`` must agree with at 200 and 1600 N/m: below the exact limit a collision
-settles or keeps a limit cycle at the encoders' quantisation (marginal), above it it is unstable;
-003's statement that the optimal posture raises the stable stiffness in regions (a) and (b) and
-hardly in (c), where the optimal posture is the home one.
+References: the linearised Z-width of study.devices.redundancy, with the arm's actuators (a
+command one period late, 1 kHz amplifiers; regions (a) and (b) at B = 0: the fixed posture's
+exact limit is 90 N/m, the optimal's 901 N/m), which the full, non-linear collisions run through
+``study run`` must agree with: no collision below the exact limit is unstable, and at 200 N/m
+the optimal posture settles where the fixed one is unstable; 003's statement that the optimal
+posture raises the stable stiffness in regions (a) and (b) and hardly in (c), where the optimal
+posture is the home one.
 """
 
 from __future__ import annotations
@@ -26,18 +27,18 @@ def test_the_optimal_posture_study_runs_and_writes_zwidth_csv(small_runs, tmp_pa
     out = small_runs.copy("optimal_posture", tmp_path / "run")  # the report writes into it
     assert main(["report", str(out)]) == 0
     rows = list(csv.DictReader((out / "zwidth.csv").open()))
-    K = {(r["region"], r["posture"], float(r["B"])): (float(r["K_max"]), r["K_marginal"])
+    K = {(r["region"], r["posture"], float(r["B"])): (float(r["K_max"] or "nan"), r["K_marginal"])
          for r in rows}
     assert len(rows) == 12 and set(K) == {(g, p, b) for g in "abc" for p in ("optimal", "fixed")
                                          for b in (0.0, 1.0)}
     trials = load_trials(out).set_index(["region", "posture", "K", "B"])
     for region in "ab":
-        # B = 0: 200 N/m settles with either posture; 1600 N/m, 5 times the fixed posture's exact
-        # limit (298 N/m), is unstable with it, and below the optimal's (2989 N/m) it settles
-        assert K[(region, "fixed", 0.0)] == (200.0, "")
-        assert trials.loc[(region, "fixed", "K1600", "B0"), "unstable_contact"] == 1
-        assert K[(region, "optimal", 0.0)] == (1600.0, "")
-        assert trials.loc[(region, "optimal", "K1600", "B0"), "unstable_contact"] == 0
+        # B = 0: 200 N/m, twice the fixed posture's exact limit (90 N/m), is unstable with it,
+        # and below the optimal's (901 N/m) it settles; 1600 N/m is unstable with either
+        assert math.isnan(K[(region, "fixed", 0.0)][0])
+        assert trials.loc[(region, "fixed", "K0200", "B0"), "unstable_contact"] == 1
+        assert K[(region, "optimal", 0.0)] == (200.0, "")
+        assert trials.loc[(region, "optimal", "K1600", "B0"), "unstable_contact"] == 1
     # (c): the optimal posture is home there, so both postures are one and give one result
     assert K[("c", "fixed", 0.0)] == K[("c", "optimal", 0.0)]
     assert K[("c", "fixed", 1.0)] == K[("c", "optimal", 1.0)]
@@ -50,13 +51,13 @@ def test_the_protocol_validates_and_its_trials_are_the_grid(capsys):
     assert "96 conditions" in capsys.readouterr().out
 
 
-README_ZWIDTH = {  # (region, posture, B): (K_max, K_marginal), N/m: the README's table
-    ("a", "fixed", 0.0): (400.0, ()), ("a", "optimal", 0.0): (1600.0, (1200, 2400, 3200)),
-    ("b", "fixed", 0.0): (400.0, ()), ("b", "optimal", 0.0): (1600.0, (1200, 2400, 3200)),
-    ("c", "fixed", 0.0): (1600.0, ()), ("c", "optimal", 0.0): (1600.0, ()),
-    ("a", "fixed", 1.0): (1200.0, (600, 1600)), ("a", "optimal", 1.0): (2400.0, (1200, 3200)),
-    ("b", "fixed", 1.0): (1200.0, (600, 1600)), ("b", "optimal", 1.0): (2400.0, (1200, 3200)),
-    ("c", "fixed", 1.0): (3200.0, ()), ("c", "optimal", 1.0): (3200.0, ()),
+README_ZWIDTH = {  # (region, posture, B): (K_max, K_marginal), N/m: the README's table (0: none)
+    ("a", "fixed", 0.0): (0.0, ()), ("a", "optimal", 0.0): (1200.0, (600,)),
+    ("b", "fixed", 0.0): (0.0, ()), ("b", "optimal", 0.0): (1200.0, (600,)),
+    ("c", "fixed", 0.0): (400.0, ()), ("c", "optimal", 0.0): (400.0, ()),
+    ("a", "fixed", 1.0): (400.0, (600,)), ("a", "optimal", 1.0): (800.0, (1200, 1600)),
+    ("b", "fixed", 1.0): (400.0, (600,)), ("b", "optimal", 1.0): (800.0, (1200, 1600)),
+    ("c", "fixed", 1.0): (800.0, ()), ("c", "optimal", 1.0): (800.0, ()),
 }
 
 
@@ -82,8 +83,10 @@ def test_the_shipped_grid_gives_the_readme_table_and_survives_a_nanometre(shippe
     limit of its linearised loop is unstable (the independent reference, study posture's); and
     the verdicts do not hang on the last bits: every collision started 1 nm along the surface
     gets the same verdict or marginal, never stable where it was unstable or the reverse (the
-    same held for starts moved by 1, 2, 3, 5 and 10 nm either way when the criterion was set:
-    one collision of the 96 turned from stable to marginal)."""
+    same held for starts moved by 1, 2, 3, 5 and 10 nm either way when the criterion was set, on
+    ideal actuators: one collision of the 96 turned from stable to marginal; with the arm's
+    actuators, the 1 nm move turns the fixed posture's 400 N/m at B = 1 N s/m marginal, in (a)
+    and in its mirror image (b))."""
     import numpy as np
 
     from study.devices.arm import ArmDevice
@@ -96,7 +99,7 @@ def test_the_shipped_grid_gives_the_readme_table_and_survives_a_nanometre(shippe
     assert main(["report", str(out)]) == 0
     rows = list(csv.DictReader((out / "zwidth.csv").open()))
     table = {(r["region"], r["posture"], float(r["B"])):
-             (float(r["K_max"]), tuple(int(float(k)) for k in r["K_marginal"].split()))
+             (float(r["K_max"] or 0.0), tuple(int(float(k)) for k in r["K_marginal"].split()))
              for r in rows}
     assert table == README_ZWIDTH
 
@@ -124,4 +127,5 @@ def test_the_shipped_grid_gives_the_readme_table_and_survives_a_nanometre(shippe
         name = protocol.conditions[i].name
         assert _verdict(record) in (verdicts[name], "marginal"), (name, verdicts[name])
         changed += [name] if _verdict(record) != verdicts[name] else []
-    assert len(changed) <= 1, changed  # almost every verdict is the same
+    # almost every verdict is the same; (a) and (b) are mirror images, so a change comes twice
+    assert len(changed) <= 2, changed
