@@ -9,15 +9,20 @@ joints: [joint1, joint2, joint3, joint4, joint5, joint6, joint7]
 gravity: [0.0, 0.0, -9.81]   # m/s^2, URDF world frame (z up, joint1 vertical); standard gravity
 viscous_friction: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # N m s/rad; 003 measures the total
                              #   physical damping of each joint, given under damping
-damping:                     # N m s/rad
-  - 0.0205     # 003: physical damping of joint 1 (from its virtual-stiffness limit 41 N m/rad,
-               #   K < 2 b / T at T = 1 ms)
-  - 0.0145     # 003: joint 2 (limit 29 N m/rad)
-  - 0.0145     # estimate: the redundant shoulder joint, taken equal to joint 2 (003 does not
+damping:                     # N m s/rad. 003 measured each joint's stiffness limit at 1 kHz and
+                             #   read its damping from it with K < 2 b / T, which holds for an
+                             #   ideal loop. The limit it measured is that of its real loop, with
+                             #   the actuators below; so each value is the damping for which the
+                             #   joint's loop at home (the others held), with those actuators,
+                             #   is stable up to 003's measured limit (the exact limit of
+                             #   study.stability.zwidth; tests/devices/test_arm_models.py checks it)
+  - 0.06788    # 003: joint 1, limit 41 N m/rad (2 b / T would give b = 0.0205)
+  - 0.04805    # 003: joint 2, limit 29 N m/rad (2 b / T: 0.0145)
+  - 0.04805    # estimate: the redundant shoulder joint, taken equal to joint 2 (003 does not
                #   report it)
-  - 0.0035     # 003: the elbow, its critical joint (limit 7 N m/rad). 003 reports "joints 1, 2
-               #   and 3" of the positioning stage without the redundant joint: its elbow test
-               #   (Fig. 4) goes unstable at 7 N m/rad, the third value
+  - 0.0116     # 003: the elbow, its critical joint, limit 7 N m/rad (2 b / T: 0.0035). 003
+               #   reports "joints 1, 2 and 3" of the positioning stage without the redundant
+               #   joint: its elbow test (Fig. 4) goes unstable at 7 N m/rad, the third value
   - 5.0e-4     # estimate: wrist joints (Faulhaber mini-motors with gearheads)
   - 5.0e-4     # estimate
   - 5.0e-4     # estimate

@@ -175,12 +175,15 @@ def _cmd_zwidth(args: argparse.Namespace) -> int:
              f"marginal when it keeps one at the quantisation's scale; exact limit: the linear "
              f"loop's spectral radius; passivity bound: 2 (b - |B|) / T (Colgate)"]
     if limits:
-        joints = Table(title=f"Joint-space limits K_i < 2 b_i / T (003, Eq. 11) of {device.model}")
+        joints = Table(title=f"Joint-space limits of {device.model} at home (N m/rad): each "
+                             f"joint's loop with the arm's actuators, and 003's K_i < 2 b_i / T")
+        joints.add_column("limit")
         for name in limits["joints"]:
             joints.add_column(name, justify="right")
-        joints.add_row(*(f"{v:.4g}" for v in limits["limits"]))
+        joints.add_row("exact", *(f"{v:.4g}" for v in limits["limits"]))
+        joints.add_row("2 b / T", *(f"{v:.4g}" for v in limits["passivity"]))
         shown += [joints,
-                  "N m/rad. Cartesian wall each posture renders joint by joint at home, "
+                  "Cartesian wall each posture renders joint by joint at home (exact limits), "
                   "min_i K_i / (n . J_i)^2: " + "; ".join(
                       f"{a}: {c['K_max']:.4g} N/m ({c['critical']})"
                       for a, c in limits["cartesian"].items())]

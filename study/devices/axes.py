@@ -24,7 +24,7 @@ import numpy as np
 
 from study.errors import StudyError
 from study.stability.joint_limits import cartesian_stiffness_limit, joint_stiffness_limits
-from study.stability.zwidth import Axis, high_frequency_damping
+from study.stability.zwidth import Axis, high_frequency_damping, stability_boundary
 
 __all__ = ["Hand", "actuators", "one_dof_axis", "arm_joint_axis", "arm_handle_axis", "arm_joint_limits",
            "WORLD_DIRECTIONS"]
@@ -68,11 +68,15 @@ def arm_joint_axis(config, joint: str, hand: Hand | None = None, model_dir=None)
     posture, the other joints held."""
     if joint not in config.joints:
         raise StudyError(f"{config.model} has no joint {joint!r} (joints: {', '.join(config.joints)})")
-    i = config.joints.index(joint)
     _, _, M, J = _arm(config, model_dir)
+    return _joint_axis(config, config.joints.index(joint), M, J, hand)
+
+
+def _joint_axis(config, i: int, M: np.ndarray, J: np.ndarray, hand: Hand | None) -> Axis:
+    """Joint ``i`` of the arm with mass matrix ``M`` and handle Jacobian ``J`` at a posture."""
     h = hand or Hand(0.0, 0.0, 0.0)
     lever = float(J[:, i] @ J[:, i])  # m^2/rad^2
-    return Axis(f"{config.model} {joint}", float(M[i, i]) + h.mass * lever,
+    return Axis(f"{config.model} {config.joints[i]}", float(M[i, i]) + h.mass * lever,
                 config.damping[i] + config.viscous_friction[i] + h.damping * lever,
                 config.stiffness[i] + h.stiffness * lever, config.encoder_resolution[i],
                 config.torque_limit[i], "rad", **actuators(config))
@@ -97,15 +101,24 @@ def arm_handle_axis(config, direction: str, hand: Hand | None = None, model_dir=
 
 def arm_joint_limits(config, period_s: float, model_dir=None) -> dict:
     """003's joint-space limits of an arm and their Cartesian consequence at its home posture:
-    ``{"joints": [...], "limits": [...] (N m/rad), "cartesian": {axis: {"K_max": N/m,
-    "critical": joint}}}`` (:mod:`study.stability.joint_limits`)."""
+    ``{"joints": [...], "limits": [...] (N m/rad), "passivity": [...] (N m/rad), "cartesian":
+    {axis: {"K_max": N/m, "critical": joint}}}`` (:mod:`study.stability.joint_limits`).
 
-    _, _, _, J = _arm(config, model_dir)
+    ``limits`` are each joint's exact stability limit at B = 0 (:func:`stability_boundary` of
+    its loop, the others held, with the arm's actuators): what 003 measured joint by joint.
+    ``passivity`` is 003's reading of them, ``K < 2 b / T``, which the exact limit meets on
+    ideal actuators (to the inertia's small part) and not with a command delay or lag."""
+
+    _, _, M, J = _arm(config, model_dir)
     damping = np.asarray(config.damping) + np.asarray(config.viscous_friction)
-    limits = joint_stiffness_limits(damping, period_s)
+    zero = np.array([0.0])
+    limits = np.array([stability_boundary(_joint_axis(config, i, M, J, None), period_s, zero)[0]
+                       for i in range(len(config.joints))])
     cartesian = {}
     for name, n in WORLD_DIRECTIONS.items():
         k, i = cartesian_stiffness_limit(J, limits, n)
         cartesian[name] = {"K_max": k if np.isfinite(k) else None,
                            "critical": config.joints[i] if i >= 0 else None}
-    return {"joints": list(config.joints), "limits": limits.tolist(), "cartesian": cartesian}
+    return {"joints": list(config.joints), "limits": limits.tolist(),
+            "passivity": joint_stiffness_limits(damping, period_s).tolist(),
+            "cartesian": cartesian}

@@ -14,7 +14,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from study.devices.axes import arm_joint_limits, one_dof_axis
+from study.devices.axes import arm_joint_axis, arm_joint_limits
 from study.fidelity.runs import ShippedRuns
 from study.stability import EXAMPLE_000 as E
 from study.stability import (admittance_error, coupling_margin, no_force_error,
@@ -151,8 +151,9 @@ def missed_switches_002(context: Context, guard: str, policy: str,
 
 @measure("joint_limit_003")
 def joint_limit_003(context: Context, joint: str) -> float:
-    """003's joint-space stiffness limit ``2 b / T`` of a joint of ``redundant_7dof`` at
-    1 kHz, N m/rad."""
+    """The exact stiffness limit at B = 0 of a joint of ``redundant_7dof`` at home at 1 kHz,
+    the others held, with the arm's actuators (:func:`~study.devices.axes.arm_joint_limits`),
+    N m/rad."""
     from study.protocol.device_alone import load_device_alone
 
     device, period, folder = load_device_alone("redundant_7dof", [])
@@ -162,14 +163,13 @@ def joint_limit_003(context: Context, joint: str) -> float:
 
 @measure("elbow_zwidth_003")
 def elbow_zwidth_003(context: Context) -> float:
-    """Simulated K_max at B = 0 of 003's elbow as a 1-DOF joint (damping 0.0035 N m s, inertia
-    1e-3 kg m^2, 1 kHz) on a 0.5 N m/rad grid, N m/rad."""
+    """Simulated K_max at B = 0 of ``redundant_7dof``'s elbow as a 1-DOF joint at home (the
+    others held, with the arm's actuators, 1 kHz) on a 0.5 N m/rad grid, N m/rad."""
     from study.protocol.device_alone import load_device_alone
-    device, period, _ = load_device_alone("one_dof", ["device.damping=0.0035",
-                                                      "device.mass=0.001",
-                                                      "controller.rate_hz=1000"])
-    result = simulate_zwidth(one_dof_axis(device, None), period, parse_range("0.5:20:40", "K"),
-                             np.array([0.0]), exact=False)
+
+    device, period, folder = load_device_alone("redundant_7dof", [])
+    result = simulate_zwidth(arm_joint_axis(device, "joint4", None, folder), period,
+                             parse_range("0.5:20:40", "K"), np.array([0.0]), exact=False)
     return float(result.K_max[0])
 
 

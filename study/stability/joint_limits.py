@@ -12,7 +12,8 @@ largest wall a posture renders joint by joint:
 
 (The off-diagonal coupling is left out: the joint-by-joint reading of 003, an estimate.) The
 joint with the smallest ratio is the critical joint of that posture and direction (003: the
-elbow).
+elbow). ``2 b_i / T`` is the limit of an ideal loop; :func:`study.devices.axes.arm_joint_limits`
+takes each joint's exact loop limit instead, with the arm's actuators.
 """
 
 from __future__ import annotations

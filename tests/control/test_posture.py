@@ -21,7 +21,10 @@ from study.devices.redundancy import REGIONS, SPHERE, optimal_redundant_angle, p
 
 @pytest.fixture(scope="module")
 def arm():
-    return ArmDevice(load_arm_config(shipped_models_dir() / "redundant_7dof.yaml"), 100.0)
+    """003's arm with ideal actuators: these tests are of the stage (the actuators' delay and lag
+    are tested in tests/devices/test_actuators.py)."""
+    return ArmDevice(load_arm_config(shipped_models_dir() / "redundant_7dof.yaml",
+                                     command_delay_samples=0, amplifier_bandwidth_hz=None), 100.0)
 
 
 def _chain(arm, *stages):
@@ -87,7 +90,8 @@ def test_the_redundant_joint_reaches_home_under_a_held_handle(arm):
         tau[2] += 2.0 * (0.0 - q_m[2]) - 0.1 * qd_m[2]
         return tau
     _, direct = _held(arm, q, unprojected)
-    assert direct > 2 * excursion  # 6.5 mm against 1.7 mm
+    # 6.0 mm against 3.5 mm (6.5 against 1.7 mm when the joints' damping was read as 2 b / T)
+    assert direct > 1.5 * excursion
 
 
 def test_optimal_targets_follow_the_posture_search(arm):

@@ -303,14 +303,28 @@ def test_virtuose_friction_is_3_n_s_per_m_through_each_axis_lever_at_home():
                                    rtol=1e-3)
 
 
-def test_redundant_arm_damping_is_003_measurement():
-    """Reference: 003's measured joint damping 0.0205, 0.0145, 0.0035 N m s (base, shoulder,
-    elbow) and its stiffness limits K = 2 b / T at T = 1 ms (41, 29, 7 N m/rad)."""
+def test_redundant_arm_damping_gives_003s_measured_joint_limits():
+    """Reference: 003's measured stiffness limits of the base, shoulder and elbow at T = 1 ms
+    (41, 29, 7 N m/rad), against each joint's loop at home with the arm's actuators (the exact
+    limit, the spectral radius of the sampled loop, study.stability.zwidth). 003's own reading,
+    ``K = 2 b / T``, is that of an ideal loop: the model's damping is 3.3 times its 0.0205,
+    0.0145 and 0.0035 N m s, and the delay alone at those values would leave the elbow 2.1."""
+    import dataclasses
+
+    from study.devices.axes import arm_joint_axis, arm_joint_limits
+    from study.stability.zwidth import stability_boundary
+
     cfg = _redundant().config
-    measured = (cfg.damping[0], cfg.damping[1], cfg.damping[3])
-    assert measured == (0.0205, 0.0145, 0.0035)
-    for b, k_limit in zip(measured, (41.0, 29.0, 7.0)):
-        assert 2 * b / 1e-3 == pytest.approx(k_limit, rel=1e-9)
+    assert cfg.command_delay_samples == 1 and cfg.amplifier_bandwidth_hz == 1000.0
+    limits = dict(zip(cfg.joints, arm_joint_limits(cfg, 1e-3)["limits"]))
+    for joint, measured, passive_b in (("joint1", 41.0, 0.0205), ("joint2", 29.0, 0.0145),
+                                       ("joint4", 7.0, 0.0035)):
+        assert limits[joint] == pytest.approx(measured, rel=1e-3)
+        axis = arm_joint_axis(cfg, joint)
+        assert axis.damping / passive_b == pytest.approx(3.31, rel=0.01)
+        undamped = stability_boundary(dataclasses.replace(axis, damping=passive_b), 1e-3,
+                                      np.array([0.0]))[0]
+        assert undamped == pytest.approx(measured / 3.31, rel=0.02)
 
 
 # -- loading ---------------------------------------------------------------------------------

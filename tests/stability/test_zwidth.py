@@ -47,6 +47,44 @@ def test_the_elbow_of_003_renders_7_n_m_per_rad():
         assert not z.stable[i, j + 1:].any()
 
 
+def _characteristic_roots(axis: Axis, T: float, K: float, B: float) -> np.ndarray:
+    """The closed loop's poles from transfer functions (the independent reference for the state
+    model of stability_boundary): the amplifier's lag and the plant ``1 / (m s^2 + b s)`` in
+    series, discretised with a zero-order hold by scipy, the command ``delay`` samples late, and
+    the wall ``K + B (z - 1) / (T z)`` on the position: ``den z^d T z + num (K T z + B (z - 1))``."""
+    from scipy import signal
+
+    tau = axis.amplifier_s
+    den_s = np.polymul([axis.inertia, axis.damping, 0.0], [tau, 1.0] if tau else [1.0])
+    num_z, den_z, _ = signal.cont2discrete(([1.0], den_s), T, method="zoh")
+    num_z = np.trim_zeros(np.ravel(num_z), "f")
+    d = axis.delay_samples
+    left = np.polymul(np.polymul(den_z, np.r_[1.0, np.zeros(d)]), [T, 0.0])
+    right = np.polymul(num_z, [K * T + B, -B])
+    return np.roots(np.polyadd(left, right))
+
+
+@pytest.mark.parametrize("delay, bandwidth_hz", [(1, None), (0, 1000.0), (2, 500.0)])
+def test_the_exact_limit_with_a_delay_and_an_amplifier_is_the_loops_pole_crossing(
+        delay, bandwidth_hz):
+    """stability_boundary with the actuators against the poles of the same loop written as
+    transfer functions: inside the unit circle 1 % below the limit, one outside 1 % above; the
+    actuators lower the limit, and the simulated grid stays below it."""
+    tau = 0.0 if bandwidth_hz is None else 1.0 / (2.0 * np.pi * bandwidth_hz)
+    axis = Axis("elbow with actuators", inertia=0.001, damping=0.0035, stiffness=0.0,
+                encoder_resolution=1e-4, force_limit=1.0, unit="rad", delay_samples=delay,
+                amplifier_s=tau)
+    B = np.array([0.0, 0.002])
+    limits = stability_boundary(axis, 1e-3, B)
+    ideal = stability_boundary(ELBOW, 1e-3, B)
+    for b, limit in zip(B, limits):
+        assert np.max(np.abs(_characteristic_roots(axis, 1e-3, 0.99 * limit, b))) < 1.0
+        assert np.max(np.abs(_characteristic_roots(axis, 1e-3, 1.01 * limit, b))) > 1.0
+    assert np.all(limits < ideal)
+    z = simulate_zwidth(axis, 1e-3, np.linspace(0.5, 10.0, 20), B, exact=False)
+    assert np.all(np.nan_to_num(z.K_max) <= limits)
+
+
 def test_a_held_handle_and_a_hard_push_are_classified_by_the_exact_limit():
     """The PHANTOM-like device held by the population's mean hand (1.5 kg, 10 N s/m, 400 N/m):
     a wall at half the exact limit settles; at 85 % of it the loop is stable but the quantised
@@ -101,10 +139,12 @@ def test_joint_limits_and_their_cartesian_consequence():
     config = load_arm_config(shipped_models_dir() / "redundant_7dof.yaml")
     device = ArmDevice(config, None)
     J = device.handle_jacobian(np.asarray(config.home))
-    limits = joint_stiffness_limits(np.add(config.damping, config.viscous_friction), 1e-3)
+    from study.devices.axes import arm_joint_limits
+
+    limits = np.asarray(arm_joint_limits(config, 1e-3)["limits"])  # the joints' loops: 41, 29, 7
     k, critical = cartesian_stiffness_limit(J, limits, (1.0, 0.0, 0.0))
     assert config.joints[critical] == "joint4"       # 003: the elbow is the critical joint
-    assert k == pytest.approx(7.0 / 0.17**2, rel=1e-6)  # the elbow's limit over its lever d4^2
+    assert k == pytest.approx(7.0 / 0.17**2, rel=1e-3)  # the elbow's limit over its lever d4^2
 
 
 def test_zwidth_command(tmp_path, capsys):
@@ -119,7 +159,9 @@ def test_zwidth_command(tmp_path, capsys):
     assert main(["zwidth", "--device", "redundant_7dof", "--joint", "joint4", "--K", "1:10:10",
                  "--B", "0", "--json"]) == 0
     arm = json.loads(capsys.readouterr().out)
-    assert arm["joint_limits"]["limits"][:4] == pytest.approx([41, 29, 29, 7])
+    limits = arm["joint_limits"]["limits"]  # 003's measured limits, through the arm's loop
+    assert [limits[0], limits[1], limits[3]] == pytest.approx([41, 29, 7], rel=1e-3)
+    assert arm["joint_limits"]["passivity"][3] == pytest.approx(23.2)  # 2 b / T of b = 0.0116
     assert arm["joint_limits"]["cartesian"]["x"]["critical"] == "joint4"
 
 

@@ -2,11 +2,11 @@
 
 References: the linearised Z-width of study.devices.redundancy, with the arm's actuators (a
 command one period late, 1 kHz amplifiers; regions (a) and (b) at B = 0: the fixed posture's
-exact limit is 90 N/m, the optimal's 901 N/m), which the full, non-linear collisions run through
-``study run`` must agree with: no collision below the exact limit is unstable, and at 200 N/m
-the optimal posture settles where the fixed one is unstable; 003's statement that the optimal
-posture raises the stable stiffness in regions (a) and (b) and hardly in (c), where the optimal
-posture is the home one.
+exact limit is 297 N/m, the optimal's 2994 N/m), which the full, non-linear collisions run
+through ``study run`` must agree with at 200 and 1600 N/m: below the exact limit a collision
+settles or keeps a limit cycle at the encoders' quantisation (marginal), above it it is unstable;
+003's statement that the optimal posture raises the stable stiffness in regions (a) and (b) and
+hardly in (c), where the optimal posture is the home one.
 """
 
 from __future__ import annotations
@@ -33,12 +33,12 @@ def test_the_optimal_posture_study_runs_and_writes_zwidth_csv(small_runs, tmp_pa
                                          for b in (0.0, 1.0)}
     trials = load_trials(out).set_index(["region", "posture", "K", "B"])
     for region in "ab":
-        # B = 0: 200 N/m, twice the fixed posture's exact limit (90 N/m), is unstable with it,
-        # and below the optimal's (901 N/m) it settles; 1600 N/m is unstable with either
-        assert math.isnan(K[(region, "fixed", 0.0)][0])
-        assert trials.loc[(region, "fixed", "K0200", "B0"), "unstable_contact"] == 1
-        assert K[(region, "optimal", 0.0)] == (200.0, "")
-        assert trials.loc[(region, "optimal", "K1600", "B0"), "unstable_contact"] == 1
+        # B = 0: 200 N/m settles with either posture; 1600 N/m, 5 times the fixed posture's exact
+        # limit (297 N/m), is unstable with it, and below the optimal's (2994 N/m) it settles
+        assert K[(region, "fixed", 0.0)] == (200.0, "")
+        assert trials.loc[(region, "fixed", "K1600", "B0"), "unstable_contact"] == 1
+        assert K[(region, "optimal", 0.0)] == (1600.0, "")
+        assert trials.loc[(region, "optimal", "K1600", "B0"), "unstable_contact"] == 0
     # (c): the optimal posture is home there, so both postures are one and give one result
     assert K[("c", "fixed", 0.0)] == K[("c", "optimal", 0.0)]
     assert K[("c", "fixed", 1.0)] == K[("c", "optimal", 1.0)]
@@ -52,12 +52,12 @@ def test_the_protocol_validates_and_its_trials_are_the_grid(capsys):
 
 
 README_ZWIDTH = {  # (region, posture, B): (K_max, K_marginal), N/m: the README's table (0: none)
-    ("a", "fixed", 0.0): (0.0, ()), ("a", "optimal", 0.0): (1200.0, (600,)),
-    ("b", "fixed", 0.0): (0.0, ()), ("b", "optimal", 0.0): (1200.0, (600,)),
-    ("c", "fixed", 0.0): (400.0, ()), ("c", "optimal", 0.0): (400.0, ()),
-    ("a", "fixed", 1.0): (400.0, (600,)), ("a", "optimal", 1.0): (800.0, (1200, 1600)),
-    ("b", "fixed", 1.0): (400.0, (600,)), ("b", "optimal", 1.0): (800.0, (1200, 1600)),
-    ("c", "fixed", 1.0): (800.0, ()), ("c", "optimal", 1.0): (800.0, ()),
+    ("a", "fixed", 0.0): (200.0, ()), ("a", "optimal", 0.0): (1600.0, (1200, 2400)),
+    ("b", "fixed", 0.0): (200.0, ()), ("b", "optimal", 0.0): (1600.0, (1200, 2400)),
+    ("c", "fixed", 0.0): (600.0, (800,)), ("c", "optimal", 0.0): (600.0, (800,)),
+    ("a", "fixed", 1.0): (400.0, (600, 800)), ("a", "optimal", 1.0): (1600.0, (1200, 2400, 3200)),
+    ("b", "fixed", 1.0): (400.0, (600, 800)), ("b", "optimal", 1.0): (1600.0, (1200, 2400, 3200)),
+    ("c", "fixed", 1.0): (1600.0, (1200,)), ("c", "optimal", 1.0): (1600.0, (1200,)),
 }
 
 
