@@ -47,14 +47,30 @@ def test_agreement_rules():
         Agreement(within=1.5, below=1.0)
 
 
+def test_a_value_at_the_rules_edge_is_marginal():
+    """Within 2 % of the factor (either side, either way) or of the threshold: marginal, so
+    that no verdict turns on the last digits (004's Y object cell, 1.4997 times, is one)."""
+    rule = Agreement(within=1.5)
+    assert rule.marginal(14.997, 10.0) and rule.marginal(15.2, 10.0)
+    assert rule.marginal(10.0 / 1.5, 10.0) and rule.marginal(-14.99, -10.0)
+    assert not rule.marginal(14.5, 10.0) and not rule.marginal(15.5, 10.0)
+    assert Agreement(below=0.05).marginal(0.0495, 0.3) and not Agreement(below=0.05).marginal(
+        0.044, 0.3)
+    assert not Agreement().marginal(True, True) and not rule.marginal(float("nan"), 1.0)
+    assert Agreement(within=1.5, margin=0.0).marginal(15.0, 10.0)  # only the edge itself
+    assert not Agreement(within=1.5, margin=0.0).marginal(14.99, 10.0)
+
+
 def test_kinds_follow_the_basis_and_the_agreement():
     def kind(simulated, **fields):
         return LedgerRow(_entry(**fields), "009_0.txt", simulated).kind
 
     assert kind(12.0) == "held-out" and kind(30.0) == "contradicted"
+    assert kind(14.99) == "marginal" and kind(14.99, basis="by_construction") == "by construction"
     assert kind(30.0, basis="by_construction") == "by construction"
     assert kind(12.0, basis="not_comparable") == "not comparable"
-    assert set(KINDS) == {"held-out", "by construction", "contradicted", "not comparable"}
+    assert set(KINDS) == {"held-out", "by construction", "contradicted", "marginal",
+                          "not comparable"}
     assert LedgerRow(_entry(), "p", 15.0).ratio == 1.5
     assert LedgerRow(_entry(agree={"below": 20.0}), "p", 15.0).ratio is None  # a threshold
 

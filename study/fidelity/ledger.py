@@ -7,8 +7,9 @@ where in the paper the number stands, the number as printed, the measure that re
 (:mod:`study.fidelity.measures`), the *basis* of the comparison and why:
 
 - ``held_out``: the model was not built from the number, so agreement is evidence; the entry's
-  kind is then **held-out** when the simulated value agrees (:attr:`Entry.agree`) and
-  **contradicted** when it does not;
+  kind is then **held-out** when the simulated value agrees (:attr:`Entry.agree`),
+  **contradicted** when it does not, and **marginal** when it lies so near the rule's edge
+  (within the rule's ``margin``) that the verdict would turn on the value's last digits;
 - ``by_construction``: the number is an input of the model, or follows from one through an
   identity, so agreement shows only that the arithmetic is right (kind **by construction**);
 - ``not_comparable``: the simulated value and the paper's do not measure the same thing (kind
@@ -35,7 +36,7 @@ from study.errors import DataError
 __all__ = ["Agreement", "Entry", "Paper", "LedgerRow", "KINDS", "papers", "evaluate",
            "format_value", "ledger_markdown", "summary"]
 
-KINDS = ("held-out", "by construction", "contradicted", "not comparable")
+KINDS = ("held-out", "by construction", "contradicted", "marginal", "not comparable")
 """The kinds of an entry, in the order the ledger counts them."""
 
 Value = Union[bool, float]
@@ -58,6 +59,10 @@ class Agreement(BaseModel):
     """The simulated value agrees below this."""
     above: float | None = None
     """The simulated value agrees above this."""
+    margin: float = Field(default=0.02, ge=0.0, lt=0.5)
+    """Relative distance from the rule's edge (the factor, or the threshold) within which a
+    number is marginal: neither agreeing nor contradicting (:meth:`marginal`). Claims and
+    exact comparisons have no edge."""
 
     @model_validator(mode="after")
     def _one_rule(self) -> "Agreement":
@@ -69,6 +74,23 @@ class Agreement(BaseModel):
     def relative(self) -> bool:
         """Whether the rule compares with the published number (a ratio means something)."""
         return self.below is None and self.above is None
+
+    def marginal(self, simulated: Value, published: Value) -> bool:
+        """Whether ``simulated`` lies within :attr:`margin` of the rule's edge: a ratio within
+        that fraction of ``within`` or ``1 / within``, a value within that fraction of the
+        threshold."""
+        if isinstance(simulated, bool) or isinstance(published, bool):
+            return False
+        value = float(simulated)
+        if not math.isfinite(value):
+            return False
+        edge = self.below if self.below is not None else self.above
+        if edge is not None:
+            return abs(value - edge) <= self.margin * abs(edge)
+        if self.within is None or published == 0 or value == 0 or value / published <= 0:
+            return False
+        distance = abs(abs(math.log(value / published)) - math.log(self.within))
+        return distance <= math.log1p(self.margin)
 
     def holds(self, simulated: Value, published: Value) -> bool:
         """Whether ``simulated`` agrees with ``published`` under this rule."""
@@ -176,12 +198,15 @@ class LedgerRow:
 
     @property
     def kind(self) -> str:
-        """held-out, by construction, contradicted or not comparable (module docstring)."""
+        """held-out, by construction, contradicted, marginal or not comparable (module
+        docstring)."""
         basis = self.entry.basis
         if basis == "by_construction":
             return "by construction"
         if basis == "not_comparable":
             return "not comparable"
+        if self.entry.agree.marginal(self.simulated, self.entry.published):
+            return "marginal"
         return "held-out" if self.agrees else "contradicted"
 
     @property
