@@ -253,11 +253,16 @@ def test_table2_movement_window(built: report.FrictionReport) -> None:
         assert movement.loc[component, (axis, "simulated")] == pytest.approx(
             ok[f"dist_{component}_{axis}_movement"].mean(), rel=1e-12)
     assert movement.attrs["window"] == "movement"
-    payload = report_dict([built.table2, movement], built.table3)
-    assert list(payload["table2_windows"]) == ["trial", "movement"]
-    assert payload["table2"]["window"] == "trial"
-    md = report_markdown([built.table2, movement], built.table3)
+    with_both = report.FrictionReport(built.folder, trials, built.results, built.table2,
+                                      movement, built.table3)
+    assert [t.attrs["window"] for t in with_both.tables2] == ["movement", "trial"]  # 004's first
+    payload = report_dict(with_both.tables2, built.table3)
+    assert list(payload["table2_windows"]) == ["movement", "trial"]
+    assert payload["table2"]["window"] == "movement"
+    md = report_markdown(with_both.tables2, built.table3)
     assert "components (N), movement and hold" in md and "components (N), movement only" in md
+    assert md.index("movement only") < md.index("movement and hold")
+    assert "during the task's movement" in md  # 004's reason for the window
     with pytest.raises(DataError, match="no Table 2 distances over the movement only"):
         table2(built.trials, window="movement")
     with pytest.raises(ValueError, match="window must be one of trial, movement"):
