@@ -91,13 +91,14 @@ def test_the_readme_quotes_the_ledger_as_stored():
 def test_the_cheap_entries_recomputed_have_not_moved(tmp_path):
     """000, 002 and 003's joint limits and elbow: no run needed."""
     cheap = {"wall_passive_000", "coupling_meets_eq12_000", "published_coupling_gamma_000",
-             "no_force_gamma_000", "switching_bounded_002", "missed_switches_002",
+             "no_force_gamma_000", "velocity_coupling_gamma_000", "integrator_floor_000",
+             "switching_bounded_002", "missed_switches_002",
              "joint_limit_003", "elbow_zwidth_003"}
     selected = [p.model_copy(update={"entries": tuple(e for e in p.entries if e.measure in cheap)})
                 for p in papers()]
     runs = ShippedRuns(REPO / "protocols", tmp_path / "runs")
     rows = compute_ledger([p for p in selected if p.entries], runs)
-    assert len(rows) == 16 and not list((tmp_path / "runs").glob("*"))  # no protocol was run
+    assert len(rows) == 19 and not list((tmp_path / "runs").glob("*"))  # no protocol was run
     assert [r.entry.id for r in rows if r.moved()] == []
     kinds = {r.entry.id: r.kind for r in rows}
     assert kinds["000.gamma_published"] == "not comparable"

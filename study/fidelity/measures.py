@@ -17,8 +17,9 @@ import numpy as np
 from study.devices.axes import arm_joint_axis, arm_joint_limits
 from study.fidelity.runs import ShippedRuns
 from study.stability import EXAMPLE_000 as E
-from study.stability import (admittance_error, coupling_margin, no_force_error,
-                             passivity_margin, simulate_switched_environments, wall_impedance)
+from study.stability import (admittance_error, coupling_margin, integrator_floor,
+                             no_force_error, passivity_margin, simulate_switched_environments,
+                             velocity_admittance_error, wall_impedance)
 from study.stability.zwidth import parse_range, simulate_zwidth
 from study.studies.transparency.sensitivity import offline_map
 
@@ -98,6 +99,21 @@ def published_coupling_gamma_000(context: Context) -> float:
     """The weighted admittance error of 000's published C(z) under the platform's reading of
     Eq. 9-11 (:func:`~study.stability.admittance_error`), N/m."""
     return admittance_error(E.num, E.den, E.K, E.B, E.T)
+
+
+@measure("velocity_coupling_gamma_000")
+def velocity_coupling_gamma_000(context: Context) -> float:
+    """The weighted error of 000's published C(z) under the velocity reading of Eq. 8-11, the
+    wall's pole moved in by 000's epsilon (:func:`~study.stability.velocity_admittance_error`),
+    N/m (N s/m)."""
+    return velocity_admittance_error(E.num, E.den, E.K, E.B, E.T)
+
+
+@measure("integrator_floor_000")
+def integrator_floor_000(context: Context, any_denominator: int = 0) -> float:
+    """The least error any coupling with Remark 1's integrator can have under the platform's
+    reading of Eq. 9-11 (:func:`~study.stability.integrator_floor`), N/m."""
+    return integrator_floor(E.K, any_denominator=any_denominator)
 
 
 @measure("no_force_gamma_000")

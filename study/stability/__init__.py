@@ -6,7 +6,8 @@ of a run's recordings is :mod:`study.run.recorded`."""
 
 from study.stability.coupling_design import (DEFAULT_WEIGHT, EXAMPLE_000, CouplingDesign,
                                              PublishedCoupling, admittance_error, design_coupling,
-                                             evaluate_coupling, no_force_error)
+                                             evaluate_coupling, integrator_floor, no_force_error,
+                                             velocity_admittance_error)
 from study.stability.passivity import (coupling_margin, max_passive_stiffness, passivity_margin,
                                        wall_impedance)
 from study.stability.switching import SwitchedRun, simulate_switched_environments
@@ -20,6 +21,8 @@ __all__ = [
     "wall_impedance",
     "admittance_error",
     "no_force_error",
+    "velocity_admittance_error",
+    "integrator_floor",
     "design_coupling",
     "evaluate_coupling",
     "CouplingDesign",

@@ -39,7 +39,8 @@ from study.stability.passivity import (_check_damping, check_period, coupling_ma
                                        max_passive_stiffness, proper_coupling)
 
 __all__ = ["EXAMPLE_000", "PublishedCoupling", "CouplingDesign", "admittance_error",
-           "no_force_error", "design_coupling", "evaluate_coupling", "DEFAULT_WEIGHT"]
+           "no_force_error", "velocity_admittance_error", "integrator_floor", "design_coupling",
+           "evaluate_coupling", "DEFAULT_WEIGHT", "POLE_SHIFT_000"]
 
 DEFAULT_WEIGHT: tuple[tuple[float, ...], tuple[float, ...]] = ((0.1, 0.03), (1.0, 0.0))
 """``W(z) = (0.1 z + 0.03) / z``: the numerator of 000's example weight over ``z`` (estimate:
@@ -142,6 +143,76 @@ def no_force_error(K: float, B: float, T: float,
     wnum, wden = _weight(weight)
     z = np.exp(1j * _grid(points))
     return float(np.max(np.abs(np.polyval(wnum, z) / np.polyval(wden, z) * _wall(z, K, B, T))))
+
+
+POLE_SHIFT_000 = 1e-4
+"""000's shift of the pole of its G(z) at z = 1 into the unit circle for the design (Example 1:
+"we moved the pole by epsilon = 0.0001")."""
+
+
+def velocity_admittance_error(num: Sequence[float], den: Sequence[float], K: float, B: float,
+                              T: float,
+                              weight: tuple[Sequence[float], Sequence[float]] | None = None,
+                              *, shift: float = POLE_SHIFT_000, points: int = 4096) -> float:
+    """The weighted error under the other reading of 000's Eq. 8-11: the admittance as 000's
+    text defines it, from the handle's velocity to the force, ``G(z) = K T z / (z - 1 + shift)
+    + B`` (the wall of Eq. 1 with its pole at z = 1 moved in by ``shift``, as 000's example
+    says it did), the coupling in the same terms ``C_v(z) = C(z) (z - 1) / (T z)`` (``C`` maps
+    force to stretch, Theorem 1), and ``gamma = max |W (G / (1 + G C_v) - G)|``, N s/m.
+
+    Parameters
+    ----------
+    num, den : sequence of float
+        The coupling ``C(z)``; its denominator must have Remark 1's root at z = 1.
+    K, B, T, weight, points
+        As for :func:`admittance_error`.
+    shift : float
+        How far the wall's pole is moved inside the unit circle (0 < shift < 1).
+
+    Raises
+    ------
+    StudyError
+        If ``C`` has no pole at z = 1, or ``shift`` is out of range.
+    """
+    T = check_period(T)
+    _check_wall(K, B)
+    if not 0.0 < shift < 1.0:
+        raise StudyError(f"the pole's shift must lie in (0, 1), found {shift!r}")
+    num_c, den_c = proper_coupling(num, den)
+    rest, remainder = np.polydiv(den_c, [1.0, -1.0])
+    if abs(remainder[-1]) > 1e-9 * np.max(np.abs(den_c)):
+        raise StudyError("the velocity reading needs C(z) with Remark 1's pole at z = 1")
+    wnum, wden = _weight(weight)
+    z = np.exp(1j * _grid(points))
+    g = K * T * z / (z - 1.0 + shift) + B
+    c_v = np.polyval(num_c, z) / (np.polyval(rest, z) * T * z)  # (z - 1) cancelled
+    w = np.polyval(wnum, z) / np.polyval(wden, z)
+    return float(np.max(np.abs(w * (g / (1.0 + g * c_v) - g))))
+
+
+def integrator_floor(K: float,
+                     weight: tuple[Sequence[float], Sequence[float]] | None = None, *,
+                     any_denominator: int = 0) -> float:
+    """The least error of :func:`admittance_error` that any coupling with Remark 1's integrator
+    can have: ``C`` is infinite at z = 1, so there the coupled wall ``H / (1 + H C)`` renders
+    nothing and the error is the wall's own, ``|W(1)| H(1) = K |W(1)|``, N/m.
+
+    With ``any_denominator = d`` (1 or 2) the weight's denominator is taken as unknown (000's
+    OCR lost it): the floor is then the least over every stable monic denominator of degree up
+    to ``d``, whose value at z = 1 is below ``2^d`` in magnitude, so ``|N_W(1)| / 2^d`` stands
+    for ``|W(1)|``.
+
+    (Under :func:`velocity_admittance_error` there is no such floor: the moved pole leaves
+    ``G(1)`` finite and the coupling renders ``1 / C_v(1)`` there.)
+    """
+    wnum, wden = _weight(weight)
+    if any_denominator:
+        if any_denominator not in (1, 2):
+            raise StudyError(f"any_denominator must be 0, 1 or 2, found {any_denominator!r}")
+        w1 = abs(np.polyval(wnum, 1.0)) / 2.0 ** any_denominator
+    else:
+        w1 = abs(np.polyval(wnum, 1.0) / np.polyval(wden, 1.0))
+    return float(w1 * K)
 
 
 def _wall(z: np.ndarray, K: float, B: float, T: float) -> np.ndarray:

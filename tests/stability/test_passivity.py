@@ -137,3 +137,47 @@ def test_a_given_coupling_is_judged_as_a_designed_one():
     assert judged.wall_margin == pytest.approx(e.b - e.K * e.T / 2 - abs(e.B))
     outside = evaluate_coupling((1.0,), (1.0, -1.5), e.b, e.T, e.K, e.B)
     assert outside.margin == -math.inf and outside.feasible == 0
+
+
+def test_no_coupling_of_000s_form_goes_below_the_integrators_floor():
+    """Reference: the error at z = 1 computed by hand. A coupling with Remark 1's pole at z = 1
+    renders nothing there, so under the platform's reading its error there is K |W(1)|
+    (0.13 K with W = (0.1 z + 0.03)/z), and at least 0.13 K / 4 for any stable monic
+    denominator of W up to the second order (drawn at random here): 000's 23.45 lies below."""
+    from study.stability import integrator_floor
+
+    e = EXAMPLE_000
+    assert integrator_floor(e.K) == pytest.approx(0.13 * e.K)
+    assert admittance_error(e.num, e.den, e.K, e.B, e.T) >= integrator_floor(e.K)
+    c_den_at_1 = np.polyval(e.den, 1.0)
+    assert abs(c_den_at_1) < 1e-12  # Remark 1's pole
+    floor = integrator_floor(e.K, any_denominator=2)
+    assert floor == pytest.approx(32.5) and floor > e.gamma
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        radius, angle = rng.uniform(0, 1, 2) * (1.0, np.pi)
+        pair = np.poly(radius * np.exp([1j * angle, -1j * angle])).real
+        real = np.poly(rng.uniform(-1, 1, 2))
+        for denominator in (pair, real, np.poly(rng.uniform(-1, 1, 1)), [1.0]):
+            w1 = abs(np.polyval([0.1, 0.03], 1.0) / np.polyval(denominator, 1.0))
+            assert e.K * w1 >= floor
+    with pytest.raises(StudyError, match="any_denominator"):
+        integrator_floor(e.K, any_denominator=3)
+
+
+def test_the_velocity_reading_of_000s_error():
+    """Reference: the error at z = 1 by hand, ``|W(1)| |G(1) - 1 / C_v(1)|`` with
+    ``G(1) = K T / epsilon + B`` and ``C_v(1) = lim (z - 1) C(z) / (T z)`` (the coupling's
+    residue at its pole over T): the maximum over the circle is at least that, and near it."""
+    from study.stability import velocity_admittance_error
+
+    e = EXAMPLE_000
+    gamma = velocity_admittance_error(e.num, e.den, e.K, e.B, e.T)
+    rest = np.polydiv(e.den, [1.0, -1.0])[0]
+    c_v1 = np.polyval(e.num, 1.0) / (np.polyval(rest, 1.0) * e.T)
+    g1 = e.K * e.T / 1e-4 + e.B
+    at_one = 0.13 * abs(g1 - g1 / (1.0 + g1 * c_v1))
+    assert gamma >= at_one * (1 - 1e-9) and gamma == pytest.approx(at_one, rel=0.01)
+    assert gamma > 1000 * e.gamma
+    with pytest.raises(StudyError, match="pole at z = 1"):
+        velocity_admittance_error([0.1], [1.0, -0.5], e.K, e.B, e.T)
