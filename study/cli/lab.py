@@ -6,6 +6,7 @@ run's recordings: ``design-coupling`` (000), ``zwidth`` (003's walls, any device
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from rich.table import Table
@@ -155,11 +156,16 @@ def _cmd_zwidth(args: argparse.Namespace) -> int:
         zwidth_figure(result, args.plot)
         _err.print(f"wrote {args.plot}", markup=False)
     u, f = axis.unit, axis.force_unit
+    actuators = "".join(
+        ([f", command {axis.delay_samples} period(s) late"] if axis.delay_samples else [])
+        + ([f", amplifier corner {1 / (2 * math.pi * axis.amplifier_s):.4g} Hz"]
+           if axis.amplifier_s else []))
     table = Table(title=f"Z-width of {axis.name} at {1 / period:g} Hz, hand "
                         f"{args.hand} (inertia {axis.inertia:.4g}, damping {axis.damping:.4g} "
-                        f"{f} s/{u})")
+                        f"{f} s/{u}{actuators})")
+    bound_name = "passivity bound" if not actuators else "passivity bound, ideal actuators"
     for col in (f"B ({f} s/{u})", f"K_max simulated ({f}/{u})", f"marginal ({f}/{u})",
-                f"exact limit ({f}/{u})", f"passivity bound ({f}/{u})"):
+                f"exact limit ({f}/{u})", f"{bound_name} ({f}/{u})"):
         table.add_column(col, justify="right")
     for b, k, marginal, exact, bound in zip(result.B, result.K_max, result.K_marginal,
                                             result.boundary, result.bound):
@@ -305,11 +311,12 @@ def _cmd_switching(args: argparse.Namespace) -> int:
         except ValueError:
             raise StudyError(f"--period {text!r}: a period in s or 'state'") from None
     runs = {}
-    for guard in args.guard:
+    storages = list(dict.fromkeys(args.storage))
+    for guard in dict.fromkeys(args.guard):
         # the storage only matters to the guard; name it when several are compared
-        for storage in args.storage if guard != "none" else args.storage[:1]:
+        for storage in storages if guard != "none" else storages[:1]:
             for period in periods:
-                label = (f"{guard}{f' ({storage})' if guard != 'none' and len(args.storage) > 1 else ''}"
+                label = (f"{guard}{f' ({storage})' if guard != 'none' and len(storages) > 1 else ''}"
                          f", {'state rule' if period is None else f'every {period:g} s'}")
                 runs[label] = simulate_switched_environments(guard, args.policy, period,
                                                              args.duration, storage)
@@ -318,7 +325,8 @@ def _cmd_switching(args: argparse.Namespace) -> int:
 
         switching_figure(runs, args.plot)
         _err.print(f"wrote {args.plot}", markup=False)
-    storage = "" if len(args.storage) > 1 else f", storage {args.storage[0]}"
+    guarded = "passive_hybrid" in args.guard
+    storage = f", storage {storages[0]}" if guarded and len(storages) == 1 else ""
     table = Table(title=f"002's switched environments, policy {args.policy}{storage}, "
                         f"{args.duration:g} s from x = (0, 1, 1)")
     for col in ("guard, requests", "max |x|", "switches", "missed", "mean delay (ms)",

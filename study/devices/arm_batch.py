@@ -273,11 +273,9 @@ class ArmBatch:
             self._quantise(rows[0], self._q_measured)
         self._qd_estimated.fill(0.0)
         self._jacobian_at_state = False
-        self._waiting.fill(0.0)
         self._head = 0
-        self._command.fill(0.0)
-        self._motor.fill(0.0)
-        self._new_period = False
+        self._primed = False  # the first command fills the actuators (_actuated)
+        self._new_period = True
 
     def _quantise(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Encoder angles of ``q`` (rad; joints last): whole counts of the encoder resolution,
@@ -316,7 +314,8 @@ class ArmBatch:
     def next_period(self) -> None:
         """Start a controller period: the next command the arms are stepped with is this
         period's (the actuators, :meth:`_actuated`, take it in; the sub-steps after it hold it).
-        :meth:`sample` calls it: a controller reads the encoders once a period."""
+        :meth:`sample` and :meth:`reset` call it: a controller reads the encoders once a period.
+        A caller that steps an arm with actuators without sampling calls it each period."""
         self._new_period = True
 
     def _actuated(self, tau: Any, h: float) -> Any:
@@ -325,14 +324,24 @@ class ArmBatch:
 
         With ideal actuators (no ``command_delay_samples``, no ``amplifier_bandwidth_hz``) the
         command itself. Otherwise the first command after a :meth:`sample`
-        (:meth:`next_period`) is this period's:
-        it waits ``command_delay_samples`` periods (the command of that many periods ago, zero
-        at first, goes to the amplifiers now and stays for the period), and the amplifiers'
-        output follows it through a first-order lag of time constant ``1 / (2 pi f)``, exactly
-        over each sub-step; the sub-step holds that output's mean over it.
+        (:meth:`next_period`, or :meth:`reset`) is this period's:
+        it waits ``command_delay_samples`` periods (the command of that many periods ago goes to
+        the amplifiers now and stays for the period), and the amplifiers' output follows it
+        through a first-order lag of time constant ``1 / (2 pi f)``, exactly over each sub-step;
+        the sub-step holds that output's mean over it. The first command after a
+        :meth:`reset` is taken as the one the controller gave before it (a device's loop runs
+        before a trial starts): it fills the waiting commands and the amplifiers' output, so
+        that an arm held by its first command, gravity compensation for one, does not start
+        with a gap. An arm's actuators run whether it is active or not (an inactive arm's
+        state does not change; its commands still move through them).
         """
         if self._ideal:
             return tau
+        if not self._primed:
+            self._primed = True
+            command = np.broadcast_to(tau, self._command.shape)
+            self._waiting[:] = command
+            np.copyto(self._motor, command)
         if self._new_period:
             self._new_period = False
             if self._delay:

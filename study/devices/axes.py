@@ -105,7 +105,8 @@ def arm_joint_limits(config, period_s: float, model_dir=None) -> dict:
     {axis: {"K_max": N/m, "critical": joint}}}`` (:mod:`study.stability.joint_limits`).
 
     ``limits`` are each joint's exact stability limit at B = 0 (:func:`stability_boundary` of
-    its loop, the others held, with the arm's actuators): what 003 measured joint by joint.
+    its loop, the others held, with the arm's actuators; 0 where no stiffness is stable): what
+    003 measured joint by joint.
     ``passivity`` is 003's reading of them, ``K < 2 b / T``, which the exact limit meets on
     ideal actuators (to the inertia's small part) and not with a command delay or lag."""
 
@@ -114,6 +115,7 @@ def arm_joint_limits(config, period_s: float, model_dir=None) -> dict:
     zero = np.array([0.0])
     limits = np.array([stability_boundary(_joint_axis(config, i, M, J, None), period_s, zero)[0]
                        for i in range(len(config.joints))])
+    limits = np.nan_to_num(limits, nan=0.0)  # no K > 0 stable (an undamped joint): 0
     cartesian = {}
     for name, n in WORLD_DIRECTIONS.items():
         k, i = cartesian_stiffness_limit(J, limits, n)

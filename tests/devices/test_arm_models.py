@@ -308,7 +308,7 @@ def test_redundant_arm_damping_gives_003s_measured_joint_limits():
     (41, 29, 7 N m/rad), against each joint's loop at home with the arm's actuators (the exact
     limit, the spectral radius of the sampled loop, study.stability.zwidth). 003's own reading,
     ``K = 2 b / T``, is that of an ideal loop: the model's damping is 3.3 times its 0.0205,
-    0.0145 and 0.0035 N m s, and the delay alone at those values would leave the elbow 2.1."""
+    0.0145 and 0.0035 N m s, and the delay and lag at those values would leave the elbow 2.1."""
     import dataclasses
 
     from study.devices.axes import arm_joint_axis, arm_joint_limits

@@ -161,6 +161,9 @@ def test_no_coupling_of_000s_form_goes_below_the_integrators_floor():
         for denominator in (pair, real, np.poly(rng.uniform(-1, 1, 1)), [1.0]):
             w1 = abs(np.polyval([0.1, 0.03], 1.0) / np.polyval(denominator, 1.0))
             assert e.K * w1 >= floor
+    # the floor is tight: a double root near -1 comes within 0.1 % of it
+    w1 = abs(np.polyval([0.1, 0.03], 1.0) / np.polyval(np.poly([-0.9995, -0.9995]), 1.0))
+    assert e.K * w1 == pytest.approx(floor, rel=1e-3)
     with pytest.raises(StudyError, match="any_denominator"):
         integrator_floor(e.K, any_denominator=3)
 

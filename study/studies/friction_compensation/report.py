@@ -349,7 +349,9 @@ class FrictionReport:
     table2 : pandas.DataFrame
         :func:`table2` of condition ``C8``, over the whole trial (movement and hold).
     table2_movement : pandas.DataFrame or None
-        The same over the movement only (None for a run recorded without those distances).
+        The same over the movement only (None for a run recorded without those distances):
+        when there is one, the report's default Table 2 (the first of :attr:`tables2`, and
+        ``table2`` of :meth:`to_dict`).
     table3 : pandas.DataFrame
         :func:`table3` of ``results``.
     files : tuple of pathlib.Path
