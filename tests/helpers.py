@@ -258,6 +258,10 @@ def _crash(path: str) -> None:
 
 # -- the 1-DOF device ----------------------------------------------------------------------------
 
+IDEAL_ACTUATORS = {"command_delay_samples": 0, "amplifier_bandwidth_hz": None}
+"""Arm-model overrides for ideal actuators: the tests of the integrator, the controllers and the
+stages run on them (the actuators are tested in tests/devices/test_actuators.py)."""
+
 ONE_DOF_FILE = shipped_models_dir() / "one_dof.yaml"
 """The shipped 1-DOF device model."""
 

@@ -310,16 +310,19 @@ def _cmd_switching(args: argparse.Namespace) -> int:
             periods.append(float(text))
         except ValueError:
             raise StudyError(f"--period {text!r}: a period in s or 'state'") from None
-    runs = {}
     storages = list(dict.fromkeys(args.storage))
-    for guard in dict.fromkeys(args.guard):
-        # the storage only matters to the guard; name it when several are compared
-        for storage in storages if guard != "none" else storages[:1]:
-            for period in periods:
-                label = (f"{guard}{f' ({storage})' if guard != 'none' and len(storages) > 1 else ''}"
-                         f", {'state rule' if period is None else f'every {period:g} s'}")
-                runs[label] = simulate_switched_environments(guard, args.policy, period,
-                                                             args.duration, storage)
+    # the storage only matters to the guard: name it when several are compared
+    cases = [(guard, storage,
+              f"{guard} ({storage})" if guard != "none" and len(storages) > 1 else guard)
+             for guard in dict.fromkeys(args.guard)
+             for storage in (storages if guard != "none" else storages[:1])]
+    runs = {}
+    for guard, storage, name in cases:
+        for period in periods:
+            requests = "state rule" if period is None else f"every {period:g} s"
+            label = f"{name}, {requests}"
+            runs[label] = simulate_switched_environments(guard, args.policy, period,
+                                                         args.duration, storage)
     if args.plot:
         from study.reports.zwidth_figure import switching_figure
 

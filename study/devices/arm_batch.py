@@ -173,10 +173,8 @@ class ArmBatch:
         self._final = np.zeros((2, 6))
         # The actuators (_actuated): commands waiting out the delay, the command the amplifiers
         # follow this period, and their output.
-        config = device.config
-        self._delay = config.command_delay_samples
-        f_amp = config.amplifier_bandwidth_hz
-        self._amplifier_s = 0.0 if f_amp is None else 1.0 / (2.0 * math.pi * f_amp)
+        self._delay = device.config.command_delay_samples
+        self._amplifier_s = device.config.amplifier_time_constant_s
         self._ideal = self._delay == 0 and self._amplifier_s == 0.0
         self._waiting = np.zeros((self._delay, n, dof))
         self._command = np.zeros((n, dof))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any, Literal
 
@@ -66,6 +67,12 @@ class ArmDeviceConfig(BaseModel):
     amplifier_bandwidth_hz: Positive | None = Field(
         None, description="Corner frequency of the current amplifiers, Hz: the motor torque "
                           "follows the command through a first-order lag; null: at once.")
+
+    @property
+    def amplifier_time_constant_s(self) -> float:
+        """Time constant of the amplifiers' lag, ``1 / (2 pi f)``, s (0 for ideal amplifiers)."""
+        f = self.amplifier_bandwidth_hz
+        return 0.0 if f is None else 1.0 / (2.0 * math.pi * f)
 
     @model_validator(mode="after")
     def _consistent(self) -> ArmDeviceConfig:

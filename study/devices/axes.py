@@ -17,7 +17,6 @@ through the handle Jacobian's column, ``|J_i|^2``).
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
@@ -50,9 +49,8 @@ def one_dof_axis(config, hand: Hand | None = None) -> Axis:
 def actuators(config) -> dict:
     """An arm's actuators (:class:`~study.devices.arm_config.ArmDeviceConfig`) as an axis's
     ``delay_samples`` and ``amplifier_s`` (the lag's time constant, s)."""
-    f = config.amplifier_bandwidth_hz
     return {"delay_samples": config.command_delay_samples,
-            "amplifier_s": 0.0 if f is None else 1.0 / (2.0 * math.pi * f)}
+            "amplifier_s": config.amplifier_time_constant_s}
 
 
 def _arm(config, model_dir):

@@ -120,7 +120,7 @@ def regime_storages(storage: str, period_s: float = EXAMPLE_002["T"]
     """
     from scipy.linalg import expm, solve_continuous_lyapunov
 
-    check_switching("passive_hybrid", "skip", None, period_s, storage=storage)
+    _check_storage(storage)
     envs = (ENVIRONMENT_A, ENVIRONMENT_B)
     loops = [closed_loop(env) for env in envs]
     if storage == "lyapunov":
@@ -193,13 +193,17 @@ def check_switching(guard: str, policy: str, request_period_s: float | None,
         raise StudyError(f"guard must be {' or '.join(GUARDS)}, found {guard!r}")
     if policy not in POLICIES:
         raise StudyError(f"policy must be {' or '.join(POLICIES)}, found {policy!r}")
-    if storage not in STORAGES:
-        raise StudyError(f"storage must be {' or '.join(STORAGES)}, found {storage!r}")
+    _check_storage(storage)
     if request_period_s is not None:
         top = duration_s if duration_s is not None else math.inf
         if not (isinstance(request_period_s, (int, float)) and period_s <= request_period_s <= top):
             raise StudyError(f"request_period_s must be from {period_s} s to the duration, or "
                              f"None for the state-dependent rule, found {request_period_s!r}")
+
+
+def _check_storage(storage: str) -> None:
+    if storage not in STORAGES:
+        raise StudyError(f"storage must be {' or '.join(STORAGES)}, found {storage!r}")
 
 
 class SwitchScheduler:

@@ -38,18 +38,16 @@ from study.control.stage_configs import (
 from study.devices.arm import ArmDevice
 from study.devices.models import shipped_models_dir
 from study.tasks.pick_and_place.guide import HandleGuide
-from tests.helpers import REPO
+from tests.helpers import IDEAL_ACTUATORS, REPO
 
 MODELS = ("phantom_premium", "virtuose_6d_positioning", "redundant_7dof")
 PERIOD = 1e-3
-IDEAL_ACTUATORS = {"command_delay_samples": 0, "amplifier_bandwidth_hz": None}
 L1 = L2 = 0.35  # Virtuose link lengths, m (virtuose_6d_positioning.urdf)
 
 
 def _device(name: str = "virtuose_6d_positioning", velocity_filter_hz: float | None = 100.0,
             **overrides) -> ArmDevice:
-    """The shipped model with ideal actuators unless ``overrides`` say otherwise (the
-    actuators are tested in tests/devices/test_actuators.py)."""
+    """The shipped model with ideal actuators unless ``overrides`` say otherwise."""
     return ArmDevice.from_file(shipped_models_dir() / f"{name}.yaml", velocity_filter_hz,
                                **{**IDEAL_ACTUATORS, **overrides})
 

@@ -16,6 +16,7 @@ from study.control.chain_config import ControllerChainConfig
 from study.devices.arm import ArmDevice
 from study.devices.arm_config import load_arm_config
 from study.devices.models import shipped_models_dir
+from tests.helpers import IDEAL_ACTUATORS
 from study.devices.redundancy import REGIONS, SPHERE, optimal_redundant_angle, posture_at
 
 
@@ -24,7 +25,7 @@ def arm():
     """003's arm with ideal actuators: these tests are of the stage (the actuators' delay and lag
     are tested in tests/devices/test_actuators.py)."""
     return ArmDevice(load_arm_config(shipped_models_dir() / "redundant_7dof.yaml",
-                                     command_delay_samples=0, amplifier_bandwidth_hz=None), 100.0)
+                                     **IDEAL_ACTUATORS), 100.0)
 
 
 def _chain(arm, *stages):

@@ -21,6 +21,7 @@ from study.devices.arm import ArmDevice
 from study.devices.arm_batch import ArmBatch
 from study.devices.arm_config import load_arm_config
 from study.devices.models import shipped_models_dir
+from tests.helpers import IDEAL_ACTUATORS
 
 MODELS = ("virtuose_6d_positioning", "redundant_7dof", "phantom_premium")
 PERIOD = 1e-3
@@ -29,8 +30,7 @@ TICKS = 40
 
 def _batch(name: str, n: int, **actuators) -> tuple[ArmBatch, ArmDevice]:
     """A batch of the shipped model with the given actuators (ideal ones otherwise)."""
-    ideal = {"command_delay_samples": 0, "amplifier_bandwidth_hz": None}
-    cfg = load_arm_config(shipped_models_dir() / f"{name}.yaml", **{**ideal, **actuators})
+    cfg = load_arm_config(shipped_models_dir() / f"{name}.yaml", **{**IDEAL_ACTUATORS, **actuators})
     device = ArmDevice(cfg, 50.0)
     batch = ArmBatch(device, n)
     rng = np.random.default_rng(7)

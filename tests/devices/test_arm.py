@@ -17,15 +17,14 @@ from scipy.integrate import simpson, solve_ivp
 from study.devices.arm import ArmDevice
 from study.devices.arm_batch import ArmBatch
 from study.devices.models import shipped_models_dir
+from tests.helpers import IDEAL_ACTUATORS
 
 MODELS = ("phantom_premium", "virtuose_6d_positioning", "redundant_7dof")
 PERIOD = 1e-3
-IDEAL_ACTUATORS = {"command_delay_samples": 0, "amplifier_bandwidth_hz": None}
 
 
 def _device(name: str, velocity_filter_hz: float | None = None, **overrides) -> ArmDevice:
-    """The shipped model with ideal actuators unless ``overrides`` say otherwise (the
-    actuators are tested in tests/devices/test_actuators.py)."""
+    """The shipped model with ideal actuators unless ``overrides`` say otherwise."""
     return ArmDevice.from_file(shipped_models_dir() / f"{name}.yaml", velocity_filter_hz,
                                **{**IDEAL_ACTUATORS, **overrides})
 

@@ -149,3 +149,32 @@ def test_posture_command_writes_zwidth_csv(tmp_path, capsys):
     assert plot.stat().st_size > 20_000
     assert main(["posture", "--device", "phantom_premium"]) == 2
     assert "needs a redundant arm" in capsys.readouterr().err
+
+
+def test_the_actuators_keep_the_linearised_limits_at_b_0_and_lower_them_with_damping(arm):
+    """The README's figures of the linearised loop (exact limits, N/m): with the actuators and
+    the damping that gives 003's joint limits, 297, 2994 and 730 at B = 0, against 298, 2989 and
+    729 for ideal actuators and 003's ``2 b / T`` damping; at B = 1 N s/m 892, 3588 and 1323
+    against 2279, 4976 and 2711 (regions (a) fixed, (a) optimal, (c))."""
+    from study.devices.redundancy import REGIONS, posture_axis
+    from study.stability.zwidth import stability_boundary
+
+    ideal = ArmDevice(arm.config.model_copy(update={
+        "command_delay_samples": 0, "amplifier_bandwidth_hz": None,
+        "damping": (0.0205, 0.0145, 0.0145, 0.0035, 5e-4, 5e-4, 5e-4)}), None)
+    B = np.array([0.0, 1.0])
+
+    def limits(device):
+        out = []
+        for region, posture in (("a", "fixed"), ("a", "optimal"), ("c", "fixed")):
+            p, n = SPHERE.contact(*REGIONS[region])
+            angle = (optimal_redundant_angle(device, p, n)[0] if posture == "optimal" else 0.0)
+            q = posture_at(device, p, "joint3", angle)
+            out.append(stability_boundary(posture_axis(device, q, n), 1e-3, B))
+        return np.array(out).T  # rows: B
+
+    shipped, before = limits(arm), limits(ideal)
+    assert shipped[0] == pytest.approx([297, 2994, 730], abs=1.0)
+    assert before[0] == pytest.approx([298, 2989, 729], abs=1.0)
+    assert shipped[1] == pytest.approx([892, 3588, 1323], abs=1.0)
+    assert before[1] == pytest.approx([2279, 4976, 2711], abs=1.0)

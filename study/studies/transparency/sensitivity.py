@@ -109,14 +109,16 @@ def _plain(value: Any) -> Any:
     return None if isinstance(value, float) and math.isnan(value) else value
 
 
-def _check_grid(gains: Sequence[float], lags: Sequence[int], filters: Sequence[float]) -> None:
+def _check_grid(gains: Sequence[float], lags: Sequence[int],
+                *filters: Sequence[float]) -> None:
     if not gains or any(not (isinstance(g, (int, float)) and 0.0 < g <= 2.0) for g in gains):
         raise StudyError(f"gains {list(gains)}: each K_C must lie in (0, 2]")
     if not lags or any(isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 1000
                        for n in lags):
         raise StudyError(f"lags {list(lags)}: each must be a whole number of samples, 0 to 1000")
-    if not filters or any(not (isinstance(f, (int, float)) and f > 0.0) for f in filters):
-        raise StudyError(f"filters {list(filters)}: each cut-off must be positive, Hz")
+    for cutoffs in filters:
+        if not cutoffs or any(not (isinstance(f, (int, float)) and f > 0.0) for f in cutoffs):
+            raise StudyError(f"filters {list(cutoffs)}: each cut-off must be positive, Hz")
 
 
 def offline_map(folder: Path, condition: str | None = None, *,
@@ -146,8 +148,7 @@ def offline_map(folder: Path, condition: str | None = None, *,
 
     gains, lags = tuple(float(g) for g in gains), tuple(lags)
     printed_f, batch_f = tuple(printed_filters_hz), tuple(batch_filters_hz)
-    _check_grid(gains, lags, printed_f)
-    _check_grid(gains, lags, batch_f)
+    _check_grid(gains, lags, printed_f, batch_f)
     folder = Path(folder)
     spec, _ = load_spec(folder / PROTOCOL_FILE)
     table = load_trials(folder)
